@@ -1,0 +1,64 @@
+# pavecloud: `make demo` and `make test` do all the set-up on a fresh Debian 12 machine.
+BUILD      ?= build
+JOBS       ?= $(shell nproc)
+CMAKE_ARGS ?=
+
+# Debian packages the library, the command and the tests need.
+DEPS       := cmake g++ make libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
+              libgtest-dev libbenchmark-dev
+# Extra packages for `make bench` (baselines) and `make fuzz` (libFuzzer).
+BENCH_DEPS := $(DEPS)
+FUZZ_DEPS  := $(DEPS) clang libclang-rt-14-dev
+
+SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
+
+.PHONY: all deps build demo test bench fuzz format clean
+
+all: build
+
+# Installs only the packages that are missing, non-interactively.
+define install_missing
+	@missing=""; for p in $(1); do \
+	  dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
+	done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing:$$missing"; \
+	  $(SUDO) apt-get update -qq && \
+	  DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq --no-install-recommends $$missing; \
+	fi
+endef
+
+deps:
+	$(call install_missing,$(DEPS))
+
+$(BUILD)/CMakeCache.txt: | deps
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
+
+build: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j $(JOBS)
+
+demo: build
+	@mkdir -p $(BUILD)/demo
+	./$(BUILD)/pavecloud demo -o pavecloud-demo
+
+test: build
+	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 600
+
+bench:
+	$(call install_missing,$(BENCH_DEPS))
+	cmake -S . -B $(BUILD)-bench -DCMAKE_BUILD_TYPE=Release -DPAVE_BUILD_TESTS=OFF -DPAVE_BUILD_BENCH=ON
+	cmake --build $(BUILD)-bench -j $(JOBS)
+	./$(BUILD)-bench/bench/pavecloud-bench
+
+# Builds the libFuzzer targets; run one with e.g. `build-fuzz/fuzz/fuzz_ply -max_total_time=600 corpus/`.
+fuzz:
+	$(call install_missing,$(FUZZ_DEPS))
+	CXX=clang++ cmake -S . -B $(BUILD)-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPAVE_BUILD_TESTS=OFF \
+	  -DPAVE_BUILD_FUZZ=ON -DPAVE_WERROR=OFF
+	cmake --build $(BUILD)-fuzz -j $(JOBS) --target fuzz_ply fuzz_las fuzz_xyz
+
+format:
+	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
+
+clean:
+	rm -rf $(BUILD) $(BUILD)-bench $(BUILD)-fuzz

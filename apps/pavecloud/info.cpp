@@ -1,0 +1,88 @@
+// pavecloud info CLOUD [--json]: point count, bounds, properties, density, CRS.
+#include "commands.hpp"
+
+#include "pave/io.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+namespace pave::cli {
+
+namespace {
+
+nlohmann::json infoJson(const std::string& file, const PointCloud& cloud, const CloudStats& s) {
+  nlohmann::json j;
+  j["file"] = file;
+  j["points"] = s.points;
+  j["coordinate_type"] = scalarTypeName(cloud.coordinateType);
+  if (!s.bounds.empty()) {
+    j["bounds"] = {{"min", {s.bounds.min.x(), s.bounds.min.y(), s.bounds.min.z()}},
+                   {"max", {s.bounds.max.x(), s.bounds.max.y(), s.bounds.max.z()}}};
+    j["density_per_m2"] = s.density;
+    j["spacing_m"] = s.spacing;
+    j["occupied_area_m2"] = s.occupiedArea;
+  }
+  nlohmann::json props = nlohmann::json::array();
+  for (const auto& a : cloud.attributes)
+    props.push_back({{"name", a.name}, {"type", scalarTypeName(a.type)}});
+  j["properties"] = props;
+  j["crs"] =
+      cloud.crs.known() ? nlohmann::json{{"epsg", cloud.crs.epsg}, {"wkt", cloud.crs.wkt}} : nlohmann::json();
+  return j;
+}
+
+void printInfo(std::ostream& out, const std::string& file, const PointCloud& cloud, const CloudStats& s) {
+  char line[256];
+  out << file << '\n';
+  out << "  points       " << s.points << " (coordinates " << scalarTypeName(cloud.coordinateType) << ")\n";
+  if (!s.bounds.empty()) {
+    std::snprintf(line, sizeof line, "  bounds x     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.x(),
+                  s.bounds.max.x(), s.bounds.extent().x());
+    out << line;
+    std::snprintf(line, sizeof line, "  bounds y     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.y(),
+                  s.bounds.max.y(), s.bounds.extent().y());
+    out << line;
+    std::snprintf(line, sizeof line, "  bounds z     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.z(),
+                  s.bounds.max.z(), s.bounds.extent().z());
+    out << line;
+    std::snprintf(line, sizeof line,
+                  "  density      %.1f points/m² on %.3f m² of the xy plane (spacing %.2f mm)\n", s.density,
+                  s.occupiedArea, s.spacing * 1000);
+    out << line;
+  }
+  out << "  properties   x y z";
+  for (const auto& a : cloud.attributes) out << ' ' << a.name << ':' << scalarTypeName(a.type);
+  out << '\n';
+  out << "  crs          ";
+  if (!cloud.crs.known()) out << "unknown";
+  if (cloud.crs.epsg != 0) out << "EPSG:" << cloud.crs.epsg << ' ';
+  if (!cloud.crs.wkt.empty()) out << cloud.crs.wkt.substr(0, 80) << (cloud.crs.wkt.size() > 80 ? "..." : "");
+  out << '\n';
+}
+
+} // namespace
+
+void addInfo(CLI::App& app, const Globals&) {
+  struct Options {
+    std::string file;
+    bool json = false;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd =
+      app.add_subcommand("info", "Point count, bounds, properties with their types, density and CRS");
+  cmd->add_option("CLOUD", opt->file, "point cloud (PLY, LAS or XYZ/TXT/CSV)")->required();
+  cmd->add_flag("--json", opt->json, "print JSON instead of text");
+  cmd->callback([opt] {
+    const PointCloud cloud = readCloud(opt->file);
+    const CloudStats stats = cloudStats(cloud);
+    if (opt->json)
+      std::cout << infoJson(opt->file, cloud, stats).dump(2) << '\n';
+    else
+      printInfo(std::cout, opt->file, cloud, stats);
+  });
+}
+
+} // namespace pave::cli

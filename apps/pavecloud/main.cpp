@@ -1,0 +1,54 @@
+// pavecloud: find and measure pavement distress in 3D point clouds.
+#include "commands.hpp"
+
+#include "pave/core.hpp"
+
+#include <iostream>
+#include <new>
+#include <ostream>
+#include <streambuf>
+
+namespace pave::cli {
+
+namespace {
+struct NullBuffer : std::streambuf {
+  int overflow(int c) override { return c; }
+};
+} // namespace
+
+std::ostream& Globals::log() const {
+  static NullBuffer nullBuffer;
+  static std::ostream sink(&nullBuffer);
+  return verbosity > 0 ? std::cerr : sink;
+}
+
+} // namespace pave::cli
+
+int main(int argc, char** argv) {
+  CLI::App app{"pavecloud: find and measure ruts, potholes and cracks in 3D point clouds of roads"};
+  app.set_version_flag("--version", "pavecloud " PAVE_VERSION);
+  app.require_subcommand(1);
+  app.fallthrough();
+  pave::cli::Globals globals;
+  app.add_flag_callback(
+      "-q,--quiet", [&] { globals.verbosity = 0; }, "print only errors");
+  app.add_flag_callback(
+      "-v,--verbose", [&] { globals.verbosity = 2; }, "print progress details");
+  pave::cli::addInfo(app, globals);
+  pave::cli::addDemo(app, globals);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const pave::Error& e) {
+    std::cerr << "pavecloud: " << e.what() << '\n';
+    return 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "pavecloud: out of memory\n";
+    return 1;
+  } catch (const std::exception& e) {
+    std::cerr << "pavecloud: " << e.what() << '\n';
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,7 @@
+find_package(benchmark REQUIRED)
+
+add_executable(pavecloud-bench
+  bench_io.cpp
+)
+target_link_libraries(pavecloud-bench PRIVATE pave::pavecloud benchmark::benchmark_main)
+target_compile_options(pavecloud-bench PRIVATE ${PAVE_WARNINGS})

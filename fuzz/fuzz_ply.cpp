@@ -1,0 +1,26 @@
+// libFuzzer target for the PLY reader: any input either parses or raises pave::Error. A cloud that
+// parses must also be writable, and must read back with the same points and properties.
+#include "pave/io.hpp"
+
+#include <cstdint>
+#include <cstdlib>
+#include <sstream>
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  std::istringstream in(std::string(reinterpret_cast<const char*>(data), size));
+  pave::PointCloud cloud;
+  try {
+    cloud = pave::readPly(in, "fuzz.ply", size);
+    cloud.validate("fuzz.ply");
+  } catch (const pave::Error&) {
+    return 0;
+  }
+  // Not caught: the writer refusing a cloud the reader accepted is a finding too.
+  std::ostringstream out;
+  pave::writePly(cloud, out);
+  const std::string bytes = out.str();
+  std::istringstream again(bytes);
+  const pave::PointCloud back = pave::readPly(again, "fuzz-again.ply", bytes.size());
+  if (back.size() != cloud.size() || back.attributes.size() != cloud.attributes.size()) std::abort();
+  return 0;
+}

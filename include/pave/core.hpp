@@ -1,0 +1,159 @@
+// pavecloud core value types: PointCloud, HeightGrid, RigidTransform, Error.
+//
+// Units are metres throughout. A PointCloud keeps its coordinates as doubles relative to an
+// origin (world = origin + local), so that projected coordinates (UTM eastings of 700 000 m)
+// keep sub-millimetre precision even when an algorithm computes in float on the local values.
+// All types are plain values: copyable, movable, no hidden state. Concurrent reads of one
+// object are safe; writes need external synchronisation.
+#pragma once
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace pave {
+
+// The one error type. what() reads "stage: file: place: message", e.g.
+// "ply: scan.ply: byte 4096: vertex 310 of 1000 is truncated". Any part may be empty.
+class Error : public std::runtime_error {
+public:
+  Error(std::string stage, std::string file, std::string place, std::string message);
+  explicit Error(std::string message) : Error({}, {}, {}, std::move(message)) {}
+
+  const std::string& stage() const { return stage_; }
+  const std::string& file() const { return file_; }
+  const std::string& place() const { return place_; }
+  const std::string& message() const { return message_; }
+
+private:
+  std::string stage_, file_, place_, message_;
+};
+
+// The scalar types a stored attribute can have on disk (PLY names; LAS maps onto them).
+enum class ScalarType : std::uint8_t {
+  Int8,
+  UInt8,
+  Int16,
+  UInt16,
+  Int32,
+  UInt32,
+  Int64,
+  UInt64,
+  Float32,
+  Float64
+};
+
+std::string_view scalarTypeName(ScalarType t); // "int8", "uint8", ... "float32", "float64"
+std::size_t scalarTypeSize(ScalarType t);      // bytes
+bool isIntegral(ScalarType t);
+
+// A named per-point attribute (intensity, red, green, blue, class, distress, gps_time, ...).
+// Values are held as double, which represents every int8..int32/uint32 and float value exactly;
+// `type` is the on-disk type it came from or should be written as.
+struct Attribute {
+  std::string name;
+  ScalarType type = ScalarType::Float64;
+  std::vector<double> values; // one per point
+};
+
+// Coordinate reference system, when the input names one.
+struct Crs {
+  std::string wkt; // OGC WKT, empty when unknown
+  int epsg = 0;    // EPSG code when known (LAS GeoTIFF keys or WKT AUTHORITY), else 0
+  bool known() const { return !wkt.empty() || epsg != 0; }
+};
+
+// A point cloud as a structure of arrays.
+struct PointCloud {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero(); // m, world = origin + (x, y, z)
+  std::vector<double> x, y, z;                      // m, local coordinates relative to origin
+  std::vector<Attribute> attributes;                // each of size() values
+  Crs crs;
+  // The on-disk type of the coordinates (PLY float/double; LAS: Int32 scaled). Readers set it and
+  // writers honour it where they can, so that a double input is not silently narrowed.
+  ScalarType coordinateType = ScalarType::Float64;
+
+  std::size_t size() const { return x.size(); }
+  bool empty() const { return x.empty(); }
+  void reserve(std::size_t n);
+  void resize(std::size_t n);                      // resizes coordinates and every attribute
+  void push_back(double wx, double wy, double wz); // world coordinates; attributes not touched
+
+  Eigen::Vector3d local(std::size_t i) const { return {x[i], y[i], z[i]}; }
+  Eigen::Vector3d world(std::size_t i) const { return origin + local(i); }
+
+  const Attribute* attribute(std::string_view name) const; // nullptr when absent
+  Attribute* attribute(std::string_view name);
+  // Returns the attribute, creating it (filled with `fill`) when absent.
+  Attribute& addAttribute(std::string name, ScalarType type, double fill = 0.0);
+
+  // Moves the origin, keeping world coordinates unchanged.
+  void setOrigin(const Eigen::Vector3d& newOrigin);
+  // Throws pave::Error when a coordinate is NaN/Inf or an attribute has the wrong length.
+  void validate(std::string_view file = {}) const;
+};
+
+// Axis-aligned bounds in world coordinates; empty() when the cloud has no points.
+struct Bounds {
+  Eigen::Vector3d min = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d max = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  bool empty() const { return !(min.x() <= max.x()); }
+  Eigen::Vector3d extent() const { return empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(max - min); }
+};
+Bounds bounds(const PointCloud& cloud);
+
+// What `pavecloud info` reports about a cloud.
+struct CloudStats {
+  std::size_t points = 0;
+  Bounds bounds;           // world coordinates, m
+  double occupiedArea = 0; // m², area of the xy cells (of side `cell`) that hold a point
+  double cell = 0;         // m, cell side used for the occupied area (≈ 3 mean spacings)
+  double density = 0;      // points per m² of occupied xy area
+  double spacing = 0;      // m, mean point spacing on the xy plane, 1/sqrt(density)
+};
+CloudStats cloudStats(const PointCloud& cloud);
+
+// A regular height raster over the xy plane, row-major. Cell (r, c) covers
+// [x0 + c·cell, x0 + (c+1)·cell) × [y0 + r·cell, y0 + (r+1)·cell); NaN marks an empty cell.
+struct HeightGrid {
+  double x0 = 0, y0 = 0;  // m, world xy of the corner of cell (0, 0)
+  double cell = 0.001;    // m, cell edge length
+  int rows = 0, cols = 0; // cells along y and along x
+  std::vector<float> z;   // m, rows·cols heights, NaN = empty
+
+  HeightGrid() = default;
+  HeightGrid(double x0, double y0, double cell, int rows, int cols);
+
+  bool empty() const { return z.empty(); }
+  float& at(int r, int c) { return z[static_cast<std::size_t>(r) * cols + c]; }
+  float at(int r, int c) const { return z[static_cast<std::size_t>(r) * cols + c]; }
+  bool inside(int r, int c) const { return r >= 0 && c >= 0 && r < rows && c < cols; }
+  bool filled(int r, int c) const { return !std::isnan(at(r, c)); }
+  Eigen::Vector2d cellCentre(int r, int c) const { return {x0 + (c + 0.5) * cell, y0 + (r + 0.5) * cell}; }
+  // Height at world (x, y) by bilinear interpolation between cell centres, with its gradient
+  // (m/m) when asked; false outside the square of cell centres or next to an empty cell.
+  bool bilinear(double x, double y, double& z, double* gx = nullptr, double* gy = nullptr) const;
+  // Cell containing world point (x, y), or nullopt when outside.
+  std::optional<std::pair<int, int>> cellOf(double x, double y) const;
+};
+
+// A rigid motion p' = R p + t (metres). Eigen's isometry, so composition is `a * b`.
+using RigidTransform = Eigen::Isometry3d;
+
+// The origin a reader gives a cloud whose first point is `first` (world, m): zero when every
+// coordinate is small (|c| < 10 km), else `first` rounded down to whole kilometres, so that
+// local coordinates stay small enough for float arithmetic.
+Eigen::Vector3d suggestedOrigin(const Eigen::Vector3d& first);
+
+// Applies T to every point of the cloud in world coordinates (origin kept, locals rewritten).
+PointCloud transformed(const PointCloud& cloud, const RigidTransform& T);
+
+} // namespace pave

@@ -1,0 +1,71 @@
+// Point-cloud readers and writers: PLY, LAS, XYZ/TXT/CSV. The format is chosen by content.
+//
+// Readers return world coordinates split as PointCloud::origin + local (see core.hpp), keep every
+// extra per-point property as an Attribute, and set the CRS when the file names one. On any bad
+// input they throw pave::Error naming the file and the place (line or byte offset); they never
+// allocate more than the file can back, and never crash or hang. Writers write to a temporary
+// file beside the target and rename it into place, so a failed write leaves no partial file.
+// All functions are reentrant; distinct calls may run concurrently.
+#pragma once
+
+#include "pave/core.hpp"
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <iosfwd>
+#include <string>
+#include <string_view>
+
+namespace pave {
+
+enum class CloudFormat { Ply, Las, Laz, Xyz, Unknown };
+std::string_view formatName(CloudFormat f); // "PLY", "LAS", "LAZ", "XYZ", "unknown"
+
+// Format from the first bytes of a file (magic numbers; text that looks numeric is XYZ).
+CloudFormat detectFormat(std::string_view head);
+
+// Reads any supported file. Errors: missing file, a directory, an empty file, unknown format,
+// LAZ (with how to decompress it), and every format-specific error below.
+PointCloud readCloud(const std::filesystem::path& file);
+
+// Stream readers. `name` is used in error messages; `size` is the number of bytes the stream
+// holds from its current position (used to reject counts the data cannot back).
+PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size);
+PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size);
+PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size);
+
+struct PlyWriteOptions {
+  ScalarType coordinates = ScalarType::Float64; // Float32 or Float64; world coordinates are written
+  bool ascii = false;                           // false: binary_little_endian
+};
+// Writes x, y, z and every attribute (as its own ScalarType) as vertex properties.
+void writePly(const PointCloud& cloud, std::ostream& out, const PlyWriteOptions& options = {});
+void writePly(const PointCloud& cloud, const std::filesystem::path& file,
+              const PlyWriteOptions& options = {});
+
+struct LasWriteOptions {
+  double scale = 1e-4;  // m per integer step, all axes (0.1 mm)
+  int minorVersion = 2; // LAS 1.minorVersion: 2 or 4
+  int pointFormat = 0;  // 0..3 for 1.2, 0..10 for 1.4; attributes with LAS names fill their fields
+};
+// Offset is the cloud's origin; the CRS is written as an OGC WKT VLR when known.
+void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions& options = {});
+void writeLas(const PointCloud& cloud, const std::filesystem::path& file,
+              const LasWriteOptions& options = {});
+
+// Space separated "x y z attr..." with a header line naming the columns; exact round trip.
+void writeXyz(const PointCloud& cloud, std::ostream& out);
+void writeXyz(const PointCloud& cloud, const std::filesystem::path& file);
+
+// Writes by extension: .ply, .las, .xyz/.txt/.csv.
+void writeCloud(const PointCloud& cloud, const std::filesystem::path& file);
+
+// Runs `write` on a stream to a temporary file beside `file`, then renames it into place. On any
+// exception the temporary file is removed and the exception rethrown; `file` is untouched.
+void writeAtomically(const std::filesystem::path& file, const std::function<void(std::ostream&)>& write);
+
+// Bytes of physical memory on this machine (used to refuse absurd point counts early).
+std::uint64_t physicalMemoryBytes();
+
+} // namespace pave

@@ -1,0 +1,97 @@
+#include "detail.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
+
+namespace pave::io {
+
+void checkRecordCount(std::uint64_t count, std::uint64_t recordBytes, std::uint64_t bytesAvailable,
+                      std::uint64_t memoryPerRecord, const std::string& stage, const std::string& name,
+                      std::uint64_t offset) {
+  if (recordBytes > 0 && count > bytesAvailable / recordBytes)
+    throw Error(stage, name, bytePlace(offset),
+                "header declares " + std::to_string(count) + " points of " + std::to_string(recordBytes) +
+                    " bytes but only " + std::to_string(bytesAvailable) + " bytes follow (truncated file?)");
+  const std::uint64_t memory = physicalMemoryBytes();
+  if (memoryPerRecord > 0 && count > memory / memoryPerRecord)
+    throw Error(stage, name, bytePlace(offset),
+                "header declares " + std::to_string(count) + " points, which would need more than the " +
+                    std::to_string(memory >> 20) + " MiB of memory this machine has");
+}
+
+void readExactly(std::istream& in, char* dst, std::size_t n, const std::string& stage,
+                 const std::string& name, std::uint64_t offset, const std::string& what) {
+  in.read(dst, static_cast<std::streamsize>(n));
+  const auto got = static_cast<std::uint64_t>(in.gcount());
+  if (got != n)
+    throw Error(stage, name, bytePlace(offset + got), "file ends inside " + what + " (truncated file?)");
+}
+
+double loadScalar(ScalarType t, const char* p, bool big) {
+  switch (t) {
+  case ScalarType::Int8: return static_cast<std::int8_t>(*p);
+  case ScalarType::UInt8: return static_cast<std::uint8_t>(*p);
+  case ScalarType::Int16: return big ? loadBE<std::int16_t>(p) : loadLE<std::int16_t>(p);
+  case ScalarType::UInt16: return big ? loadBE<std::uint16_t>(p) : loadLE<std::uint16_t>(p);
+  case ScalarType::Int32: return big ? loadBE<std::int32_t>(p) : loadLE<std::int32_t>(p);
+  case ScalarType::UInt32: return big ? loadBE<std::uint32_t>(p) : loadLE<std::uint32_t>(p);
+  case ScalarType::Int64: return static_cast<double>(big ? loadBE<std::int64_t>(p) : loadLE<std::int64_t>(p));
+  case ScalarType::UInt64:
+    return static_cast<double>(big ? loadBE<std::uint64_t>(p) : loadLE<std::uint64_t>(p));
+  case ScalarType::Float32: return big ? loadBE<float>(p) : loadLE<float>(p);
+  case ScalarType::Float64: return big ? loadBE<double>(p) : loadLE<double>(p);
+  }
+  return 0;
+}
+
+namespace {
+template <class I> I toIntegral(double v) {
+  if (std::isnan(v)) return 0;
+  const double r = std::round(v);
+  constexpr double lo = static_cast<double>(std::numeric_limits<I>::lowest());
+  constexpr double hi = static_cast<double>(std::numeric_limits<I>::max());
+  if (r <= lo) return std::numeric_limits<I>::lowest();
+  if (r >= hi) return std::numeric_limits<I>::max();
+  return static_cast<I>(r);
+}
+} // namespace
+
+void storeScalarLE(ScalarType t, double v, char* p) {
+  switch (t) {
+  case ScalarType::Int8: storeLE(p, toIntegral<std::int8_t>(v)); break;
+  case ScalarType::UInt8: storeLE(p, toIntegral<std::uint8_t>(v)); break;
+  case ScalarType::Int16: storeLE(p, toIntegral<std::int16_t>(v)); break;
+  case ScalarType::UInt16: storeLE(p, toIntegral<std::uint16_t>(v)); break;
+  case ScalarType::Int32: storeLE(p, toIntegral<std::int32_t>(v)); break;
+  case ScalarType::UInt32: storeLE(p, toIntegral<std::uint32_t>(v)); break;
+  case ScalarType::Int64: storeLE(p, toIntegral<std::int64_t>(v)); break;
+  case ScalarType::UInt64: storeLE(p, toIntegral<std::uint64_t>(v)); break;
+  case ScalarType::Float32: storeLE(p, static_cast<float>(v)); break;
+  case ScalarType::Float64: storeLE(p, v); break;
+  }
+}
+
+void reserveForBulkFill(std::vector<double>& v, std::size_t n) {
+  if (n > v.capacity()) {
+    v.reserve(n);
+#ifdef __linux__
+    // Only the huge-page-aligned interior: the allocation's edges may share pages with other data.
+    constexpr std::uintptr_t huge = std::uintptr_t{2} << 20;
+    const auto begin = (reinterpret_cast<std::uintptr_t>(v.data()) + huge - 1) & ~(huge - 1);
+    const auto end = reinterpret_cast<std::uintptr_t>(v.data() + v.capacity()) & ~(huge - 1);
+    if (end > begin) madvise(reinterpret_cast<void*>(begin), end - begin, MADV_HUGEPAGE); // a hint only
+#endif
+  }
+}
+
+void resizeForBulkFill(std::vector<double>& v, std::size_t n) {
+  reserveForBulkFill(v, n);
+  v.resize(n);
+}
+
+} // namespace pave::io

@@ -1,0 +1,653 @@
+// LAS 1.0–1.4 reader and writer, after the ASPRS LAS Specification 1.4 R15 (tables cited below) and
+// the 1.0–1.3 specifications for the older headers, which share the first 227 bytes.
+#include "pave/io.hpp"
+
+#include "detail.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cctype>
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <limits>
+#include <ostream>
+
+#if defined(__linux__)
+#endif
+
+namespace pave {
+
+namespace {
+
+const std::string kStage = "las";
+
+// Public header block byte offsets (Table 3).
+namespace hdr {
+constexpr std::size_t globalEncoding = 6, versionMajor = 24, versionMinor = 25, systemId = 26, software = 58,
+                      headerSize = 94, pointOffset = 96, vlrCount = 100, pointFormat = 104,
+                      recordLength = 105, legacyCount = 107, legacyByReturn = 111, scale = 131, offset = 155,
+                      max = 179, evlrStart = 235, evlrCount = 243, count = 247, byReturn = 255;
+constexpr std::size_t size12 = 227, size13 = 235, size14 = 375; // minimum header size per version
+} // namespace hdr
+constexpr std::size_t kVlrHeader = 54, kEvlrHeader = 60, kExtraBytesDescriptor = 192;
+constexpr std::uint16_t kWktRecord = 2112, kGeoKeyRecord = 34735, kExtraBytesRecord = 4;
+constexpr std::uint16_t kWktEncodingBit = 1 << 4; // global encoding, 1.4
+constexpr std::array<std::uint16_t, 11> kRecordSize{20, 28, 26, 34, 57, 63,
+                                                    30, 36, 38, 59, 67}; // Tables 7–17
+constexpr double kScanAngleStep = 0.006; // degrees per step of the 1.4 scan angle (Table 13)
+
+[[noreturn]] void fail(const std::string& name, std::uint64_t byte, const std::string& message) {
+  throw Error(kStage, name, io::bytePlace(byte), message);
+}
+
+// One field of a point record kept as an attribute; `mask` != 0 marks a packed bit field.
+struct Field {
+  const char* name;
+  ScalarType type;
+  std::size_t offset;
+  unsigned shift = 0, mask = 0;
+};
+
+std::vector<Field> recordFields(unsigned format) {
+  using T = ScalarType;
+  std::vector<Field> f{{"intensity", T::UInt16, 12}};
+  if (format < 6) { // Table 7: 3 + 3 return bits in byte 14, class in the low 5 bits of byte 15
+    f.insert(f.end(), {{"return_number", T::UInt8, 14, 0, 0x07},
+                       {"number_of_returns", T::UInt8, 14, 3, 0x07},
+                       {"classification", T::UInt8, 15, 0, 0x1F},
+                       {"scan_angle", T::Int8, 16},
+                       {"user_data", T::UInt8, 17},
+                       {"point_source_id", T::UInt16, 18}});
+    if (format == 1 || format >= 3) f.push_back({"gps_time", T::Float64, 20});
+  } else { // Table 13: 4 + 4 return bits, a whole class byte, scan angle in 0.006° steps
+    f.insert(f.end(), {{"return_number", T::UInt8, 14, 0, 0x0F},
+                       {"number_of_returns", T::UInt8, 14, 4, 0x0F},
+                       {"classification", T::UInt8, 16},
+                       {"user_data", T::UInt8, 17},
+                       {"scan_angle", T::Int16, 18},
+                       {"point_source_id", T::UInt16, 20},
+                       {"gps_time", T::Float64, 22}});
+  }
+  const bool rgbAt30 = format == 7 || format == 8 || format == 10;
+  const std::size_t rgb = format == 2 ? 20 : format == 3 || format == 5 ? 28 : rgbAt30 ? 30 : 0;
+  if (rgb != 0)
+    f.insert(f.end(), {{"red", T::UInt16, rgb}, {"green", T::UInt16, rgb + 2}, {"blue", T::UInt16, rgb + 4}});
+  if (format == 8 || format == 10) f.push_back({"nir", T::UInt16, 36});
+  return f; // waveform packets (4, 5, 9, 10) are not kept
+}
+
+// ---------------------------------------------------------------------------------------------------
+// Reading
+
+// Forward-only reading that tracks the byte offset for error messages (EVLRs follow the points, so
+// nothing needs a seek).
+struct Source {
+  std::istream& in;
+  const std::string& name;
+  std::uint64_t size;
+  std::uint64_t pos = 0;
+
+  void read(char* dst, std::size_t n, const std::string& what) {
+    io::readExactly(in, dst, n, kStage, name, pos, what);
+    pos += n;
+  }
+  std::string read(std::size_t n, const std::string& what) {
+    std::string s(n, '\0');
+    read(s.data(), n, what);
+    return s;
+  }
+  void skipTo(std::uint64_t target, const std::string& what) {
+    while (pos < target) {
+      const auto step = std::min<std::uint64_t>(target - pos, 1 << 20);
+      in.ignore(static_cast<std::streamsize>(step));
+      const auto got = static_cast<std::uint64_t>(in.gcount());
+      pos += got;
+      if (got != step) fail(name, pos, "file ends inside " + what + " (truncated file?)");
+    }
+  }
+};
+
+// A stored value decoded into a cloud array: value = add + scale · stored.
+struct Column {
+  std::size_t offset;
+  ScalarType type;
+  unsigned shift, mask;
+  double scale, add;
+  std::vector<double>* values;
+};
+
+template <class T>
+void decodeColumn(const char* p, std::size_t stride, std::size_t n, double scale, double add, double* dst) {
+  for (std::size_t i = 0; i < n; ++i, p += stride)
+    dst[i] = add + scale * static_cast<double>(io::loadLE<T>(p));
+}
+
+void decode(const Column& c, const char* records, std::size_t stride, std::size_t n, double* dst) {
+  const char* p = records + c.offset;
+  using T = ScalarType;
+  if (c.mask != 0) {
+    for (std::size_t i = 0; i < n; ++i, p += stride)
+      dst[i] = (static_cast<unsigned char>(*p) >> c.shift) & c.mask;
+    return;
+  }
+  switch (c.type) {
+  case T::Int8: return decodeColumn<std::int8_t>(p, stride, n, c.scale, c.add, dst);
+  case T::UInt8: return decodeColumn<std::uint8_t>(p, stride, n, c.scale, c.add, dst);
+  case T::Int16: return decodeColumn<std::int16_t>(p, stride, n, c.scale, c.add, dst);
+  case T::UInt16: return decodeColumn<std::uint16_t>(p, stride, n, c.scale, c.add, dst);
+  case T::Int32: return decodeColumn<std::int32_t>(p, stride, n, c.scale, c.add, dst);
+  case T::UInt32: return decodeColumn<std::uint32_t>(p, stride, n, c.scale, c.add, dst);
+  case T::Int64: return decodeColumn<std::int64_t>(p, stride, n, c.scale, c.add, dst);
+  case T::UInt64: return decodeColumn<std::uint64_t>(p, stride, n, c.scale, c.add, dst);
+  case T::Float32: return decodeColumn<float>(p, stride, n, c.scale, c.add, dst);
+  case T::Float64: return decodeColumn<double>(p, stride, n, c.scale, c.add, dst);
+  }
+}
+
+// EPSG code of the top-level AUTHORITY["EPSG","n"] (WKT1) or ID["EPSG",n] (WKT2), else 0. Nested
+// authorities name the datum, the units and so on, not the CRS itself.
+int wktEpsg(std::string_view wkt) {
+  int depth = 0, code = 0;
+  bool quoted = false;
+  for (std::size_t i = 0; i < wkt.size(); ++i) {
+    const char c = wkt[i];
+    if (c == '"') quoted = !quoted; // "" inside a string toggles twice
+    if (quoted || c == '"') continue;
+    if (c == ']' || c == ')') --depth;
+    if (c != '[' && c != '(') continue;
+    if (depth++ != 1) continue;
+    std::size_t k = i;
+    while (k > 0 && std::isalpha(static_cast<unsigned char>(wkt[k - 1]))) --k;
+    std::string key(wkt.substr(k, i - k));
+    std::transform(key.begin(), key.end(), key.begin(), [](unsigned char ch) { return std::toupper(ch); });
+    if (key != "AUTHORITY" && key != "ID") continue;
+    std::string body(wkt.substr(i + 1, 32));
+    std::transform(body.begin(), body.end(), body.begin(), [](unsigned char ch) { return std::toupper(ch); });
+    if (body.rfind("\"EPSG\"", 0) != 0) continue;
+    std::size_t j = 6;
+    while (j < body.size() && (body[j] == ',' || body[j] == ' ' || body[j] == '"')) ++j;
+    int value = 0, digits = 0;
+    for (; j < body.size() && std::isdigit(static_cast<unsigned char>(body[j])) && digits < 9; ++j, ++digits)
+      value = value * 10 + (body[j] - '0');
+    if (digits > 0) code = value;
+  }
+  return code;
+}
+
+// GeoTIFF key directory (GeoTIFF 1.0 §2.4): four-short header, then {key, location, count, value};
+// location 0 means the value is the code itself. 32767 is "user-defined", not an EPSG code.
+int geoKeyEpsg(std::string_view payload) {
+  const std::size_t words = payload.size() / 2;
+  const auto word = [&](std::size_t i) { return io::loadLE<std::uint16_t>(payload.data() + 2 * i); };
+  if (words < 4) return 0;
+  const std::size_t keys = std::min<std::size_t>(word(3), (words - 4) / 4);
+  int projected = 0, geographic = 0; // ProjectedCSTypeGeoKey 3072, GeographicTypeGeoKey 2048
+  for (std::size_t k = 0; k < keys; ++k) {
+    const std::size_t e = 4 + 4 * k;
+    const int value = word(e + 3);
+    if (word(e + 1) != 0 || value == 0 || value == 32767) continue;
+    if (word(e) == 3072) projected = value;
+    if (word(e) == 2048) geographic = value;
+  }
+  return projected != 0 ? projected : geographic;
+}
+
+struct ExtraByte {
+  std::string name;
+  ScalarType stored, type; // on disk; as an attribute (float64 once scaled)
+  std::size_t offset;      // from the start of the extra bytes
+  double scale, add;
+};
+
+// Extra Bytes VLR (§2.5, Table 24): 192-byte descriptors of the bytes after the standard record.
+// Simple scalars (data types 1–10) become attributes; parsing stops at a type whose size is unknown.
+std::vector<ExtraByte> parseExtraBytes(std::string_view payload, std::size_t extraBytes) {
+  using T = ScalarType;
+  constexpr std::array<T, 10> types{T::UInt8, T::Int8,   T::UInt16, T::Int16,   T::UInt32,
+                                    T::Int32, T::UInt64, T::Int64,  T::Float32, T::Float64};
+  std::vector<ExtraByte> out;
+  std::size_t offset = 0;
+  for (std::size_t d = 0; d + kExtraBytesDescriptor <= payload.size(); d += kExtraBytesDescriptor) {
+    const char* p = payload.data() + d;
+    const unsigned type = static_cast<unsigned char>(p[2]), options = static_cast<unsigned char>(p[3]);
+    if (type > 30) break;
+    // Types 11–30 are deprecated 2- and 3-element arrays of types 1–10; type 0 stores `options` bytes.
+    const std::size_t base = type == 0 ? 0 : (type - 1) % 10, elements = type == 0 ? 1 : (type + 9) / 10;
+    const std::size_t bytes = type == 0 ? options : scalarTypeSize(types[base]) * elements;
+    if (offset + bytes > extraBytes) break;
+    if (type >= 1 && type <= 10) {
+      const bool scaled = options & 0x08, shifted = options & 0x10;
+      out.push_back(
+          {std::string(p + 4, strnlen(p + 4, 32)), types[base], scaled || shifted ? T::Float64 : types[base],
+           offset, scaled ? io::loadLE<double>(p + 112) : 1.0, shifted ? io::loadLE<double>(p + 136) : 0.0});
+    }
+    offset += bytes;
+  }
+  return out;
+}
+
+// What the VLRs and EVLRs tell.
+struct Records {
+  std::string wkt;
+  int wktEpsg = 0, geoKeyEpsg = 0;
+  std::string extraBytes; // Extra Bytes VLR payload
+};
+
+void readRecord(Source& src, Records& records, std::string_view user, std::uint16_t id, std::uint64_t length,
+                bool extended) {
+  const bool projection = user == "LASF_Projection" && (id == kWktRecord || id == kGeoKeyRecord);
+  const bool extraBytes = !extended && user == "LASF_Spec" && id == kExtraBytesRecord;
+  if (!projection && !extraBytes) return src.skipTo(src.pos + length, "a VLR");
+  std::string payload = src.read(static_cast<std::size_t>(length), "a VLR");
+  if (extraBytes) {
+    records.extraBytes = std::move(payload);
+  } else if (id == kWktRecord) {
+    payload.erase(payload.find_last_not_of('\0') + 1);
+    records.wktEpsg = wktEpsg(payload);
+    records.wkt = std::move(payload);
+  } else {
+    records.geoKeyEpsg = geoKeyEpsg(payload);
+  }
+}
+
+std::string_view recordUser(const char* header) { return {header + 2, strnlen(header + 2, 16)}; }
+
+// ---------------------------------------------------------------------------------------------------
+// Writing
+
+// Rounds half away from zero; `v` must lie well inside the int64 range.
+std::int64_t roundHalfAway(double v) {
+  auto t = static_cast<std::int64_t>(v);
+  const double frac = v - static_cast<double>(t);
+  if (frac >= 0.5) ++t;
+  if (frac <= -0.5) --t;
+  return t;
+}
+
+std::int64_t clampRound(double v, double lo, double hi) {
+  if (std::isnan(v)) return 0;
+  return roundHalfAway(std::clamp(v, lo, hi));
+}
+
+template <class T>
+void encodeColumn(char* p, std::size_t stride, std::size_t n, const double* v, double scale) {
+  constexpr double lo = std::numeric_limits<T>::lowest(), hi = std::numeric_limits<T>::max();
+  for (std::size_t i = 0; i < n; ++i, p += stride) {
+    if constexpr (std::is_floating_point_v<T>)
+      io::storeLE(p, static_cast<T>(v[i] * scale));
+    else
+      io::storeLE(p, static_cast<T>(clampRound(v[i] * scale, lo, hi)));
+  }
+}
+
+// A record field and the values that fill it; only a missing return field has no values and is
+// written as `fill` (1: a single return).
+struct Sink {
+  Field field;
+  const double* values;
+  double fill, scale;
+};
+
+void encode(const Sink& s, char* records, std::size_t stride, std::size_t first, std::size_t n) {
+  char* p = records + s.field.offset;
+  const double* v = s.values ? s.values + first : nullptr;
+  if (s.field.mask != 0) {
+    for (std::size_t i = 0; i < n; ++i, p += stride) {
+      const auto bits = static_cast<unsigned>(clampRound(v ? v[i] : s.fill, 0, s.field.mask));
+      *p = static_cast<char>(static_cast<unsigned char>(*p) | (bits << s.field.shift));
+    }
+    return;
+  }
+  using T = ScalarType;
+  switch (s.field.type) {
+  case T::Int8: return encodeColumn<std::int8_t>(p, stride, n, v, s.scale);
+  case T::UInt8: return encodeColumn<std::uint8_t>(p, stride, n, v, s.scale);
+  case T::Int16: return encodeColumn<std::int16_t>(p, stride, n, v, s.scale);
+  case T::UInt16: return encodeColumn<std::uint16_t>(p, stride, n, v, s.scale);
+  case T::Float64: return encodeColumn<double>(p, stride, n, v, s.scale);
+  default: return; // no other type occurs in a standard record
+  }
+}
+
+std::string vlr(std::uint16_t id, const std::string& payload, const char* description) {
+  std::string r(kVlrHeader, '\0');
+  std::memcpy(r.data() + 2, "LASF_Projection", 15);
+  io::storeLE<std::uint16_t>(r.data() + 18, id);
+  io::storeLE<std::uint16_t>(r.data() + 20, static_cast<std::uint16_t>(payload.size()));
+  std::memcpy(r.data() + 22, description, std::min<std::size_t>(std::strlen(description), 32));
+  return r + payload;
+}
+
+// GeoKeyDirectory naming an EPSG code. EPSG keeps geographic 2D CRSs at 4000–4999 (4326, 4258, ...);
+// everything else is written as a projected CRS, the usual case for surveys.
+std::string geoKeyDirectory(int epsg) {
+  if (epsg <= 0 || epsg > 65535)
+    throw Error(kStage, {}, {}, "EPSG code " + std::to_string(epsg) + " does not fit a GeoTIFF key");
+  const bool geographic = epsg >= 4000 && epsg < 5000;
+  const std::uint16_t model = geographic ? 2 : 1, key = geographic ? 2048 : 3072;
+  const auto code = static_cast<std::uint16_t>(epsg);
+  // Header {directory version 1, revision 1.0, 2 keys}, GTModelTypeGeoKey, then the CRS key.
+  const std::array<std::uint16_t, 12> words{1, 1, 0, 2, 1024, 0, 1, model, key, 0, 1, code};
+  std::string payload(words.size() * 2, '\0');
+  for (std::size_t i = 0; i < words.size(); ++i) io::storeLE(payload.data() + 2 * i, words[i]);
+  return payload;
+}
+
+} // namespace
+
+PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size) {
+  Source src{in, name, size};
+  std::array<char, hdr::size14> h{};
+  in.read(h.data(), static_cast<std::streamsize>(std::min<std::uint64_t>(size, hdr::size12)));
+  src.pos = static_cast<std::uint64_t>(in.gcount());
+  if (src.pos < 4 || std::memcmp(h.data(), "LASF", 4) != 0)
+    fail(name, 0, "not a LAS file (no \"LASF\" signature)");
+  if (src.pos < hdr::size12) fail(name, src.pos, "file ends inside the public header (truncated file?)");
+
+  const auto formatByte = static_cast<unsigned char>(h[hdr::pointFormat]);
+  if ((formatByte & 0xC0) != 0) // LASzip marks its compressed point formats with bit 7 (or 6)
+    fail(name, hdr::pointFormat,
+         "point format byte " + std::to_string(formatByte) +
+             " marks LAZ (compressed LAS), which is not read; decompress it first, e.g. "
+             "`laszip -i in.laz -o out.las` or `pdal translate in.laz out.las`");
+  const unsigned major = static_cast<unsigned char>(h[hdr::versionMajor]);
+  const unsigned minor = static_cast<unsigned char>(h[hdr::versionMinor]);
+  if (major != 1 || minor > 4)
+    fail(name, major != 1 ? hdr::versionMajor : hdr::versionMinor,
+         "LAS version " + std::to_string(major) + "." + std::to_string(minor) +
+             " is not supported (1.0–1.4 are)");
+  const std::uint64_t minHeader = minor >= 4 ? hdr::size14 : minor == 3 ? hdr::size13 : hdr::size12;
+  const auto headerSize = io::loadLE<std::uint16_t>(&h[hdr::headerSize]);
+  const auto pointOffset = io::loadLE<std::uint32_t>(&h[hdr::pointOffset]);
+  if (headerSize < minHeader)
+    fail(name, hdr::headerSize,
+         "header size " + std::to_string(headerSize) + " is smaller than the " + std::to_string(minHeader) +
+             " bytes LAS 1." + std::to_string(minor) + " needs");
+  if (pointOffset < headerSize)
+    fail(name, hdr::pointOffset,
+         "offset to point data " + std::to_string(pointOffset) + " lies inside the " +
+             std::to_string(headerSize) + "-byte header");
+  if (pointOffset > size)
+    fail(name, hdr::pointOffset,
+         "offset to point data " + std::to_string(pointOffset) + " lies beyond the end of the file (" +
+             std::to_string(size) + " bytes)");
+  if (minHeader > hdr::size12) src.read(h.data() + hdr::size12, minHeader - hdr::size12, "the public header");
+
+  const unsigned format = formatByte;
+  if (format > 10)
+    fail(name, hdr::pointFormat, "point data format " + std::to_string(format) + " does not exist (0–10)");
+  const auto recordLength = io::loadLE<std::uint16_t>(&h[hdr::recordLength]);
+  if (recordLength < kRecordSize[format])
+    fail(name, hdr::recordLength,
+         "point record length " + std::to_string(recordLength) + " is shorter than the " +
+             std::to_string(kRecordSize[format]) + " bytes of point format " + std::to_string(format));
+  Eigen::Vector3d scale, offset;
+  for (int k = 0; k < 3; ++k) {
+    const std::string axis(1, static_cast<char>('x' + k));
+    scale[k] = io::loadLE<double>(&h[hdr::scale + 8 * k]);
+    offset[k] = io::loadLE<double>(&h[hdr::offset + 8 * k]);
+    if (!std::isfinite(scale[k]) || scale[k] == 0)
+      fail(name, hdr::scale + 8 * k, axis + " scale factor is zero or not finite");
+    if (!std::isfinite(offset[k])) fail(name, hdr::offset + 8 * k, axis + " offset is not finite");
+    // Every int32 then maps to a finite world coordinate.
+    if (!std::isfinite(std::abs(offset[k]) + 2147483648.0 * std::abs(scale[k])))
+      fail(name, hdr::scale + 8 * k, axis + " scale and offset give coordinates that are not finite");
+  }
+  std::uint64_t count = io::loadLE<std::uint32_t>(&h[hdr::legacyCount]);
+  std::size_t countPlace = hdr::legacyCount;
+  if (minor >= 4 && io::loadLE<std::uint64_t>(&h[hdr::count]) != 0) {
+    count = io::loadLE<std::uint64_t>(&h[hdr::count]);
+    countPlace = hdr::count;
+  }
+
+  src.skipTo(headerSize, "the public header");
+  const auto vlrCount = io::loadLE<std::uint32_t>(&h[hdr::vlrCount]);
+  if (vlrCount > (pointOffset - headerSize) / kVlrHeader)
+    fail(name, hdr::vlrCount,
+         std::to_string(vlrCount) + " VLRs cannot fit between the header and the point data at byte " +
+             std::to_string(pointOffset));
+  Records records;
+  for (std::uint32_t k = 0; k < vlrCount; ++k) {
+    const std::uint64_t start = src.pos;
+    const auto pastPoints = [&] {
+      fail(name, start,
+           "VLR " + std::to_string(k + 1) + " of " + std::to_string(vlrCount) +
+               " runs past the offset to point data " + std::to_string(pointOffset));
+    };
+    if (start + kVlrHeader > pointOffset) pastPoints();
+    std::array<char, kVlrHeader> v{};
+    src.read(v.data(), v.size(), "a VLR header");
+    const auto length = io::loadLE<std::uint16_t>(&v[20]);
+    if (start + kVlrHeader + length > pointOffset) pastPoints();
+    readRecord(src, records, recordUser(v.data()), io::loadLE<std::uint16_t>(&v[18]), length, false);
+  }
+
+  // Columns: x, y, z, then the format's fields, then described extra bytes.
+  PointCloud cloud;
+  cloud.coordinateType = ScalarType::Int32;
+  std::vector<Column> columns;
+  for (int k = 0; k < 3; ++k)
+    columns.push_back({std::size_t(4 * k), ScalarType::Int32, 0, 0, scale[k], 0, nullptr});
+  for (const Field& f : recordFields(format)) {
+    cloud.attributes.push_back({f.name, f.type, {}});
+    columns.push_back({f.offset, f.type, f.shift, f.mask, 1, 0, nullptr});
+  }
+  for (auto& e : parseExtraBytes(records.extraBytes, recordLength - kRecordSize[format])) {
+    if (e.name.empty() || e.name == "x" || e.name == "y" || e.name == "z" || cloud.attribute(e.name))
+      continue;
+    cloud.attributes.push_back({e.name, e.type, {}});
+    columns.push_back({kRecordSize[format] + e.offset, e.stored, 0, 0, e.scale, e.add, nullptr});
+  }
+  columns[0].values = &cloud.x;
+  columns[1].values = &cloud.y;
+  columns[2].values = &cloud.z;
+  for (std::size_t a = 0; a < cloud.attributes.size(); ++a)
+    columns[3 + a].values = &cloud.attributes[a].values;
+
+  // Refuse counts the bytes or the memory cannot back before allocating anything.
+  io::checkRecordCount(count, recordLength, size - pointOffset, sizeof(double) * columns.size(), kStage, name,
+                       countPlace);
+  src.skipTo(pointOffset, "the VLRs");
+  const std::size_t perBlock = std::max<std::size_t>(1, (std::size_t{1} << 20) / recordLength);
+  std::vector<char> block(static_cast<std::size_t>(std::min<std::uint64_t>(count, perBlock)) * recordLength);
+  for (auto& c : columns) io::reserveForBulkFill(*c.values, static_cast<std::size_t>(count));
+  const std::string what = "the point data (" + std::to_string(count) + " points declared)";
+  for (std::size_t done = 0; done < count;) {
+    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(perBlock, count - done));
+    src.read(block.data(), n * recordLength, what);
+    if (done == 0) {
+      // Local coordinates keep precision as (offset − origin) + X·scale.
+      Eigen::Vector3d first;
+      for (int k = 0; k < 3; ++k) first[k] = offset[k] + scale[k] * io::loadLE<std::int32_t>(&block[4 * k]);
+      cloud.origin = suggestedOrigin(first);
+      for (int k = 0; k < 3; ++k) columns[k].add = offset[k] - cloud.origin[k];
+    }
+    // Growing each array by one block just before filling it keeps the zero-fill in cache.
+    for (const Column& c : columns) {
+      c.values->resize(done + n);
+      decode(c, block.data(), recordLength, n, c.values->data() + done);
+    }
+    done += n;
+  }
+
+  // EVLRs (1.4) follow the point data.
+  const auto evlrCount = minor >= 4 ? io::loadLE<std::uint32_t>(&h[hdr::evlrCount]) : 0;
+  const auto evlrStart = io::loadLE<std::uint64_t>(&h[hdr::evlrStart]);
+  if (evlrCount > 0) {
+    if (evlrStart < src.pos || evlrStart > size)
+      fail(name, hdr::evlrStart,
+           "start of the first EVLR " + std::to_string(evlrStart) +
+               " lies inside the header or point data or beyond the end of the file");
+    if (evlrCount > (size - evlrStart) / kEvlrHeader)
+      fail(name, hdr::evlrCount,
+           std::to_string(evlrCount) + " EVLRs cannot fit between byte " + std::to_string(evlrStart) +
+               " and the end of the file");
+    src.skipTo(evlrStart, "the data before the EVLRs");
+  }
+  for (std::uint32_t k = 0; k < evlrCount; ++k) {
+    const std::uint64_t start = src.pos;
+    std::array<char, kEvlrHeader> v{};
+    src.read(v.data(), v.size(), "an EVLR header");
+    const auto length = io::loadLE<std::uint64_t>(&v[20]);
+    if (length > size - src.pos)
+      fail(name, start,
+           "EVLR " + std::to_string(k + 1) + " of " + std::to_string(evlrCount) +
+               " runs past the end of the file");
+    readRecord(src, records, recordUser(v.data()), io::loadLE<std::uint16_t>(&v[18]), length, true);
+  }
+
+  cloud.crs.wkt = records.wkt;
+  // 1.4 sets the WKT bit when the WKT is the authoritative description.
+  const bool wktFirst = minor >= 4 && (io::loadLE<std::uint16_t>(&h[hdr::globalEncoding]) & kWktEncodingBit);
+  const int preferred = wktFirst ? records.wktEpsg : records.geoKeyEpsg;
+  const int other = wktFirst ? records.geoKeyEpsg : records.wktEpsg;
+  cloud.crs.epsg = preferred != 0 ? preferred : other;
+  return cloud;
+}
+
+void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions& options) {
+  // The offset is the origin. A cloud holding large coordinates around a far origin (UTM values
+  // pushed into a zero-origin cloud) is written around the origin a reader would have chosen.
+  if (!cloud.empty() && options.scale > 0 && cloud.origin.allFinite()) {
+    const Eigen::Vector3d chosen = suggestedOrigin(cloud.world(0));
+    const Bounds b = bounds(cloud);
+    const double reach =
+        std::max((b.min - cloud.origin).cwiseAbs().maxCoeff(), (b.max - cloud.origin).cwiseAbs().maxCoeff());
+    if (chosen != cloud.origin && std::isfinite(reach) && reach / options.scale > 2e9) {
+      PointCloud shifted = cloud;
+      shifted.setOrigin(chosen);
+      return writeLas(shifted, out, options);
+    }
+  }
+  const int minor = options.minorVersion, format = options.pointFormat;
+  if (minor != 2 && minor != 4)
+    throw Error(kStage, {}, {}, "LAS 1." + std::to_string(minor) + " is not written (minorVersion 2 or 4)");
+  if (format < 0 || format > (minor == 2 ? 3 : 10))
+    throw Error(kStage, {}, {},
+                "point format " + std::to_string(format) + " does not exist in LAS 1." +
+                    std::to_string(minor));
+  if (format == 4 || format == 5 || format == 9 || format == 10)
+    throw Error(kStage, {}, {},
+                "writing point format " + std::to_string(format) + " (waveform packets) is unsupported");
+  if (!std::isfinite(options.scale) || !(options.scale > 0))
+    throw Error(kStage, {}, {}, "scale must be positive and finite");
+  if (!cloud.origin.allFinite()) throw Error(kStage, {}, {}, "cloud origin is not finite");
+  cloud.validate();
+  const std::size_t n = cloud.size();
+  if (minor == 2 && n > std::numeric_limits<std::uint32_t>::max())
+    throw Error(kStage, {}, {}, std::to_string(n) + " points need LAS 1.4 (minorVersion 4)");
+
+  // Offset = origin, so X = round(local / scale). A first pass checks the range and finds the bounds.
+  const std::array<const std::vector<double>*, 3> local{&cloud.x, &cloud.y, &cloud.z};
+  std::array<std::int64_t, 3> lo{}, hi{};
+  constexpr double int32Lo = -2147483648.5, int32Hi = 2147483647.5;
+  for (int k = 0; k < 3; ++k) {
+    lo[k] = std::numeric_limits<std::int64_t>::max();
+    hi[k] = std::numeric_limits<std::int64_t>::min();
+    for (std::size_t i = 0; i < n; ++i) {
+      const double q = (*local[k])[i] / options.scale;
+      if (!(q > int32Lo && q < int32Hi))
+        throw Error(kStage, {}, "point " + std::to_string(i),
+                    std::string(1, static_cast<char>('x' + k)) + " = " + std::to_string(cloud.world(i)[k]) +
+                        " m does not fit a 32-bit integer at scale " + std::to_string(options.scale) +
+                        " around offset " + std::to_string(cloud.origin[k]));
+      const std::int64_t X = roundHalfAway(q);
+      lo[k] = std::min(lo[k], X);
+      hi[k] = std::max(hi[k], X);
+    }
+    if (n == 0) lo[k] = hi[k] = 0;
+  }
+
+  const auto fields = recordFields(static_cast<unsigned>(format));
+  std::vector<Sink> sinks;
+  std::array<std::uint64_t, 16> byReturn{};
+  for (const Field& f : fields) {
+    const Attribute* a = cloud.attribute(f.name);
+    const bool returns =
+        f.name == std::string_view("return_number") || f.name == std::string_view("number_of_returns");
+    // Scan angle: an int16 attribute holds 0.006° steps (formats 6–10), any other whole degrees (0–5).
+    double scale = 1;
+    if (a && f.name == std::string_view("scan_angle")) {
+      const bool steps = a->type == ScalarType::Int16, wantSteps = f.type == ScalarType::Int16;
+      scale = steps == wantSteps ? 1 : wantSteps ? 1 / kScanAngleStep : kScanAngleStep;
+    }
+    if (a || returns) sinks.push_back({f, a ? a->values.data() : nullptr, returns ? 1.0 : 0.0, scale});
+    if (f.name != std::string_view("return_number")) continue;
+    if (!a)
+      byReturn[1] = n;
+    else
+      for (double v : a->values) ++byReturn[static_cast<std::size_t>(clampRound(v, 0, f.mask))];
+  }
+
+  const bool extended = minor >= 4;
+  std::string vlrs;
+  std::uint16_t encoding = 0;
+  if (!cloud.crs.wkt.empty()) {
+    if (cloud.crs.wkt.size() + 1 > 65535) throw Error(kStage, {}, {}, "CRS WKT is too long for a VLR");
+    vlrs = vlr(kWktRecord, cloud.crs.wkt + '\0', "OGC coordinate system WKT");
+    encoding = extended ? kWktEncodingBit : 0;
+  } else if (cloud.crs.epsg != 0) {
+    vlrs = vlr(kGeoKeyRecord, geoKeyDirectory(cloud.crs.epsg), "GeoTIFF GeoKeyDirectoryTag");
+  }
+
+  std::array<char, hdr::size14> h{};
+  const std::size_t headerSize = extended ? hdr::size14 : hdr::size12;
+  std::memcpy(h.data(), "LASF", 4);
+  io::storeLE(&h[hdr::globalEncoding], encoding);
+  h[hdr::versionMajor] = 1;
+  h[hdr::versionMinor] = static_cast<char>(minor);
+  std::memcpy(&h[hdr::systemId], "OTHER", 5);
+  std::memcpy(&h[hdr::software], "pavecloud", 9); // creation day and year stay 0 so output is reproducible
+  io::storeLE(&h[hdr::headerSize], static_cast<std::uint16_t>(headerSize));
+  io::storeLE(&h[hdr::pointOffset], static_cast<std::uint32_t>(headerSize + vlrs.size()));
+  io::storeLE(&h[hdr::vlrCount], std::uint32_t{vlrs.empty() ? 0u : 1u});
+  h[hdr::pointFormat] = static_cast<char>(format);
+  const std::size_t recordLength = kRecordSize[static_cast<std::size_t>(format)];
+  io::storeLE(&h[hdr::recordLength], static_cast<std::uint16_t>(recordLength));
+  // 1.4 keeps the legacy counts zero for formats 6–10 and for counts beyond 32 bits (§2.4).
+  if (!extended || (format < 6 && n <= std::numeric_limits<std::uint32_t>::max())) {
+    io::storeLE(&h[hdr::legacyCount], static_cast<std::uint32_t>(n));
+    for (int r = 0; r < 5; ++r)
+      io::storeLE(&h[hdr::legacyByReturn + 4 * r], static_cast<std::uint32_t>(byReturn[r + 1]));
+  }
+  for (int k = 0; k < 3; ++k) {
+    io::storeLE(&h[hdr::scale + 8 * k], options.scale);
+    io::storeLE(&h[hdr::offset + 8 * k], cloud.origin[k]);
+    io::storeLE(&h[hdr::max + 16 * k], cloud.origin[k] + static_cast<double>(hi[k]) * options.scale);
+    io::storeLE(&h[hdr::max + 16 * k + 8], cloud.origin[k] + static_cast<double>(lo[k]) * options.scale);
+  }
+  if (extended) {
+    io::storeLE(&h[hdr::count], static_cast<std::uint64_t>(n));
+    for (int r = 0; r < 15; ++r) io::storeLE(&h[hdr::byReturn + 8 * r], byReturn[r + 1]);
+  }
+  out.write(h.data(), static_cast<std::streamsize>(headerSize));
+  out.write(vlrs.data(), static_cast<std::streamsize>(vlrs.size()));
+
+  const std::size_t perBlock = std::max<std::size_t>(1, (std::size_t{1} << 20) / recordLength);
+  std::vector<char> block(std::min(n, perBlock) * recordLength);
+  for (std::size_t done = 0; done < n && out; done += perBlock) {
+    const std::size_t m = std::min(perBlock, n - done);
+    std::fill(block.begin(), block.end(), '\0');
+    for (int k = 0; k < 3; ++k) {
+      char* p = block.data() + 4 * k;
+      const double* v = local[k]->data() + done;
+      for (std::size_t i = 0; i < m; ++i, p += recordLength)
+        io::storeLE(p, static_cast<std::int32_t>(roundHalfAway(v[i] / options.scale)));
+    }
+    for (const Sink& s : sinks) encode(s, block.data(), recordLength, done, m);
+    out.write(block.data(), static_cast<std::streamsize>(m * recordLength));
+  }
+  if (!out) throw Error(kStage, {}, {}, "write failed (disk full?)");
+}
+
+void writeLas(const PointCloud& cloud, const std::filesystem::path& file, const LasWriteOptions& options) {
+  try {
+    writeAtomically(file, [&](std::ostream& out) { writeLas(cloud, out, options); });
+  } catch (const Error& e) {
+    if (!e.file().empty()) throw;
+    throw Error(e.stage(), file.string(), e.place(), e.message());
+  }
+}
+
+} // namespace pave

@@ -1,0 +1,820 @@
+// PLY (Stanford polygon file format) reader and writer.
+//
+// The reader keeps every scalar vertex property and skips everything else: list properties, other
+// elements before the vertices (parsed only to find where the vertices start) and whatever follows
+// them (never read). Binary vertex data are read in blocks of whole records and decoded one property
+// column at a time, so the type switch runs once per block instead of once per value.
+#include "pave/io.hpp"
+
+#include "detail.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <istream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <ostream>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace pave {
+
+namespace {
+
+// No real scanner header comes near these; past them a header is corrupt or hostile.
+constexpr std::uint64_t kMaxHeaderBytes = 1 << 20;
+constexpr std::uint64_t kMaxHeaderLines = 10000;
+constexpr std::size_t kMaxProperties = 1024;     // per element
+constexpr std::size_t kBlockBytes = 1 << 20;     // binary read and write block, and the ascii read chunk
+constexpr std::size_t kMaxAsciiLine = 16u << 20; // one ascii record (a face list can be long, not this long)
+
+enum class Encoding { Ascii, BinaryLittle, BinaryBig };
+
+struct Property {
+  std::string name;
+  ScalarType type = ScalarType::Float32; // of the items, for a list
+  bool list = false;
+  ScalarType countType = ScalarType::UInt8; // lists only
+};
+
+struct Element {
+  std::string name;
+  std::uint64_t count = 0;
+  std::uint64_t line = 0; // header line that declares it
+  std::vector<Property> properties;
+
+  bool fixedSize() const {
+    return std::none_of(properties.begin(), properties.end(), [](const Property& p) { return p.list; });
+  }
+  // Bytes of the smallest binary record: every list empty.
+  std::uint64_t minRecordBytes() const {
+    std::uint64_t n = 0;
+    for (const auto& p : properties) n += scalarTypeSize(p.list ? p.countType : p.type);
+    return n;
+  }
+};
+
+struct Header {
+  Encoding encoding = Encoding::Ascii;
+  std::vector<Element> elements;
+  std::uint64_t bytes = 0; // through the end_header line
+  std::uint64_t lines = 0; // the end_header line's number
+};
+
+[[noreturn]] void fail(const std::string& name, std::string place, std::string message) {
+  throw Error("ply", name, std::move(place), std::move(message));
+}
+
+constexpr std::pair<std::string_view, ScalarType> kTypeNames[] = {
+    {"char", ScalarType::Int8},      {"int8", ScalarType::Int8},       {"uchar", ScalarType::UInt8},
+    {"uint8", ScalarType::UInt8},    {"short", ScalarType::Int16},     {"int16", ScalarType::Int16},
+    {"ushort", ScalarType::UInt16},  {"uint16", ScalarType::UInt16},   {"int", ScalarType::Int32},
+    {"int32", ScalarType::Int32},    {"uint", ScalarType::UInt32},     {"uint32", ScalarType::UInt32},
+    {"float", ScalarType::Float32},  {"float32", ScalarType::Float32}, {"double", ScalarType::Float64},
+    {"float64", ScalarType::Float64}};
+
+std::optional<ScalarType> parseType(std::string_view word) {
+  for (const auto& [n, t] : kTypeNames)
+    if (n == word) return t;
+  return std::nullopt;
+}
+
+// The original PLY spellings, which every reader knows. PLY has no 64-bit integers: those go as double.
+std::string_view plyTypeName(ScalarType t) {
+  switch (t) {
+  case ScalarType::Int8: return "char";
+  case ScalarType::UInt8: return "uchar";
+  case ScalarType::Int16: return "short";
+  case ScalarType::UInt16: return "ushort";
+  case ScalarType::Int32: return "int";
+  case ScalarType::UInt32: return "uint";
+  case ScalarType::Float32: return "float";
+  case ScalarType::Int64:
+  case ScalarType::UInt64:
+  case ScalarType::Float64: return "double";
+  }
+  return "double";
+}
+
+ScalarType plyWriteType(ScalarType t) {
+  return t == ScalarType::Int64 || t == ScalarType::UInt64 ? ScalarType::Float64 : t;
+}
+
+// '\r' counts as a blank so that CRLF headers and ascii bodies read like LF ones.
+bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
+
+std::vector<std::string_view> words(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && isBlank(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !isBlank(line[i])) ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+// A name the header can carry and every reader can split: no blanks, no control bytes.
+bool isPlyName(std::string_view s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(),
+                                   [](char c) { return static_cast<unsigned char>(c) > 32 && c != 127; });
+}
+
+// Bounded, so that a hostile token cannot flood an error message.
+std::string quote(std::string_view s) {
+  return "'" + std::string(s.substr(0, 40)) + (s.size() > 40 ? "...'" : "'");
+}
+
+std::uint64_t parseCount(std::string_view word, const std::string& name, const std::string& place) {
+  if (!word.empty() && word[0] == '-') fail(name, place, "element count " + quote(word) + " is negative");
+  std::uint64_t n = 0;
+  const auto [end, ec] = std::from_chars(word.data(), word.data() + word.size(), n);
+  if (ec == std::errc::result_out_of_range)
+    fail(name, place, "element count " + quote(word) + " is absurdly large");
+  if (ec != std::errc() || end != word.data() + word.size())
+    fail(name, place, "element count " + quote(word) + " is not a whole number");
+  return n;
+}
+
+Property parseProperty(const std::vector<std::string_view>& w, const std::string& name,
+                       const std::string& place) {
+  const auto typeOf = [&](std::string_view word) {
+    const auto t = parseType(word);
+    if (!t) fail(name, place, "unknown property type " + quote(word));
+    return *t;
+  };
+  Property p;
+  if (w.size() == 5 && w[1] == "list") {
+    p.list = true;
+    p.countType = typeOf(w[2]);
+    p.type = typeOf(w[3]);
+    p.name = w[4];
+    if (!isIntegral(p.countType))
+      fail(name, place, "list count type " + quote(w[2]) + " is not an integer type");
+  } else if (w.size() == 3) {
+    p.type = typeOf(w[1]);
+    p.name = w[2];
+  } else {
+    fail(name, place,
+         "property line must read 'property <type> <name>' or 'property list <count type> <type> <name>'");
+  }
+  if (!isPlyName(p.name))
+    fail(name, place, "property name " + quote(p.name) + " contains a control character");
+  return p;
+}
+
+Header readHeader(std::istream& in, const std::string& name, std::uint64_t size) {
+  Header h;
+  std::string line;
+  // Reads the next line into `line` (without '\n'); false at the end of the data or of `maxBytes`.
+  const auto nextLine = [&](std::uint64_t maxBytes) {
+    line.clear();
+    while (h.bytes < maxBytes) {
+      const auto c = in.get();
+      if (c == std::char_traits<char>::eof()) return false;
+      ++h.bytes;
+      if (c == '\n') return ++h.lines, true;
+      line.push_back(static_cast<char>(c));
+    }
+    return false;
+  };
+  const std::uint64_t cap = std::min(size, kMaxHeaderBytes);
+  if (!nextLine(std::min<std::uint64_t>(cap, 16)) || words(line) != std::vector<std::string_view>{"ply"})
+    fail(name, io::linePlace(1), "not a PLY file: the first line is not 'ply'");
+
+  bool haveFormat = false;
+  for (;;) {
+    if (!nextLine(cap)) {
+      if (h.bytes >= kMaxHeaderBytes) fail(name, io::linePlace(h.lines + 1), "header is longer than 1 MiB");
+      fail(name, io::linePlace(h.lines + 1), "file ends before end_header");
+    }
+    const std::string place = io::linePlace(h.lines);
+    if (h.lines > kMaxHeaderLines) fail(name, place, "header has more than 10000 lines");
+    const auto w = words(line);
+    if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "end_header") break;
+    if (w[0] == "format") {
+      if (haveFormat) fail(name, place, "second format line");
+      if (w.size() != 3) fail(name, place, "format line must read 'format <encoding> 1.0'");
+      if (w[1] == "ascii")
+        h.encoding = Encoding::Ascii;
+      else if (w[1] == "binary_little_endian")
+        h.encoding = Encoding::BinaryLittle;
+      else if (w[1] == "binary_big_endian")
+        h.encoding = Encoding::BinaryBig;
+      else
+        fail(name, place,
+             "unknown format " + quote(w[1]) +
+                 " (expected ascii, binary_little_endian or binary_big_endian)");
+      haveFormat = true;
+    } else if (w[0] == "element") {
+      if (!haveFormat) fail(name, place, "element before the format line");
+      if (w.size() != 3) fail(name, place, "element line must read 'element <name> <count>'");
+      if (!isPlyName(w[1]))
+        fail(name, place, "element name " + quote(w[1]) + " contains a control character");
+      h.elements.push_back({std::string(w[1]), parseCount(w[2], name, place), h.lines, {}});
+    } else if (w[0] == "property") {
+      if (h.elements.empty()) fail(name, place, "property before any element");
+      Element& e = h.elements.back();
+      if (e.properties.size() >= kMaxProperties) fail(name, place, "element has more than 1024 properties");
+      Property p = parseProperty(w, name, place);
+      for (const auto& q : e.properties)
+        if (q.name == p.name)
+          fail(name, place, "element " + e.name + " has two properties named " + quote(p.name));
+      e.properties.push_back(std::move(p));
+    } else {
+      fail(name, place, "unknown header line starting with " + quote(w[0]));
+    }
+  }
+  if (!haveFormat) fail(name, io::linePlace(h.lines), "header has no format line");
+  return h;
+}
+
+// Where each vertex property goes: slot 0..2 the coordinates, 3 + j attribute j, -1 nowhere (lists).
+struct VertexLayout {
+  std::vector<int> slot;                   // per property
+  std::array<std::size_t, 3> axisProperty; // property index of x, y, z
+  std::array<ScalarType, 3> axisType;
+};
+
+// Float32 only when float holds every coordinate exactly (floats, integers of at most 16 bits) and one
+// is float; otherwise Float64, which is exact for every PLY type, int32 and uint32 included.
+ScalarType coordinateTypeOf(const std::array<ScalarType, 3>& t) {
+  const auto fitsFloat = [](ScalarType s) {
+    return s == ScalarType::Float32 || (isIntegral(s) && scalarTypeSize(s) <= 2);
+  };
+  const bool anyFloat = std::find(t.begin(), t.end(), ScalarType::Float32) != t.end();
+  return anyFloat && std::all_of(t.begin(), t.end(), fitsFloat) ? ScalarType::Float32 : ScalarType::Float64;
+}
+
+VertexLayout planVertices(const Element& v, PointCloud& cloud, const std::string& name) {
+  VertexLayout lay;
+  std::array<bool, 3> seen{};
+  for (std::size_t k = 0; k < v.properties.size(); ++k) {
+    const Property& p = v.properties[k];
+    const int axis = p.name == "x" ? 0 : p.name == "y" ? 1 : p.name == "z" ? 2 : -1;
+    if (axis >= 0) {
+      if (p.list)
+        fail(name, io::linePlace(v.line), "vertex property " + p.name + " is a list, not a coordinate");
+      seen[axis] = true;
+      lay.axisProperty[axis] = k;
+      lay.axisType[axis] = p.type;
+      lay.slot.push_back(axis);
+    } else if (p.list) {
+      lay.slot.push_back(-1);
+    } else {
+      lay.slot.push_back(3 + static_cast<int>(cloud.attributes.size()));
+      cloud.attributes.push_back({p.name, p.type, {}});
+    }
+  }
+  for (int a = 0; a < 3; ++a)
+    if (!seen[a])
+      fail(name, io::linePlace(v.line), std::string("element vertex has no '") + "xyz"[a] + "' property");
+  cloud.coordinateType = coordinateTypeOf(lay.axisType);
+  return lay;
+}
+
+void resizeCloud(PointCloud& cloud, std::uint64_t n) {
+  const auto size = static_cast<std::size_t>(n);
+  for (auto* v : {&cloud.x, &cloud.y, &cloud.z}) io::resizeForBulkFill(*v, size);
+  for (auto& a : cloud.attributes) io::resizeForBulkFill(a.values, size);
+}
+
+// The arrays that the slots of a VertexLayout fill, once the cloud has its size.
+std::vector<double*> slotArrays(PointCloud& cloud) {
+  std::vector<double*> out{cloud.x.data(), cloud.y.data(), cloud.z.data()};
+  for (auto& a : cloud.attributes) out.push_back(a.values.data());
+  return out;
+}
+
+std::string nonFiniteMessage(std::uint64_t index, std::uint64_t count) {
+  return "vertex " + std::to_string(index) + " of " + std::to_string(count) +
+         " has a NaN or infinite coordinate";
+}
+
+// ---------------------------------------------------------------------------------------------- binary
+
+// The binary body, read from the stream in large blocks. Offsets count from the start of the header.
+class ByteSource {
+public:
+  ByteSource(std::istream& in, std::uint64_t start, std::uint64_t limit)
+      : in_(in), cap_(static_cast<std::size_t>(std::min<std::uint64_t>(limit, kBlockBytes))),
+        buf_(new char[cap_]), start_(start), unread_(limit) {}
+
+  // Makes at least n bytes available at data(); false when the data end first.
+  bool fill(std::size_t n) {
+    if (len_ - pos_ >= n) return true;
+    if (n > cap_) return false;
+    std::memmove(buf_.get(), buf_.get() + pos_, len_ - pos_);
+    len_ -= pos_;
+    pos_ = 0;
+    while (len_ < n && unread_ > 0) {
+      const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(cap_ - len_, unread_));
+      in_.read(buf_.get() + len_, static_cast<std::streamsize>(want));
+      const auto got = static_cast<std::size_t>(in_.gcount());
+      len_ += got;
+      fetched_ += got;
+      unread_ = got < want ? 0 : unread_ - got; // a stream shorter than announced ends here
+    }
+    return len_ >= n;
+  }
+  bool skip(std::uint64_t n) {
+    while (n > 0) {
+      if (pos_ == len_ && !fill(1)) return false;
+      const auto step = static_cast<std::size_t>(std::min<std::uint64_t>(n, len_ - pos_));
+      pos_ += step;
+      n -= step;
+    }
+    return true;
+  }
+  const char* data() const { return buf_.get() + pos_; }
+  std::size_t available() const { return len_ - pos_; }
+  void consume(std::size_t n) { pos_ += n; }
+  std::uint64_t offset() const { return start_ + fetched_ - available(); }
+  std::uint64_t end() const { return start_ + fetched_; } // as far as the data went, once fill failed
+  std::uint64_t remaining() const { return available() + unread_; }
+
+private:
+  std::istream& in_;
+  std::size_t cap_, pos_ = 0, len_ = 0;
+  std::unique_ptr<char[]> buf_;
+  std::uint64_t start_, fetched_ = 0, unread_;
+};
+
+[[noreturn]] void truncated(const ByteSource& src, const Element& e, std::uint64_t index,
+                            const std::string& name) {
+  fail(name, io::bytePlace(src.end()),
+       "file ends inside " + e.name + " " + std::to_string(index) + " of " + std::to_string(e.count) +
+           " (truncated file?)");
+}
+
+// Reads one binary record of `e` into values[k] per scalar property k, or skips it when values is
+// null. Lists are always skipped.
+void readRecord(ByteSource& src, const Element& e, std::uint64_t index, bool big, double* values,
+                const std::string& name) {
+  for (std::size_t k = 0; k < e.properties.size(); ++k) {
+    const Property& p = e.properties[k];
+    const ScalarType t = p.list ? p.countType : p.type;
+    const std::size_t bytes = scalarTypeSize(t);
+    if (!src.fill(bytes)) truncated(src, e, index, name);
+    const double v = io::loadScalar(t, src.data(), big);
+    const std::uint64_t at = src.offset();
+    src.consume(bytes);
+    if (!p.list) {
+      if (values) values[k] = v;
+      continue;
+    }
+    const std::string what = "list " + p.name + " of " + e.name + " " + std::to_string(index);
+    if (v < 0)
+      fail(name, io::bytePlace(at), what + " has a negative count " + std::to_string(std::int64_t(v)));
+    const std::uint64_t itemBytes = static_cast<std::uint64_t>(v) * scalarTypeSize(p.type);
+    if (itemBytes > src.remaining())
+      fail(name, io::bytePlace(at),
+           what + " of " + std::to_string(std::uint64_t(v)) + " items runs past the end of the file");
+    if (!src.skip(itemBytes)) truncated(src, e, index, name);
+  }
+}
+
+void skipBinaryElement(ByteSource& src, const Element& e, bool big, const std::string& name) {
+  const std::uint64_t minBytes = e.minRecordBytes();
+  if (e.count == 0 || minBytes == 0) return; // an element without properties occupies no bytes
+  if (e.count > src.remaining() / minBytes)
+    fail(name, io::bytePlace(src.offset()),
+         "element " + e.name + " declares " + std::to_string(e.count) + " records of at least " +
+             std::to_string(minBytes) + " bytes but only " + std::to_string(src.remaining()) +
+             " bytes follow (truncated file?)");
+  if (e.fixedSize()) {
+    const std::uint64_t start = src.offset();
+    if (!src.skip(e.count * minBytes)) truncated(src, e, (src.end() - start) / minBytes, name);
+    return;
+  }
+  for (std::uint64_t i = 0; i < e.count; ++i) readRecord(src, e, i, big, nullptr, name);
+}
+
+using ColumnDecoder = void (*)(const char* p, std::size_t stride, std::size_t n, double shift, double* out);
+
+template <class T, bool Big>
+void decodeColumn(const char* p, std::size_t stride, std::size_t n, double shift, double* out) {
+  for (std::size_t i = 0; i < n; ++i, p += stride) {
+    if constexpr (Big)
+      out[i] = static_cast<double>(io::loadBE<T>(p)) - shift;
+    else
+      out[i] = static_cast<double>(io::loadLE<T>(p)) - shift;
+  }
+}
+
+template <bool Big> ColumnDecoder decoderFor(ScalarType t) {
+  switch (t) {
+  case ScalarType::Int8: return decodeColumn<std::int8_t, Big>;
+  case ScalarType::UInt8: return decodeColumn<std::uint8_t, Big>;
+  case ScalarType::Int16: return decodeColumn<std::int16_t, Big>;
+  case ScalarType::UInt16: return decodeColumn<std::uint16_t, Big>;
+  case ScalarType::Int32: return decodeColumn<std::int32_t, Big>;
+  case ScalarType::UInt32: return decodeColumn<std::uint32_t, Big>;
+  case ScalarType::Int64: return decodeColumn<std::int64_t, Big>;
+  case ScalarType::UInt64: return decodeColumn<std::uint64_t, Big>;
+  case ScalarType::Float32: return decodeColumn<float, Big>;
+  case ScalarType::Float64: return decodeColumn<double, Big>;
+  }
+  return decodeColumn<double, Big>;
+}
+
+// Index of the first non-finite value, or n. The first pass is branch-free so that it vectorises.
+std::size_t firstNonFinite(const double* v, std::size_t n) {
+  bool bad = false;
+  for (std::size_t i = 0; i < n; ++i) bad |= !(std::abs(v[i]) <= std::numeric_limits<double>::max());
+  if (!bad) return n;
+  return static_cast<std::size_t>(std::find_if(v, v + n, [](double d) { return !std::isfinite(d); }) - v);
+}
+
+// The common case: no list in the vertex record, so every record has the same layout.
+void readFixedVertices(ByteSource& src, const Element& v, const VertexLayout& lay, bool big,
+                       PointCloud& cloud, const std::string& name) {
+  struct Column {
+    std::size_t offset;
+    ColumnDecoder decode;
+    double* out;
+    int slot;
+  };
+  const std::vector<double*> arrays = slotArrays(cloud);
+  std::vector<Column> columns;
+  std::array<std::size_t, 3> axisOffset{};
+  std::size_t stride = 0;
+  for (std::size_t k = 0; k < v.properties.size(); ++k) {
+    const ScalarType t = v.properties[k].type;
+    const int slot = lay.slot[k];
+    if (slot < 3) axisOffset[slot] = stride;
+    columns.push_back({stride, big ? decoderFor<true>(t) : decoderFor<false>(t), arrays[slot], slot});
+    stride += scalarTypeSize(t);
+  }
+  if (!src.fill(stride)) truncated(src, v, 0, name);
+  Eigen::Vector3d first;
+  for (int a = 0; a < 3; ++a) first[a] = io::loadScalar(lay.axisType[a], src.data() + axisOffset[a], big);
+  cloud.origin = suggestedOrigin(first);
+
+  const std::size_t perBlock = std::max<std::size_t>(1, kBlockBytes / stride);
+  for (std::uint64_t i = 0; i < v.count;) {
+    const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(v.count - i, perBlock));
+    if (!src.fill(n * stride)) truncated(src, v, i + src.available() / stride, name);
+    for (const Column& c : columns)
+      c.decode(src.data() + c.offset, stride, n, c.slot < 3 ? cloud.origin[c.slot] : 0.0, c.out + i);
+    for (int a = 0; a < 3; ++a) {
+      if (isIntegral(lay.axisType[a])) continue;
+      const std::size_t j = firstNonFinite(arrays[a] + i, n);
+      if (j < n) fail(name, io::bytePlace(src.offset() + j * stride), nonFiniteMessage(i + j, v.count));
+    }
+    src.consume(n * stride);
+    i += n;
+  }
+}
+
+// Vertex records with a list property: walked one property at a time.
+void readVariableVertices(ByteSource& src, const Element& v, const VertexLayout& lay, bool big,
+                          PointCloud& cloud, const std::string& name) {
+  const std::vector<double*> arrays = slotArrays(cloud);
+  std::vector<double> values(v.properties.size());
+  for (std::uint64_t i = 0; i < v.count; ++i) {
+    const std::uint64_t start = src.offset();
+    readRecord(src, v, i, big, values.data(), name);
+    const Eigen::Vector3d world(values[lay.axisProperty[0]], values[lay.axisProperty[1]],
+                                values[lay.axisProperty[2]]);
+    if (!world.allFinite()) fail(name, io::bytePlace(start), nonFiniteMessage(i, v.count));
+    if (i == 0) cloud.origin = suggestedOrigin(world);
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      const int slot = lay.slot[k];
+      if (slot >= 0) arrays[slot][i] = values[k] - (slot < 3 ? cloud.origin[slot] : 0.0);
+    }
+  }
+}
+
+void readBinary(std::istream& in, const Header& h, std::size_t vi, const VertexLayout& lay, PointCloud& cloud,
+                const std::string& name, std::uint64_t size) {
+  ByteSource src(in, h.bytes, size - h.bytes);
+  const bool big = h.encoding == Encoding::BinaryBig;
+  for (std::size_t k = 0; k < vi; ++k) skipBinaryElement(src, h.elements[k], big, name);
+  const Element& v = h.elements[vi];
+  io::checkRecordCount(v.count, v.minRecordBytes(), src.remaining(), 8 * (3 + cloud.attributes.size()), "ply",
+                       name, src.offset());
+  resizeCloud(cloud, v.count);
+  if (v.count == 0) return;
+  if (v.fixedSize())
+    readFixedVertices(src, v, lay, big, cloud, name);
+  else
+    readVariableVertices(src, v, lay, big, cloud, name);
+}
+
+// ----------------------------------------------------------------------------------------------- ascii
+
+// The lines of an ascii body, read in large chunks; line numbers continue the header's.
+class LineSource {
+public:
+  LineSource(std::istream& in, std::uint64_t limit, std::uint64_t linesBefore, const std::string& name)
+      : in_(in), name_(name), buf_(std::max<std::size_t>(64, std::min<std::uint64_t>(limit, kBlockBytes))),
+        unread_(limit), line_(linesBefore) {}
+
+  // The next line that is not blank (without its newline); false at the end of the data.
+  bool next(std::string_view& out) {
+    for (;;) {
+      const char* b = buf_.data() + pos_;
+      const auto* nl = static_cast<const char*>(std::memchr(b + scanned_, '\n', len_ - pos_ - scanned_));
+      if (nl || (eof_ && pos_ < len_)) {
+        const std::size_t end = nl ? static_cast<std::size_t>(nl - buf_.data()) : len_;
+        out = std::string_view(b, end - pos_);
+        pos_ = nl ? end + 1 : len_;
+        scanned_ = 0;
+        ++line_;
+        if (!std::all_of(out.begin(), out.end(), isBlank)) return true;
+        continue;
+      }
+      if (eof_) return false;
+      scanned_ = len_ - pos_;
+      refill();
+    }
+  }
+  std::uint64_t line() const { return line_; } // of the line last returned
+
+private:
+  void refill() {
+    std::memmove(buf_.data(), buf_.data() + pos_, len_ - pos_);
+    len_ -= pos_;
+    pos_ = 0;
+    if (len_ == buf_.size()) {
+      if (buf_.size() >= kMaxAsciiLine) fail(name_, io::linePlace(line_ + 1), "line is longer than 16 MiB");
+      buf_.resize(std::min(buf_.size() * 2, kMaxAsciiLine));
+    }
+    const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(buf_.size() - len_, unread_));
+    in_.read(buf_.data() + len_, static_cast<std::streamsize>(want));
+    const auto got = static_cast<std::size_t>(in_.gcount());
+    len_ += got;
+    unread_ -= got;
+    if (got < want || unread_ == 0) eof_ = true;
+  }
+
+  std::istream& in_;
+  const std::string& name_;
+  std::vector<char> buf_;
+  std::size_t pos_ = 0, len_ = 0, scanned_ = 0;
+  std::uint64_t unread_, line_;
+  bool eof_ = false;
+};
+
+enum class Token { Value, End, Bad };
+
+// Parses the number starting at the next non-blank of `text` from `pos`.
+Token nextNumber(std::string_view text, std::size_t& pos, double& v) {
+  while (pos < text.size() && isBlank(text[pos])) ++pos;
+  if (pos == text.size()) return Token::End;
+  const char* b = text.data() + pos;
+  const char* e = text.data() + text.size();
+  if (*b == '+' && e - b > 1 && b[1] != '-') ++b; // from_chars refuses the '+' some writers emit
+  const auto [p, ec] = std::from_chars(b, e, v);
+  if (ec != std::errc() || (p != e && !isBlank(*p))) return Token::Bad;
+  pos = static_cast<std::size_t>(p - text.data());
+  return Token::Value;
+}
+
+std::string tokenAt(std::string_view text, std::size_t pos) {
+  while (pos < text.size() && isBlank(text[pos])) ++pos;
+  std::size_t end = pos;
+  while (end < text.size() && !isBlank(text[end])) ++end;
+  return quote(text.substr(pos, end - pos));
+}
+
+// What a binary file of the declared type would hold: floats rounded to float, integers rounded and
+// clamped as the writer does, so that ascii and binary copies of a file read the same.
+double asDeclared(ScalarType t, double v) {
+  if (t == ScalarType::Float64) return v;
+  if (t == ScalarType::Float32) return static_cast<float>(v);
+  char bytes[8];
+  io::storeScalarLE(t, v, bytes);
+  return io::loadScalar(t, bytes, false);
+}
+
+// Parses one ascii record of `e` into values[k] per scalar property k (when values is not null).
+void parseAsciiRecord(std::string_view text, std::uint64_t lineNo, const Element& e, std::uint64_t index,
+                      double* values, const std::string& name) {
+  const auto record = [&] { return e.name + " " + std::to_string(index); };
+  std::size_t pos = 0;
+  double v = 0;
+  const auto next = [&](const Property& p) {
+    const Token t = nextNumber(text, pos, v);
+    if (t == Token::End)
+      fail(name, io::linePlace(lineNo),
+           record() + " has too few values (property " + p.name + " is missing)");
+    if (t == Token::Bad)
+      fail(name, io::linePlace(lineNo),
+           "value " + tokenAt(text, pos) + " of property " + p.name + " of " + record() +
+               " is not a number (or is out of range)");
+  };
+  for (std::size_t k = 0; k < e.properties.size(); ++k) {
+    const Property& p = e.properties[k];
+    next(p);
+    if (!p.list) {
+      if (values) values[k] = asDeclared(p.type, v);
+      continue;
+    }
+    if (!(v >= 0 && v == std::floor(v)))
+      fail(name, io::linePlace(lineNo),
+           "list " + p.name + " of " + record() + " has a count that is not a whole number >= 0");
+    // Each item takes at least one character, so a huge count ends at the end of the line.
+    for (double item = 0, n = v; item < n; ++item) next(p);
+  }
+  while (pos < text.size() && isBlank(text[pos])) ++pos;
+  if (pos < text.size())
+    fail(name, io::linePlace(lineNo),
+         record() + " has more values than its " + std::to_string(e.properties.size()) + " properties");
+}
+
+// A record takes at least one character and one separator per property (the last newline may be missing).
+void checkAsciiCount(const Element& e, std::uint64_t bytes, std::uint64_t memoryPerRecord,
+                     const std::string& name) {
+  const std::uint64_t most = (bytes + 1) / (2 * e.properties.size());
+  if (e.count > most)
+    fail(name, io::linePlace(e.line),
+         "element " + e.name + " declares " + std::to_string(e.count) + " records but the " +
+             std::to_string(bytes) + " bytes after the header can hold at most " + std::to_string(most) +
+             " (truncated file?)");
+  const std::uint64_t memory = physicalMemoryBytes();
+  if (memoryPerRecord > 0 && e.count > memory / memoryPerRecord)
+    fail(name, io::linePlace(e.line),
+         "element " + e.name + " declares " + std::to_string(e.count) + " records, more than the " +
+             std::to_string(memory >> 20) + " MiB of memory this machine has can hold");
+}
+
+void readAscii(std::istream& in, const Header& h, std::size_t vi, const VertexLayout& lay, PointCloud& cloud,
+               const std::string& name, std::uint64_t size) {
+  const std::uint64_t bytes = size - h.bytes;
+  LineSource lines(in, bytes, h.lines, name);
+  std::string_view text;
+  const auto nextRecord = [&](const Element& e, std::uint64_t i) {
+    if (!lines.next(text))
+      fail(name, io::linePlace(lines.line() + 1),
+           "file ends after " + std::to_string(i) + " of " + std::to_string(e.count) + " " + e.name +
+               " records (truncated file?)");
+  };
+  for (std::size_t k = 0; k < vi; ++k) {
+    const Element& e = h.elements[k];
+    if (e.properties.empty()) continue; // an element without properties occupies no text
+    checkAsciiCount(e, bytes, 0, name);
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      nextRecord(e, i);
+      parseAsciiRecord(text, lines.line(), e, i, nullptr, name);
+    }
+  }
+  const Element& v = h.elements[vi];
+  checkAsciiCount(v, bytes, 8 * (3 + cloud.attributes.size()), name);
+  resizeCloud(cloud, v.count);
+  const std::vector<double*> arrays = slotArrays(cloud);
+  std::vector<double> values(v.properties.size());
+  for (std::uint64_t i = 0; i < v.count; ++i) {
+    nextRecord(v, i);
+    parseAsciiRecord(text, lines.line(), v, i, values.data(), name);
+    const Eigen::Vector3d world(values[lay.axisProperty[0]], values[lay.axisProperty[1]],
+                                values[lay.axisProperty[2]]);
+    if (!world.allFinite()) fail(name, io::linePlace(lines.line()), nonFiniteMessage(i, v.count));
+    if (i == 0) cloud.origin = suggestedOrigin(world);
+    for (std::size_t k = 0; k < values.size(); ++k) {
+      const int slot = lay.slot[k];
+      if (slot >= 0) arrays[slot][i] = values[k] - (slot < 3 ? cloud.origin[slot] : 0.0);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------------- writer
+
+// One property the writer emits; coordinates get the origin added back (world = origin + local).
+struct OutColumn {
+  std::string_view name;
+  ScalarType type;
+  const double* values;
+  std::optional<double> origin; // set for coordinates
+};
+
+std::vector<OutColumn> outColumns(const PointCloud& cloud, const PlyWriteOptions& options) {
+  // Double for anything but Float32: exact for every integer coordinate type a reader may have set.
+  const ScalarType ct =
+      options.coordinates == ScalarType::Float32 ? ScalarType::Float32 : ScalarType::Float64;
+  std::vector<OutColumn> cols{{"x", ct, cloud.x.data(), cloud.origin.x()},
+                              {"y", ct, cloud.y.data(), cloud.origin.y()},
+                              {"z", ct, cloud.z.data(), cloud.origin.z()}};
+  for (const auto& a : cloud.attributes) {
+    if (!isPlyName(a.name))
+      fail({}, {}, "attribute name " + quote(a.name) + " cannot be a PLY property name");
+    for (const auto& c : cols)
+      if (c.name == a.name) fail({}, {}, "two properties named " + quote(a.name));
+    cols.push_back({a.name, plyWriteType(a.type), a.values.data(), std::nullopt});
+  }
+  return cols;
+}
+
+template <class T>
+void encodeWorld(char* p, std::size_t stride, const double* local, std::size_t n, double origin) {
+  for (std::size_t i = 0; i < n; ++i, p += stride) io::storeLE<T>(p, static_cast<T>(origin + local[i]));
+}
+
+void writeBinaryBody(const PointCloud& cloud, const std::vector<OutColumn>& cols, std::ostream& out) {
+  std::size_t stride = 0;
+  for (const auto& c : cols) stride += scalarTypeSize(c.type);
+  const std::size_t perBlock = std::max<std::size_t>(1, kBlockBytes / stride);
+  const std::size_t count = cloud.size();
+  const std::unique_ptr<char[]> block(new char[std::min(perBlock, count) * stride]);
+  for (std::size_t i = 0; i < count;) {
+    const std::size_t n = std::min(count - i, perBlock);
+    char* p = block.get();
+    for (const auto& c : cols) {
+      if (c.origin && c.type == ScalarType::Float32)
+        encodeWorld<float>(p, stride, c.values + i, n, *c.origin);
+      else if (c.origin)
+        encodeWorld<double>(p, stride, c.values + i, n, *c.origin);
+      else
+        for (std::size_t j = 0; j < n; ++j) io::storeScalarLE(c.type, c.values[i + j], p + j * stride);
+      p += scalarTypeSize(c.type);
+    }
+    out.write(block.get(), static_cast<std::streamsize>(n * stride));
+    i += n;
+  }
+}
+
+// Shortest text that reads back to the same value of the written type.
+void appendAscii(std::string& s, ScalarType t, double v) {
+  char text[48];
+  std::to_chars_result r{};
+  if (t == ScalarType::Float32) {
+    r = std::to_chars(text, text + sizeof text, static_cast<float>(v));
+  } else if (t == ScalarType::Float64) {
+    r = std::to_chars(text, text + sizeof text, v);
+  } else { // as the binary writer would round and clamp it
+    char bytes[8];
+    io::storeScalarLE(t, v, bytes);
+    r = std::to_chars(text, text + sizeof text, static_cast<std::int64_t>(io::loadScalar(t, bytes, false)));
+  }
+  s.append(text, r.ptr);
+}
+
+void writeAsciiBody(const PointCloud& cloud, const std::vector<OutColumn>& cols, std::ostream& out) {
+  std::string buf;
+  buf.reserve(kBlockBytes + 64 * cols.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    for (std::size_t k = 0; k < cols.size(); ++k) {
+      if (k > 0) buf += ' ';
+      const OutColumn& c = cols[k];
+      appendAscii(buf, c.type, c.origin ? *c.origin + c.values[i] : c.values[i]);
+    }
+    buf += '\n';
+    if (buf.size() >= kBlockBytes) {
+      out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+      buf.clear();
+    }
+  }
+  out.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+}
+
+} // namespace
+
+PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size) {
+  const Header h = readHeader(in, name, size);
+  const auto vertex =
+      std::find_if(h.elements.begin(), h.elements.end(), [](const Element& e) { return e.name == "vertex"; });
+  if (vertex == h.elements.end()) fail(name, io::linePlace(h.lines), "header declares no vertex element");
+  PointCloud cloud;
+  const VertexLayout lay = planVertices(*vertex, cloud, name);
+  const auto vi = static_cast<std::size_t>(vertex - h.elements.begin());
+  if (h.encoding == Encoding::Ascii)
+    readAscii(in, h, vi, lay, cloud, name, size);
+  else
+    readBinary(in, h, vi, lay, cloud, name, size);
+  return cloud;
+}
+
+void writePly(const PointCloud& cloud, std::ostream& out, const PlyWriteOptions& options) {
+  cloud.validate(); // the reader refuses NaN coordinates, so never write them
+  const std::vector<OutColumn> cols = outColumns(cloud, options);
+  std::string header = std::string("ply\nformat ") + (options.ascii ? "ascii" : "binary_little_endian") +
+                       " 1.0\ncomment pavecloud\nelement vertex " + std::to_string(cloud.size()) + "\n";
+  for (const auto& c : cols)
+    header += "property " + std::string(plyTypeName(c.type)) + " " + std::string(c.name) + "\n";
+  header += "end_header\n";
+  out.write(header.data(), static_cast<std::streamsize>(header.size()));
+  if (options.ascii)
+    writeAsciiBody(cloud, cols, out);
+  else
+    writeBinaryBody(cloud, cols, out);
+  if (!out) fail({}, {}, "write failed (disk full?)");
+}
+
+void writePly(const PointCloud& cloud, const std::filesystem::path& file, const PlyWriteOptions& options) {
+  try {
+    writeAtomically(file, [&](std::ostream& out) { writePly(cloud, out, options); });
+  } catch (const Error& e) {
+    if (!e.file().empty()) throw;
+    throw Error(e.stage(), file.string(), e.place(), e.message());
+  }
+}
+
+} // namespace pave

@@ -1,0 +1,22 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(pavecloud-tests
+  test_core.cpp
+  test_xyz.cpp
+  test_ply.cpp
+  test_las.cpp
+  test_io.cpp
+  test_cli.cpp
+)
+target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
+target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
+target_compile_options(pavecloud-tests PRIVATE ${PAVE_WARNINGS})
+target_compile_definitions(pavecloud-tests PRIVATE PAVE_CLI="$<TARGET_FILE:pavecloud-cli>")
+add_dependencies(pavecloud-tests pavecloud-cli)
+gtest_discover_tests(pavecloud-tests DISCOVERY_TIMEOUT 60)
+
+# The packaging itself: a consumer project finds the installed library.
+add_test(NAME package.find_package
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DBINARY=${PROJECT_BINARY_DIR}
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-test -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)

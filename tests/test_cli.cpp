@@ -1,0 +1,80 @@
+// The command as users script it: exit codes, one-line errors, info output.
+#include "pave/io.hpp"
+
+#include "scratch.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdio>
+#include <sys/wait.h>
+
+namespace {
+
+struct CliRun {
+  int status = -1;
+  std::string out, err;
+};
+
+// Runs the pavecloud command with `args`, capturing stdout and stderr.
+CliRun pavecloud(const std::string& args, const pave::test::Scratch& dir) {
+  const std::string errFile = (dir / "stderr.txt").string();
+  const std::string cmd = std::string(PAVE_CLI) + " " + args + " 2>" + errFile;
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  std::size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int st = pclose(p);
+  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  FILE* e = fopen(errFile.c_str(), "r");
+  while ((n = fread(buf.data(), 1, buf.size(), e)) > 0) r.err.append(buf.data(), n);
+  fclose(e);
+  return r;
+}
+
+TEST(Cli, VersionAndHelpExitZero) {
+  pave::test::Scratch dir;
+  EXPECT_EQ(pavecloud("--version", dir).status, 0);
+  const CliRun help = pavecloud("info --help", dir);
+  EXPECT_EQ(help.status, 0);
+  EXPECT_NE(help.out.find("--json"), std::string::npos);
+}
+
+TEST(Cli, InfoJsonReportsCountBoundsDensityAndCrs) {
+  pave::test::Scratch dir;
+  pave::PointCloud c;
+  c.origin = {731000, 4561000, 0};
+  c.crs.epsg = 32634;
+  for (int i = 0; i < 100; ++i)
+    for (int j = 0; j < 100; ++j) c.push_back(731245.0 + i * 0.01, 4561020.0 + j * 0.01, 312.0);
+  c.attributes.push_back({"intensity", pave::ScalarType::UInt16, std::vector<double>(c.size(), 7.0)});
+  pave::writeLas(c, dir / "c.las");
+  const CliRun r = pavecloud("info --json " + (dir / "c.las").string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["points"], 10000);
+  EXPECT_NEAR(j["bounds"]["min"][0].get<double>(), 731245.0, 1e-4);
+  EXPECT_NEAR(j["bounds"]["max"][1].get<double>(), 4561020.99, 1e-4);
+  EXPECT_NEAR(j["density_per_m2"].get<double>(), 10000, 1500);
+  EXPECT_EQ(j["crs"]["epsg"], 32634);
+  bool hasIntensity = false;
+  for (const auto& p : j["properties"]) hasIntensity |= p["name"] == "intensity";
+  EXPECT_TRUE(hasIntensity);
+}
+
+TEST(Cli, BadInputGivesOneLineOnStderrAndNonZeroExit) {
+  pave::test::Scratch dir;
+  for (const std::string& args :
+       {std::string("info ") + (dir / "missing.ply").string(), std::string("info ") + dir.path().string()}) {
+    const CliRun r = pavecloud(args, dir);
+    EXPECT_NE(r.status, 0) << args;
+    EXPECT_TRUE(r.out.empty());
+    ASSERT_FALSE(r.err.empty());
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;
+  }
+  EXPECT_NE(pavecloud("no-such-command", dir).status, 0);
+}
+
+} // namespace

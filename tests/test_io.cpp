@@ -1,0 +1,96 @@
+// Format detection, readCloud's file-level errors, atomic writes and cross-format precision.
+#include "pave/io.hpp"
+
+#include "scratch.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+void expectReadError(const fs::path& file, const std::string& fragment) {
+  try {
+    pave::readCloud(file);
+    ADD_FAILURE() << "no error reading " << file;
+  } catch (const pave::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(file.string()), std::string::npos) << what;
+    EXPECT_NE(what.find(fragment), std::string::npos) << what;
+  }
+}
+
+TEST(Io, DetectsFormatByContentNotName) {
+  EXPECT_EQ(pave::detectFormat("ply\nformat ascii 1.0\n"), pave::CloudFormat::Ply);
+  EXPECT_EQ(pave::detectFormat("ply\r\nformat ascii 1.0\r\n"), pave::CloudFormat::Ply);
+  std::string las(227, '\0');
+  las.replace(0, 4, "LASF");
+  EXPECT_EQ(pave::detectFormat(las), pave::CloudFormat::Las);
+  las[104] = static_cast<char>(0x83); // LASzip sets bit 7 of the point format
+  EXPECT_EQ(pave::detectFormat(las), pave::CloudFormat::Laz);
+  EXPECT_EQ(pave::detectFormat("1.0 2.0 3.0\n"), pave::CloudFormat::Xyz);
+  EXPECT_EQ(pave::detectFormat(std::string("\x89PNG\r\n\x1a\n", 8)), pave::CloudFormat::Unknown);
+
+  pave::test::Scratch dir;
+  pave::PointCloud c;
+  c.push_back(1, 2, 3);
+  pave::writePly(c, dir / "p.ply");
+  fs::rename(dir / "p.ply", dir / "cloud.xyz"); // a misnamed file is still read as PLY
+  EXPECT_EQ(pave::readCloud(dir / "cloud.xyz").coordinateType, pave::ScalarType::Float64);
+}
+
+TEST(Io, FileLevelBadInputsNameTheFile) {
+  pave::test::Scratch dir;
+  expectReadError(dir / "missing.ply", "no such file");
+  expectReadError(dir.path(), "directory");
+  std::ofstream(dir / "empty.las").close();
+  expectReadError(dir / "empty.las", "empty");
+  std::ofstream(dir / "image.png", std::ios::binary) << std::string("\x89PNG\r\n\x1a\n\0\0", 10);
+  expectReadError(dir / "image.png", "unknown format");
+  std::string laz(375, '\0');
+  laz.replace(0, 4, "LASF");
+  laz[104] = static_cast<char>(0x83);
+  std::ofstream(dir / "c.laz", std::ios::binary) << laz;
+  expectReadError(dir / "c.laz", "laszip");
+}
+
+TEST(Io, AtomicWriteLeavesNoPartialFileOnFailure) {
+  pave::test::Scratch dir;
+  const fs::path target = dir / "out.ply";
+  std::ofstream(target) << "previous";
+  EXPECT_THROW(pave::writeAtomically(target,
+                                     [](std::ostream& out) {
+                                       out << "half";
+                                       throw pave::Error("interrupted");
+                                     }),
+               pave::Error);
+  std::ifstream in(target);
+  std::string kept;
+  in >> kept;
+  EXPECT_EQ(kept, "previous");
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir.path()), fs::directory_iterator()), 1);
+  EXPECT_THROW(pave::writeCloud(pave::PointCloud{}, dir / "out.obj"), pave::Error);
+  EXPECT_THROW(pave::writeXyz(pave::PointCloud{}, dir / "no-such-dir" / "a.xyz"), pave::Error);
+}
+
+// The precision requirement: 0.1 mm kept at UTM-size coordinates in every format.
+TEST(Io, UtmCoordinatesKeepTenthOfMillimetreThroughEveryFormat) {
+  pave::test::Scratch dir;
+  pave::PointCloud c;
+  c.origin = pave::suggestedOrigin({731245.1234, 4561020.5678, 312.0});
+  for (int i = 0; i < 50; ++i)
+    c.push_back(731245.1234 + i * 0.0011, 4561020.5678 - i * 0.0007, 312.0 + i * 1e-4);
+  for (const char* name : {"c.ply", "c.las", "c.xyz"}) {
+    pave::writeCloud(c, dir / name);
+    const pave::PointCloud once = pave::readCloud(dir / name);
+    pave::writeCloud(once, dir / (std::string("again-") + name));
+    const pave::PointCloud twice = pave::readCloud(dir / (std::string("again-") + name));
+    ASSERT_EQ(twice.size(), c.size()) << name;
+    for (std::size_t i = 0; i < c.size(); ++i)
+      EXPECT_LE((twice.world(i) - c.world(i)).cwiseAbs().maxCoeff(), 1e-4) << name << " point " << i;
+  }
+}
+
+} // namespace
