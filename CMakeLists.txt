@@ -38,6 +38,30 @@ add_library(pavecloud
   src/io/ply.cpp
   src/io/las.cpp
   src/io/xyz.cpp
+  src/level/level.cpp
+  src/raster/raster.cpp
+  src/registration/rigid.cpp
+  src/registration/icp.cpp
+  src/registration/match.cpp
+  src/registration/stitch.cpp
+  src/report/poses.cpp
+  # synth (issue 3)
+  src/synth/texture.cpp
+  src/synth/surface.cpp
+  src/synth/distress.cpp
+  src/synth/camera.cpp
+  src/synth/truth.cpp
+  src/synth/uav.cpp
+  # wavelet (issue 4)
+  src/wavelet/filters.cpp
+  src/wavelet/kernel.cpp
+  src/wavelet/multilevel.cpp
+  src/wavelet/texture.cpp
+  # cluster (issue 5)
+  src/segment/cell_grid.cpp
+  src/segment/dbscan.cpp
+  src/segment/dbscan_params.cpp
+  src/segment/silhouette.cpp
 )
 add_library(pave::pavecloud ALIAS pavecloud)
 target_include_directories(pavecloud
@@ -50,6 +74,8 @@ set_target_properties(pavecloud PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_executable(pavecloud-cli
   apps/pavecloud/main.cpp
   apps/pavecloud/info.cpp
+  apps/pavecloud/stitch.cpp
+  apps/pavecloud/synth.cpp
   apps/pavecloud/demo.cpp
 )
 set_target_properties(pavecloud-cli PROPERTIES OUTPUT_NAME pavecloud)

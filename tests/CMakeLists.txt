@@ -8,12 +8,24 @@ add_executable(pavecloud-tests
   test_las.cpp
   test_io.cpp
   test_cli.cpp
+  test_level.cpp
+  test_raster.cpp
+  test_registration.cpp
+  # synth (issue 3)
+  test_synth.cpp
+  # wavelet (issue 4)
+  test_wavelet.cpp
+  # cluster (issue 5)
+  test_cluster.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
 target_compile_options(pavecloud-tests PRIVATE ${PAVE_WARNINGS})
 target_compile_definitions(pavecloud-tests PRIVATE PAVE_CLI="$<TARGET_FILE:pavecloud-cli>")
 add_dependencies(pavecloud-tests pavecloud-cli)
+# cluster (issue 5): committed reference outputs, and tbb::global_control for the thread-count test
+target_compile_definitions(pavecloud-tests PRIVATE PAVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_link_libraries(pavecloud-tests PRIVATE TBB::tbb)
 gtest_discover_tests(pavecloud-tests DISCOVERY_TIMEOUT 60)
 
 # The packaging itself: a consumer project finds the installed library.

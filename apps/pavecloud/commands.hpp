@@ -16,6 +16,8 @@ struct Globals {
 };
 
 void addInfo(CLI::App& app, const Globals& globals);
+void addSynth(CLI::App& app, const Globals& globals);
+void addStitch(CLI::App& app, const Globals& globals);
 void addDemo(CLI::App& app, const Globals& globals);
 
 } // namespace pave::cli

@@ -1,70 +1,94 @@
-// pavecloud demo [-o DIR]: the embedded example survey, end to end.
-//
-// Until the synthetic survey lands (issue 3), the demo makes a small tilted road patch in a UTM
-// zone, writes it in each supported format, reads each back and reports what `info` sees.
+// pavecloud demo [-o DIR]: the embedded example survey, end to end — a synthetic structured-light
+// frame sweep with its truth, stitched into a section, and a synthetic UAV road cloud in UTM.
 #include "commands.hpp"
 
 #include "pave/io.hpp"
+#include "pave/report.hpp"
+#include "pave/stitch.hpp"
+#include "pave/synth.hpp"
 
 #include <chrono>
-#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
-#include <numbers>
-#include <random>
 
 namespace pave::cli {
 
 namespace {
 
-PointCloud demoPatch(std::uint64_t seed) {
-  PointCloud cloud;
-  cloud.origin = {731000.0, 4561000.0, 0.0};
-  cloud.crs.epsg = 32634; // WGS 84 / UTM zone 34N
-  std::mt19937_64 rng(seed);
-  std::normal_distribution<double> noise(0.0, 0.0005);
-  Attribute intensity{"intensity", ScalarType::UInt16, {}};
-  const double spacing = 0.005; // m
-  for (double v = 0; v < 2.0; v += spacing)
-    for (double u = 0; u < 2.0; u += spacing) {
-      // 2 % cross slope, 1 % grade, and a 15 mm rut 0.6 m wide centred at u = 1 m.
-      const double rut =
-          std::abs(u - 1.0) < 0.3 ? -0.015 * std::cos((u - 1.0) / 0.3 * std::numbers::pi / 2) : 0.0;
-      cloud.push_back(731245.1234 + u, 4561020.5678 + v, 312.0 + 0.02 * u + 0.01 * v + rut + noise(rng));
-      intensity.values.push_back(1000 + 500 * std::sin(u * 40) * std::cos(v * 30));
-    }
-  cloud.attributes.push_back(std::move(intensity));
-  return cloud;
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+void line(const char* fmt, double a, double b, double seconds) {
+  char buf[256];
+  std::snprintf(buf, sizeof buf, fmt, a, b);
+  std::printf("  %-72s %6.2f s\n", buf, seconds);
 }
 
 } // namespace
 
-void addDemo(CLI::App& app, const Globals& globals) {
+void addDemo(CLI::App& app, const Globals&) {
   auto dir = std::make_shared<std::string>("pavecloud-demo");
-  CLI::App* cmd =
-      app.add_subcommand("demo", "Run the embedded example survey end to end and write its outputs");
+  CLI::App* cmd = app.add_subcommand("demo", "Run the embedded example survey end to end and write its outputs");
   cmd->add_option("-o,--output", *dir, "output directory")->capture_default_str();
-  cmd->callback([dir, &globals] {
+  cmd->callback([dir] {
     namespace fs = std::filesystem;
-    fs::create_directories(*dir);
-    const auto t0 = std::chrono::steady_clock::now();
-    const PointCloud patch = demoPatch(1);
-    globals.log() << "demo: made a " << patch.size() << "-point road patch in UTM zone 34N\n";
-    for (const char* name : {"patch.las", "patch.ply", "patch.xyz"}) {
-      const fs::path file = fs::path(*dir) / name;
-      writeCloud(patch, file);
-      const PointCloud back = readCloud(file);
-      const CloudStats s = cloudStats(back);
-      double worst = 0;
-      for (std::size_t i = 0; i < back.size(); ++i)
-        worst = std::max(worst, (back.world(i) - patch.world(i)).norm());
-      std::cout << file.string() << ": " << s.points << " points, " << std::lround(s.density)
-                << " points/m², z " << s.bounds.min.z() << " .. " << s.bounds.max.z()
-                << " m, round trip within " << worst * 1000 << " mm\n";
+    const fs::path out(*dir);
+    fs::create_directories(out);
+    const auto start = Clock::now();
+    std::printf("pavecloud demo → %s\n", out.string().c_str());
+
+    // 1. A structured-light sweep across a lane with ruts, a pothole and a crack.
+    auto t = Clock::now();
+    synth::FrameSweepParams sweepParams;
+    sweepParams.seed = 1;
+    const synth::FrameSweep sweep = synth::makeFrameSweep(sweepParams);
+    synth::writeFrameSweep(sweep, out / "frames");
+    std::size_t points = 0;
+    for (const auto& f : sweep.frames) points += f.cloud.size();
+    line("synthetic sweep: %.0f frames of 640×512, %.0f points (frames/)", static_cast<double>(sweep.frames.size()),
+         static_cast<double>(points), since(t));
+
+    // 2. Stitched into one levelled section.
+    t = Clock::now();
+    std::vector<PointCloud> frames;
+    std::vector<std::string> files;
+    for (std::size_t i = 0; i < sweep.frames.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%03zu.ply", i);
+      files.push_back((out / "frames" / name).string());
+      frames.push_back(readCloud(files.back()));
     }
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::cout << "demo finished in " << seconds << " s; outputs in " << *dir << '\n';
+    const Stitched stitched = stitchFrames(frames);
+    std::vector<std::string> sectionFiles;
+    for (std::size_t k = 0; k < stitched.sections.size(); ++k) {
+      sectionFiles.push_back((out / (k == 0 ? "section.ply" : "section-" + std::to_string(k + 1) + ".ply")).string());
+      writePly(stitched.sections[k].cloud, sectionFiles.back(), {.coordinates = ScalarType::Float32});
+    }
+    writePoses(out / "poses.json", files, sectionFiles, stitched);
+    std::size_t registered = 0;
+    double worstRms = 0;
+    for (std::size_t i = 1; i < stitched.pairs.size(); ++i) {
+      registered += stitched.pairs[i].registered;
+      worstRms = std::max(worstRms, stitched.pairs[i].icpRms);
+    }
+    line("stitched: %.0f of 7 adjacent pairs registered, worst ICP RMS %.3f mm (section.ply)",
+         static_cast<double>(registered), worstRms * 1e3, since(t));
+
+    // 3. A UAV photogrammetry road segment in UTM zone 37N.
+    t = Clock::now();
+    synth::RoadParams roadParams;
+    roadParams.length = 10.0;
+    const synth::RoadSurvey road = synth::makeRoad(roadParams);
+    synth::writeRoad(road, out / "road");
+    const PointCloud back = readCloud(out / "road" / "road.las");
+    const CloudStats s = cloudStats(back);
+    line("synthetic UAV road: %.0f points, %.0f points/m² (road/road.las, EPSG:32637)", static_cast<double>(s.points),
+         s.density, since(t));
+    std::printf("  %zu true distresses in the sweep, %zu on the road (truth.json beside each)\n", sweep.distresses.size(),
+                road.distresses.size());
+    std::printf("demo finished in %.1f s\n", since(start));
   });
 }
 

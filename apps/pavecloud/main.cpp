@@ -35,6 +35,8 @@ int main(int argc, char** argv) {
   app.add_flag_callback(
       "-v,--verbose", [&] { globals.verbosity = 2; }, "print progress details");
   pave::cli::addInfo(app, globals);
+  pave::cli::addStitch(app, globals);
+  pave::cli::addSynth(app, globals);
   pave::cli::addDemo(app, globals);
   try {
     app.parse(argc, argv);

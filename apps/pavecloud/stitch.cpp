@@ -1,0 +1,74 @@
+// pavecloud stitch FRAME... -o SECTION.ply [--poses POSES.json] [--method wavelet|icp]
+#include "commands.hpp"
+
+#include "pave/io.hpp"
+#include "pave/report.hpp"
+#include "pave/stitch.hpp"
+
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <memory>
+
+namespace pave::cli {
+
+namespace {
+
+// SECTION.ply for the first section, SECTION-2.ply, SECTION-3.ply ... where the sweep was split.
+std::string sectionFile(const std::string& output, std::size_t k) {
+  if (k == 0) return output;
+  const std::filesystem::path p(output);
+  return (p.parent_path() / (p.stem().string() + "-" + std::to_string(k + 1) + p.extension().string()))
+      .string();
+}
+
+} // namespace
+
+void addStitch(CLI::App& app, const Globals& globals) {
+  struct Options {
+    std::vector<std::string> frames;
+    std::string output, poses;
+    RegistrationMethod method = RegistrationMethod::Wavelet;
+    StitchParams params;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand(
+      "stitch", "Register overlapping structured-light frames and stitch them into one section");
+  cmd->add_option("FRAME", opt->frames, "camera frames in sweep order (z = range toward the road)")
+      ->required();
+  cmd->add_option("-o,--output", opt->output, "the stitched, levelled section (PLY, z up, metres)")
+      ->required();
+  cmd->add_option("--poses", opt->poses, "write POSES.json: each frame's raw → section transform");
+  const std::map<std::string, RegistrationMethod> methods{{"wavelet", RegistrationMethod::Wavelet},
+                                                          {"icp", RegistrationMethod::Icp}};
+  cmd->add_option("--method", opt->method,
+                  "registration: wavelet (texture features + SVD + ICP) or icp (from identity)")
+      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
+      ->capture_default_str();
+  cmd->add_option("--cell", opt->params.raster.cell, "raster cell, m")->capture_default_str();
+  cmd->callback([opt, &globals] {
+    std::vector<PointCloud> frames;
+    for (const std::string& f : opt->frames) {
+      frames.push_back(readCloud(f));
+      if (frames.back().size() < 100) throw Error("stitch", f, {}, "a frame needs at least 100 points");
+    }
+    opt->params.method = opt->method;
+    const Stitched s = stitchFrames(frames, opt->params);
+    std::vector<std::string> sectionFiles;
+    for (std::size_t k = 0; k < s.sections.size(); ++k) sectionFiles.push_back(sectionFile(opt->output, k));
+    for (std::size_t i = 1; i < frames.size(); ++i)
+      if (!s.pairs[i].registered)
+        std::cerr << "pavecloud: stitch: " << opt->frames[i] << ": not registered onto " << opt->frames[i - 1]
+                  << ": " << s.pairs[i].reason << "; a new section starts here ("
+                  << sectionFiles[static_cast<std::size_t>(s.sectionOf[i])] << ")\n";
+    for (std::size_t k = 0; k < s.sections.size(); ++k)
+      writePly(s.sections[k].cloud, sectionFiles[k], {.coordinates = ScalarType::Float32});
+    if (!opt->poses.empty()) writePoses(opt->poses, opt->frames, sectionFiles, s);
+    for (const std::string& note : s.notes) globals.log() << "stitch: " << note << '\n';
+    globals.log() << "stitch: " << frames.size() << " frames → " << s.sections.size() << " section(s), "
+                  << s.sections[0].cloud.size() << " points in " << sectionFiles[0] << " (" << s.times.total()
+                  << " s)\n";
+  });
+}
+
+} // namespace pave::cli

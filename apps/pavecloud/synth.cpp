@@ -1,0 +1,154 @@
+// pavecloud synth frames|road: synthetic pavements with exact ground truth (issue 3, docs/synth.md).
+#include "commands.hpp"
+
+#include "pave/synth.hpp"
+
+#include <chrono>
+#include <memory>
+#include <ostream>
+#include <string>
+
+namespace pave::cli {
+
+namespace {
+
+struct FramesOptions {
+  synth::FrameSweepParams params;
+  std::string output, scenario = std::string(synth::scenarioName(params.lane.scenario)), texture;
+};
+
+struct RoadOptions {
+  synth::RoadParams params;
+  std::string output, format = "las", texture = std::string(synth::texturePresetName(params.texture));
+};
+
+double seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+void addFrames(CLI::App& synthCmd, const Globals& globals) {
+  auto o = std::make_shared<FramesOptions>();
+  synth::FrameSweepParams& p = o->params;
+  CLI::App* c = synthCmd.add_subcommand(
+      "frames", "a hand-held structured-light sweep across a lane: frame_NNN.ply (camera frame, z = range), "
+                "frame_NNN_labels.ply, poses.json, truth.json");
+  c->add_option("-o,--output", o->output, "output directory (created)")->required();
+  c->add_option("--seed", p.seed, "random seed; the same seed gives the same bytes")->capture_default_str();
+  c->add_option("--scenario", o->scenario, "smooth | manhole | marking (the first paper's three scenes)")
+      ->check(CLI::IsMember({"smooth", "manhole", "marking"}))
+      ->capture_default_str();
+  c->add_option("--texture", o->texture,
+                "smooth | dense | open-graded (default: smooth for the smooth scenario, else dense)")
+      ->check(CLI::IsMember({"smooth", "dense", "open-graded"}));
+  c->add_option("--texture-cell", p.lane.textureCell, "texture raster cell (m)")->capture_default_str();
+  c->add_option("--lane-width", p.lane.width, "lane width (m)")->capture_default_str();
+  c->add_option("--lane-length", p.lane.length, "lane length measured by the truth (m)")
+      ->capture_default_str();
+  c->add_option("--cross-slope", p.lane.crossSlope, "cross slope (m/m)")->capture_default_str();
+  c->add_option("--grade", p.lane.grade, "longitudinal grade (m/m)")->capture_default_str();
+  c->add_option("--ruts", p.lane.ruts, "rutted wheel paths (0, 1 or 2)")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 2));
+  c->add_option("--potholes", p.lane.potholes, "potholes (count)")->capture_default_str();
+  c->add_option("--cracks", p.lane.cracks, "cracks (count)")->capture_default_str();
+  c->add_option("--rut-depth-min", p.lane.ranges.rutDepthMin, "smallest rut depth drawn (m)")
+      ->capture_default_str();
+  c->add_option("--rut-depth-max", p.lane.ranges.rutDepthMax, "largest rut depth drawn (m)")
+      ->capture_default_str();
+  c->add_option("--rut-width-min", p.lane.ranges.rutWidthMin, "smallest rut width drawn (m)")
+      ->capture_default_str();
+  c->add_option("--rut-width-max", p.lane.ranges.rutWidthMax, "largest rut width drawn (m)")
+      ->capture_default_str();
+  c->add_option("--heave-chance", p.lane.ranges.heaveChance, "probability a rut has heave (0–1)")
+      ->capture_default_str();
+  c->add_option("--frames", p.sweep.frames, "frames in the sweep (count)")->capture_default_str();
+  c->add_option("--overlap", p.sweep.overlap, "overlap of adjacent frames (fraction of a frame's width)")
+      ->capture_default_str();
+  c->add_option("--position-jitter", p.sweep.positionJitter, "σ of the camera position (m)")
+      ->capture_default_str();
+  c->add_option("--height-jitter", p.sweep.heightJitter, "σ of the working distance (m)")
+      ->capture_default_str();
+  c->add_option("--tilt-jitter", p.sweep.tiltJitter, "σ of roll and pitch (rad)")->capture_default_str();
+  c->add_option("--yaw-jitter", p.sweep.yawJitter, "σ of yaw (rad)")->capture_default_str();
+  c->add_option("--columns", p.camera.columns, "image columns (pixels)")->capture_default_str();
+  c->add_option("--rows", p.camera.rows, "image rows (pixels)")->capture_default_str();
+  c->add_option("--fov-x", p.camera.fovX, "horizontal field of view (rad)")->capture_default_str();
+  c->add_option("--fov-y", p.camera.fovY, "vertical field of view (rad)")->capture_default_str();
+  c->add_option("--distance", p.camera.workingDistance, "working distance above the road (m)")
+      ->capture_default_str();
+  c->add_option("--range-noise", p.camera.rangeNoise, "σ of the range (m)")->capture_default_str();
+  c->add_option("--dropout", p.camera.dropout, "pixels lost at random (fraction)")->capture_default_str();
+  c->add_option("--outliers", p.camera.outliers, "pixels returned as spikes (fraction)")
+      ->capture_default_str();
+  c->callback([o, &globals] {
+    const auto start = std::chrono::steady_clock::now();
+    synth::FrameSweepParams params = o->params;
+    params.lane.scenario = synth::parseScenario(o->scenario);
+    if (!o->texture.empty()) params.lane.texture = synth::parseTexturePreset(o->texture);
+    const synth::FrameSweep sweep = synth::makeFrameSweep(params);
+    synth::writeFrameSweep(sweep, o->output);
+    std::size_t points = 0;
+    for (const auto& f : sweep.frames) points += f.cloud.size();
+    globals.log() << "synth frames: " << sweep.frames.size() << " frames, " << points << " points, "
+                  << sweep.distresses.size() << " distresses (" << o->scenario << ") -> " << o->output
+                  << " in " << seconds(start) << " s\n";
+  });
+}
+
+void addRoad(CLI::App& synthCmd, const Globals& globals) {
+  auto o = std::make_shared<RoadOptions>();
+  synth::RoadParams& p = o->params;
+  CLI::App* c = synthCmd.add_subcommand(
+      "road", "a UAV/SfM road cloud in WGS 84 / UTM: road.las (or .ply), road_labels.ply, truth.json");
+  c->add_option("-o,--output", o->output, "output directory (created)")->required();
+  c->add_option("--seed", p.seed, "random seed; the same seed gives the same bytes")->capture_default_str();
+  c->add_option("--format", o->format, "las | ply")
+      ->check(CLI::IsMember({"las", "ply"}))
+      ->capture_default_str();
+  c->add_option("--spacing", p.spacing, "mean point spacing (m, the paper: 0.005–0.02)")
+      ->capture_default_str();
+  c->add_option("--length", p.length, "road length (m)")->capture_default_str();
+  c->add_option("--width", p.width, "carriageway width (m)")->capture_default_str();
+  c->add_option("--noise", p.noise, "σ of each coordinate (m, SfM: 0.002–0.005)")->capture_default_str();
+  c->add_option("--grade", p.grade, "grade at the start (m/m)")->capture_default_str();
+  c->add_option("--grade-end", p.gradeEnd, "grade at the end (m/m)")->capture_default_str();
+  c->add_option("--superelevation", p.superelevation, "one-sided cross slope (m/m)")->capture_default_str();
+  c->add_option("--texture", o->texture, "smooth | dense | open-graded")
+      ->check(CLI::IsMember({"smooth", "dense", "open-graded"}))
+      ->capture_default_str();
+  c->add_option("--texture-cell", p.textureCell, "texture raster cell (m)")->capture_default_str();
+  c->add_option("--potholes-per-100m", p.potholesPer100m, "potholes per 100 m of road (count)")
+      ->capture_default_str();
+  c->add_option("--ruts-per-100m", p.rutsPer100m, "ruts per 100 m (count)")->capture_default_str();
+  c->add_option("--cracks-per-100m", p.cracksPer100m, "cracks per 100 m (count)")->capture_default_str();
+  c->add_option("--easting", p.easting, "easting of the road start (m)")->capture_default_str();
+  c->add_option("--northing", p.northing, "northing of the road start (m)")->capture_default_str();
+  c->add_option("--elevation", p.elevation, "elevation of the road start (m)")->capture_default_str();
+  c->add_option("--azimuth", p.azimuth, "road direction, clockwise from grid north (rad)")
+      ->capture_default_str();
+  c->add_option("--utm-zone", p.utmZone, "WGS 84 / UTM zone, north (EPSG 32600 + zone)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 60));
+  c->callback([o, &globals] {
+    const auto start = std::chrono::steady_clock::now();
+    synth::RoadParams params = o->params;
+    params.texture = synth::parseTexturePreset(o->texture);
+    const synth::RoadSurvey road = synth::makeRoad(params);
+    synth::writeRoad(road, o->output, o->format == "ply" ? synth::RoadFormat::Ply : synth::RoadFormat::Las);
+    globals.log() << "synth road: " << road.cloud.size() << " points, " << road.distresses.size()
+                  << " distresses, EPSG:" << road.cloud.crs.epsg << " -> " << o->output << " in "
+                  << seconds(start) << " s\n";
+  });
+}
+
+} // namespace
+
+void addSynth(CLI::App& app, const Globals& globals) {
+  CLI::App* s =
+      app.add_subcommand("synth", "make synthetic pavements with exact ground truth (docs/synth.md)");
+  s->require_subcommand(1);
+  addFrames(*s, globals);
+  addRoad(*s, globals);
+}
+
+} // namespace pave::cli

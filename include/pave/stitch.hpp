@@ -1,0 +1,76 @@
+// Full-section stitching of structured-light frames (structured-light paper §2.1–2.2): every frame
+// is levelled, rasterised and described by wavelet texture features; frame i is registered to
+// frame i − 1 along the sweep; the motions are composed into one section, whose overlapping cells
+// are merged, each taken from one frame only.
+//
+// Frames come as the sensor delivers them: camera coordinates, z = range toward the road, metres.
+// The section is z up, in the levelled frame of its first frame. A frame that cannot be registered
+// (too little overlap or texture) is reported with the reason, and a new section starts there:
+// frames are never silently misplaced. Thread-safety: a pure function (TBB inside).
+#pragma once
+
+#include "pave/level.hpp"
+#include "pave/raster.hpp"
+#include "pave/registration.hpp"
+#include "pave/wavelet.hpp"
+
+#include <string>
+#include <vector>
+
+namespace pave {
+
+enum class RegistrationMethod : std::uint8_t {
+  Wavelet, // wavelet texture matching + RANSAC/Kabsch + point-to-plane ICP (pavecloud)
+  Icp,     // baseline: point-to-plane ICP from the identity
+};
+
+struct StitchParams {
+  RegistrationMethod method = RegistrationMethod::Wavelet;
+  LevelParams level;
+  RasterParams raster;
+  TextureParams texture;
+  MatchParams match;
+  RansacRigidParams ransac;
+  IcpParams icp;
+  double minOverlap = 0.1;       // fraction of a frame's cells over its predecessor after ICP, at least
+  double maxIcpRms = 0.0015;     // m, point-to-plane RMS after ICP, at most
+  double maxCoarseToFine = 0.02; // m, ICP may move a frame corner this far from the coarse estimate
+};
+
+struct PairRegistration {
+  bool registered = false;
+  std::string reason;                                     // why not, when not registered
+  std::size_t matches = 0;                                // feature matches
+  std::size_t inliers = 0;                                // RANSAC-consistent matches
+  double coarseRms = 0;                                   // m, RANSAC inlier RMS
+  double icpRms = 0;                                      // m, point-to-plane RMS after ICP
+  double overlap = 0;                                     // fraction of the frame over its predecessor
+  RigidTransform toPrevious = RigidTransform::Identity(); // levelled frame i → levelled frame i − 1
+};
+
+struct StageTimes {
+  double level = 0, raster = 0, features = 0, match = 0, ransac = 0, icp = 0, merge = 0; // s
+  double total() const { return level + raster + features + match + ransac + icp + merge; }
+};
+
+struct Section {
+  std::vector<int> frames; // indices of its frames, in sweep order
+  PointCloud cloud;        // merged points, z up, each point from one frame only
+  HeightGrid grid;         // merged heights
+  Attribute frameOfPoint{"frame", ScalarType::Int32, {}}; // which frame each point of `cloud` came from
+};
+
+struct Stitched {
+  std::vector<RigidTransform> poses;   // per frame: raw frame coordinates → its section's coordinates
+  std::vector<int> sectionOf;          // per frame: index into `sections`
+  std::vector<Levelling> levelling;    // per frame
+  std::vector<PairRegistration> pairs; // pairs[i]: frame i onto frame i − 1 (pairs[0] unused)
+  std::vector<std::string> notes;      // e.g. fewer wavelet levels than asked
+  std::vector<Section> sections;
+  StageTimes times;
+};
+
+// Throws pave::Error when `frames` is empty or a frame has fewer than 3 points.
+Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
+
+} // namespace pave

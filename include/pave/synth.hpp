@@ -1,0 +1,438 @@
+// Synthetic pavements with exact ground truth, and the sensors that observe them (issue 3).
+//
+// No public data set has structured-light sweeps or UAV road clouds with measured distresses, so
+// pavecloud makes its own: a seeded surface model, two sensor models, and the truth beside them.
+//
+// Coordinate frames. The lane frame: x across the lane from its left edge, y along the lane, z up; metres.
+// (For a UAV road the same "road frame" is used for the carriageway, mapped into a projected CRS
+// by RoadSurvey::roadToWorld.) A camera frame: x along the image columns, y along the image rows,
+// z along the optical axis toward the road (range), metres, as a structured-light camera delivers it.
+// Depths are vertical and positive downward; areas, lengths and perimeters are in the horizontal
+// (map) projection; angles in radians; fractions in 0..1.
+//
+// Classes follow CONTRACT.md: -1 not road, 0 intact road, 1 rut, 2 pothole, 3 crack. A location
+// belongs to a distress where that distress alone lowers the surface by at least
+// SurfaceParams::footprintDepth; heave beside a rut, manhole covers and markings are intact road.
+//
+// Randomness: every random choice is a pure function of the seed and of the index of the thing drawn
+// (a counter-based SplitMix64 hash, no std:: distributions), so a seed gives the same result, and the
+// same bytes on disk, on any thread count and any run.
+//
+// Thread-safety: a Surface is immutable once made; its const functions may be called concurrently.
+// The make*/render* functions run parallel loops through TBB internally and are reentrant.
+#pragma once
+
+#include "pave/core.hpp"
+
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace pave::synth {
+
+// ---------------------------------------------------------------------------------------------
+// Classes and features
+
+enum class PointClass : std::int8_t { NotRoad = -1, Intact = 0, Rut = 1, Pothole = 2, Crack = 3 };
+std::string_view className(PointClass c); // "not_road", "intact", "rut", "pothole", "crack"
+
+// What the surface is made of at a location (intact road is asphalt, a marking or a manhole).
+enum class Feature : std::uint8_t { Asphalt = 0, Marking = 1, Manhole = 2 };
+
+// ---------------------------------------------------------------------------------------------
+// Surface model
+
+enum class TexturePreset { Smooth, Dense, OpenGraded };
+std::string_view texturePresetName(TexturePreset p);     // "smooth", "dense", "open-graded"
+TexturePreset parseTexturePreset(std::string_view name); // throws pave::Error on an unknown name
+
+// Macrotexture: exposed aggregate plus a random field with a road-texture spectrum (ISO 13473
+// macrotexture, wavelengths 0.5–50 mm), rendered once into a raster and read by bilinear lookup.
+struct TextureParams {
+  double cell = 0.0005;          // m, raster cell; wavelengths below 2 cells are not represented
+  double wavelengthMin = 0.0005; // m, shortest wavelength of the random field
+  double wavelengthMax = 0.05;   // m, longest wavelength of the random field
+  double peakWavelength = 0.01;  // m, the field's amplitude rises ∝ λ up to here and falls ∝ 1/λ above
+  double fieldRms = 0.0005;      // m, RMS of the random field (binder, fines), 0.2–2 mm
+  double stoneMin = 0.002;       // m, smallest exposed aggregate
+  double stoneMax = 0.012;       // m, largest exposed aggregate
+  double stoneCover = 0.5;       // fraction of the area covered by exposed stones
+  double stoneExposure = 0.2;    // stone protrusion / stone size
+  double voidCover = 0.02;       // fraction of the area in surface voids (open-graded mixes)
+  double voidDepth = 0.3;        // void depth / void size
+  double reflectance = 0.2;      // mean reflectance of the asphalt, 0..1
+};
+TextureParams texturePreset(TexturePreset p, double cell = 0.0005);
+
+// A rut along a wheel path: transverse profile depth·(1 − (2u / width)²)² for |u| < width/2 (u = x −
+// centre line; smooth, flat-bottomed, zero slope at the edges), optional heave shoulders of the same
+// shape beside it, each heaveWidth wide; depth, width and centre line vary slowly along y.
+struct Rut {
+  int id = 1;
+  double wheelPath = 0.9;           // m, x of the centre line (mean)
+  double depth = 0.015;             // m, nominal depth at the centre line
+  double width = 0.6;               // m, nominal width where the depression ends
+  double heave = 0.0;               // m, height of the shoulders beside the rut; 0: none
+  double heaveWidth = 0.2;          // m, width of each shoulder
+  double start = -1e9;              // m, y where the rut begins
+  double end = 1e9;                 // m, y where the rut ends
+  double taper = 0.5;               // m, depth and heave grow from 0 over this length at each end
+  double depthVariation = 0.25;     // fraction, amplitude of the slow change of depth along y
+  double widthVariation = 0.15;     // fraction, amplitude of the slow change of width along y
+  double wander = 0.05;             // m, amplitude of the lateral wander of the centre line
+  double variationWavelength = 4.0; // m, wavelength of those changes
+  double phase = 0.0;               // rad, phase of those changes
+};
+
+// A pothole: an irregular (star-shaped) outline, steep walls and a shallow bowl-shaped bottom.
+struct Pothole {
+  int id = 1;
+  Eigen::Vector2d centre{1.0, 0.3};   // m
+  double diameter = 0.4;              // m, mean outline diameter (150–1000 mm)
+  double depth = 0.04;                // m, at the deepest point (15–100 mm)
+  double wallWidth = 0.02;            // m, horizontal run of the wall from the rim to the bottom
+  double bowl = 0.3;                  // fraction the bottom rises from the centre toward the wall
+  std::array<double, 4> lobes{};      // fraction, amplitudes of outline harmonics 2, 3, 4, 5
+  std::array<double, 4> lobePhases{}; // rad
+};
+
+// A crack: polylines (branch 0 the main crack, others branch off it) with a parabolic cross-section.
+struct CrackBranch {
+  std::vector<Eigen::Vector2d> points; // m, the centre line
+  double widthScale = 1.0;             // fraction of the crack's width and depth on this branch
+  bool startFree = true;               // false where the branch starts on another branch (no taper)
+};
+struct Crack {
+  int id = 1;
+  std::vector<CrackBranch> branches;
+  double width = 0.008; // m, at the surface (3–25 mm)
+  double depth = 0.01;  // m, at the centre line (2–20 mm)
+  double taper = 0.04;  // m, width and depth grow from 0 over this length at each free end
+};
+
+// A manhole: a cover with a raised anti-slip pattern, a deep gap ring, a steel frame (sharp edges).
+struct Manhole {
+  Eigen::Vector2d centre{1.9, 0.3}; // m
+  double coverDiameter = 0.6;       // m
+  double gap = 0.005;               // m, width of the ring gap between the cover and the frame
+  double gapDepth = 0.03;           // m, below the road
+  double frameWidth = 0.05;         // m, of the steel frame ring outside the gap
+  double coverOffset = -0.004;      // m, cover top relative to the road (negative: sunk)
+  double frameOffset = -0.001;      // m, frame top relative to the road
+  double patternHeight = 0.003;     // m, height of the pattern ribs on the cover
+  double patternPeriod = 0.04;      // m, rib spacing
+  double patternLine = 0.008;       // m, rib width
+  double patternAngle = 0.0;        // rad, rib grid orientation
+  double reflectance = 0.35;        // cast iron, 0..1
+};
+
+// A painted lane marking: a rectangle raised 1–3 mm, smoother than the asphalt, bright.
+struct Marking {
+  Eigen::Vector2d centre{0.3, 0.3}; // m
+  double length = 10.0;             // m, along its axis
+  double width = 0.15;              // m
+  double angle = 0.0;               // rad, of its axis from +y toward +x
+  double thickness = 0.002;         // m, raised above the surface
+  double smoothing = 0.3;           // fraction of the texture that shows through the paint
+  double edge = 0.001;              // m, width of the edge transition
+  double reflectance = 0.85;        // 0..1
+};
+
+struct SurfaceParams {
+  double width = 3.75;      // m, lane (or carriageway) width, x in [0, width]
+  double length = 0.6;      // m, y in [0, length]; the truth is measured inside this rectangle
+  double margin = 0.25;     // m, surface modelled around the rectangle (sensor footprints overhang it)
+  double crossSlope = 0.02; // m/m, height falls with x (toward the right edge), or from the crown
+  bool crown = false;       // true: height falls from x = width/2 toward both edges
+  double grade = 0.0;       // m/m, height rises with y
+  double gradeChange = 0.0; // 1/m, grade changes linearly along y (a vertical curve)
+  double elevation = 0.0;   // m, base height at (0, 0)
+  TextureParams texture;
+  std::vector<Rut> ruts;
+  std::vector<Pothole> potholes;
+  std::vector<Crack> cracks;
+  std::vector<Manhole> manholes;
+  std::vector<Marking> markings;
+  double footprintDepth = 0.001; // m, a location belongs to a distress where it is at least this deep
+  double binSize = 0.032;        // m, cell of the index that finds the shapes near a location
+  std::uint64_t seed = 1;        // texture seed
+};
+
+// The surface at one location.
+struct SurfacePoint {
+  double z = 0;                        // m, height
+  PointClass cls = PointClass::Intact; // class per CONTRACT.md
+  int distress = 0;                    // id of the distress the location belongs to, 0 none
+  Feature feature = Feature::Asphalt;  // what the intact surface is made of there
+  float reflectance = 0;               // 0..1
+};
+
+namespace detail {
+struct SurfaceData;
+}
+
+// An immutable height field z = height(x, y) with its labels. Copies share the same data; a
+// default-constructed Surface is empty (assign one from makeSurface before use).
+class Surface {
+public:
+  Surface() = default;
+  explicit Surface(std::shared_ptr<const detail::SurfaceData> data) : data_(std::move(data)) {}
+
+  const SurfaceParams& params() const;
+  double height(double x, double y) const;       // m, the surface
+  double baseHeight(double x, double y) const;   // m, slopes only: no texture, distresses or features
+  double intactHeight(double x, double y) const; // m, the surface without its distresses
+  SurfacePoint sample(double x, double y) const;
+  // m ≥ 0, how far distress `id` alone lowers the surface at (x, y); 0 outside it or for an unknown id.
+  double distressDepth(int id, double x, double y) const;
+  // m, the lowest and highest the surface can be anywhere (conservative bounds).
+  double minHeight() const;
+  double maxHeight() const;
+  // m, x and y extent of the modelled surface (the rectangle plus the margin).
+  Eigen::AlignedBox2d domain() const;
+
+  const detail::SurfaceData& data() const { return *data_; } // for src/synth only
+
+private:
+  std::shared_ptr<const detail::SurfaceData> data_;
+};
+
+// Renders the texture raster and indexes the shapes. Throws pave::Error when the texture raster would
+// exceed ~400 M cells (choose a coarser TextureParams::cell) or a parameter is out of range.
+Surface makeSurface(const SurfaceParams& params);
+
+// First intersection of the ray origin + t·direction (t ≥ 0, lane frame) with the surface, found by
+// marching the ray through the index cells at `step` horizontal resolution and refining the bracket
+// (Illinois regula falsi), so sharp edges (manhole gap, pothole walls) are hit where they are.
+// `wall` (optional) is set when the hit is on a near-vertical face. nullopt when the ray misses.
+std::optional<Eigen::Vector3d> castRay(const Surface& surface, const Eigen::Vector3d& origin,
+                                       const Eigen::Vector3d& direction, double step = 0.0005,
+                                       bool* wall = nullptr);
+
+// ---------------------------------------------------------------------------------------------
+// Distresses drawn from a seed
+
+// Ranges the draws are made from (uniformly).
+struct DistressRanges {
+  double rutDepthMin = 0.003, rutDepthMax = 0.040;            // m
+  double rutWidthMin = 0.3, rutWidthMax = 1.0;                // m
+  double rutLengthMin = 2.0, rutLengthMax = 8.0;              // m (UAV roads; lane ruts span the lane)
+  double heaveChance = 0.5;                                   // probability a rut has heave
+  double heaveMin = 0.002, heaveMax = 0.008;                  // m
+  double potholeDiameterMin = 0.15, potholeDiameterMax = 1.0; // m
+  double potholeDepthMin = 0.015, potholeDepthMax = 0.100;    // m
+  double crackWidthMin = 0.003, crackWidthMax = 0.025;        // m
+  double crackDepthMin = 0.002, crackDepthMax = 0.020;        // m
+  double crackLengthMin = 0.3, crackLengthMax = 3.0;          // m
+  double branchChance = 0.5;                                  // probability a crack branches
+};
+
+// The first paper's three scenarios (§3.2): smooth low-texture pavement, a manhole cover, a marked section.
+enum class Scenario { Smooth, Manhole, Marking };
+std::string_view scenarioName(Scenario s);     // "smooth", "manhole", "marking"
+Scenario parseScenario(std::string_view name); // throws pave::Error on an unknown name
+
+// A lane for a frame sweep: ruts along both wheel paths spanning the lane, potholes and cracks nearby
+// (never overlapping each other, the manhole or the markings).
+struct LaneParams {
+  Scenario scenario = Scenario::Smooth;
+  double width = 3.75;                    // m
+  double length = 0.6;                    // m, the sweep's footprint along the lane
+  double crossSlope = 0.02;               // m/m
+  double grade = 0.01;                    // m/m
+  std::optional<TexturePreset> texture{}; // default: Smooth for the smooth scenario, else Dense
+  double textureCell = 0.0005;            // m
+  int ruts = 2;                           // 0, 1 (left wheel path) or 2
+  int potholes = 1;                       // count
+  int cracks = 1;                         // count
+  double trackWidth = 1.8;                // m, between the two wheel paths' centres
+  DistressRanges ranges{
+      .potholeDiameterMin = 0.15, .potholeDiameterMax = 0.4, .crackLengthMin = 0.15, .crackLengthMax = 0.5};
+};
+SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed);
+
+// ---------------------------------------------------------------------------------------------
+// Sensor (a): area-array structured-light camera (SICK Visionary-S class)
+
+struct CameraParams {
+  int columns = 640;            // pixels, along camera x
+  int rows = 512;               // pixels, along camera y
+  double fovX = 1.1171986;      // rad, 2·atan(0.375 / 0.6): 0.75 m across at 0.6 m
+  double fovY = 0.9272952;      // rad, 2·atan(0.3 / 0.6): 0.6 m along at 0.6 m
+  double workingDistance = 0.6; // m, nominal height of the camera above the road
+  double rangeNoise = 0.0001;   // m, σ of the range along the optical axis
+  double dropout = 0.002;       // fraction of pixels lost at random
+  double edgeDropout = 0.5;     // probability a pixel on a near-vertical face is lost
+  double outliers = 0.0005;     // fraction of pixels returned as spikes
+  double outlierMin = 0.01;     // m, smallest spike, along the pixel ray
+  double outlierMax = 0.05;     // m, largest spike
+  double intensityNoise = 0.02; // σ of the intensity, 0..1 scale
+  double marchStep = 0.0005;    // m, horizontal step of the ray march
+};
+
+// A hand-held sweep across the lane (along x), frames in sweep order.
+struct SweepParams {
+  int frames = 8;               // count
+  double overlap = 0.4;         // fraction of a frame's width shared with the next
+  double positionJitter = 0.01; // m, σ of the camera position in x and y
+  double heightJitter = 0.01;   // m, σ of the working distance
+  double tiltJitter = 0.0175;   // rad, σ of roll and of pitch (1°)
+  double yawJitter = 0.035;     // rad, σ of the rotation about the vertical (2°)
+};
+
+// One frame as the sensor delivers it, plus its truth (not in the frame file).
+struct Frame {
+  PointCloud cloud;            // camera frame, m, float32 values; attribute "intensity" (0..1); disordered
+  std::vector<PointClass> cls; // per point, the class of the surface location hit
+  std::vector<std::int32_t> distress;                       // per point, the distress id, 0 none
+  std::vector<Feature> feature;                             // per point
+  std::vector<std::uint8_t> outlier;                        // per point, 1 for a spike
+  RigidTransform cameraToLane = RigidTransform::Identity(); // maps cloud coordinates into the lane frame
+};
+
+// Camera poses (camera → lane) of a sweep centred on the lane's rectangle.
+std::vector<RigidTransform> sweepPoses(const Surface& surface, const CameraParams& camera,
+                                       const SweepParams& sweep, std::uint64_t seed);
+
+// Casts every pixel's ray; noise, dropouts and spikes are drawn per pixel from (seed, pixel), the
+// point order is a seeded shuffle. Points are rounded to float32 so memory and file agree exactly.
+Frame renderFrame(const Surface& surface, const RigidTransform& cameraToLane, const CameraParams& camera = {},
+                  std::uint64_t seed = 1);
+
+// The LABELS.ply-like cloud of a frame: x y z (camera frame, float32), int class, int distress,
+// uchar feature, uchar outlier, in the frame's point order.
+PointCloud frameLabels(const Frame& frame);
+
+// ---------------------------------------------------------------------------------------------
+// Ground truth
+
+// One distress, measured on the generated surface over its footprint (depth ≥ footprintDepth) by
+// dense numeric integration, clipped to the surface rectangle [0, width] × [0, length].
+struct DistressTruth {
+  int id = 0;
+  PointClass cls = PointClass::Intact;
+  double maxDepth = 0;  // m, deepest point below the intact surface (vertical)
+  double meanDepth = 0; // m, volume / area
+  double area = 0;      // m², footprint
+  double volume = 0;    // m³, ∫ depth over the footprint
+  double perimeter = 0; // m, length of the footprint outline (marching squares)
+  double length = 0;    // m, ruts: extent along the lane; cracks: centre-line length; potholes: diameter
+  double width = 0;     // m, ruts and cracks: area / length; potholes: smallest caliper width
+  double diameter = 0;  // m, largest distance between two footprint points
+  double slope = 0;     // rad, slope of the base surface at the centroid
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();    // m, footprint centroid; z on the surface
+  Eigen::Vector3d deepest = Eigen::Vector3d::Zero();     // m, the deepest point
+  std::vector<Eigen::Vector2d> polygon;                  // m, footprint outline (ruts, potholes)
+  std::vector<std::vector<Eigen::Vector2d>> centreLines; // m, cracks: the branches' centre lines
+};
+
+struct TruthParams {
+  double cell = 0.001;   // m, integration cell (cracks use at most width/20)
+  double maxCells = 4e7; // per distress; the cell grows to stay below it
+};
+std::vector<DistressTruth> measureDistresses(const Surface& surface, const TruthParams& params = {});
+
+// ---------------------------------------------------------------------------------------------
+// A frame sweep with its truth, and the files
+
+struct FrameSweepParams {
+  std::uint64_t seed = 1;
+  LaneParams lane;
+  CameraParams camera;
+  SweepParams sweep;
+  TruthParams truth;
+};
+
+struct FrameSweep {
+  FrameSweepParams params;
+  Surface surface;                       // the lane, lane frame
+  std::vector<Frame> frames;             // in sweep order
+  std::vector<DistressTruth> distresses; // lane frame
+};
+FrameSweep makeFrameSweep(const FrameSweepParams& params = {});
+
+// The truth document (schema "pavecloud.synth.frames/1", see docs/synth.md).
+std::string frameSweepTruthJson(const FrameSweep& sweep);
+// Writes DIR/frame_000.ply … (x y z float32, intensity float32), DIR/frame_000_labels.ply …,
+// DIR/poses.json (POSES.json of CONTRACT.md, camera → lane) and DIR/truth.json. Creates DIR.
+void writeFrameSweep(const FrameSweep& sweep, const std::filesystem::path& dir);
+
+// ---------------------------------------------------------------------------------------------
+// Sensor (b): a UAV/SfM-like road cloud in a projected CRS (the second paper, §2–3)
+
+struct RoadParams {
+  std::uint64_t seed = 1;
+  double length = 30.0;         // m, along the road
+  double width = 7.0;           // m, carriageway (two lanes)
+  double spacing = 0.01;        // m, mean point spacing, 5–20 mm
+  double noise = 0.003;         // m, σ of each coordinate, 2–5 mm
+  double grade = 0.07;          // m/m at the start (the paper's road: ~7 %, up to 13 %)
+  double gradeEnd = 0.09;       // m/m at the end (a vertical curve)
+  double superelevation = 0.03; // m/m, one-sided cross slope, falling toward x = width
+  double kerbHeight = 0.15;     // m
+  double kerbWidth = 0.15;      // m
+  double sidewalkWidth = 1.5;   // m, on the left, with a retaining wall behind it
+  double wallHeight = 2.0;      // m
+  double vergeWidth = 2.0;      // m, grass on the right, with shrubs, trees and poles
+  double easting = 734800.0;    // m, road start in the CRS (Artvin, the paper's site)
+  double northing = 4563000.0;  // m
+  double elevation = 420.0;     // m
+  double azimuth = 0.6;         // rad, road direction clockwise from grid north
+  int utmZone = 37;             // WGS 84 / UTM zone (north), EPSG 32600 + zone
+  TexturePreset texture = TexturePreset::Dense;
+  double textureCell = 0.004;    // m
+  double potholesPer100m = 10;   // count per 100 m of road
+  double rutsPer100m = 7;        // count per 100 m
+  double cracksPer100m = 10;     // count per 100 m
+  double manholesPer100m = 3;    // count per 100 m
+  double treesPer100m = 4;       // count per 100 m
+  double shrubsPer100m = 8;      // count per 100 m
+  double polesPer100m = 3;       // count per 100 m
+  bool markings = true;          // edge lines and a dashed centre line
+  double densityVariation = 0.3; // fraction of points lost where the SfM cloud is thinnest
+  double strayPoints = 0.0001;   // fraction of floating SfM outliers
+  DistressRanges ranges{.rutDepthMin = 0.005};
+};
+
+// ASPRS LAS classification codes written to the "classification" attribute.
+enum class LasClass : std::uint8_t {
+  Ground = 2,
+  LowVegetation = 3,
+  MediumVegetation = 4,
+  HighVegetation = 5,
+  Building = 6,
+  LowNoise = 7,
+  RoadSurface = 11,
+  Unclassified = 1
+};
+
+struct RoadSurvey {
+  RoadParams params;
+  Surface surface;            // the carriageway in the road frame (x across from the left kerb, y along)
+  RigidTransform roadToWorld; // road frame → CRS coordinates (a turn about z and a shift)
+  // World coordinates split as origin + local (whole kilometres). Attributes: "intensity" (UInt16),
+  // "classification" (UInt8, LasClass), "class" (Int32, CONTRACT.md), "distress" (Int32).
+  PointCloud cloud;
+  std::vector<DistressTruth> distresses; // in CRS coordinates
+};
+RoadSurvey makeRoad(const RoadParams& params = {});
+
+// OGC WKT1 of "WGS 84 / UTM zone N" (north), with its EPSG authority.
+std::string utmWkt(int zone);
+
+enum class RoadFormat { Las, Ply };
+// The truth document (schema "pavecloud.synth.road/1", see docs/synth.md), naming the files of `format`.
+std::string roadTruthJson(const RoadSurvey& road, RoadFormat format = RoadFormat::Las);
+// Writes DIR/road.las (LAS 1.4, point format 0, 0.1 mm scale, WKT; classification = LasClass) or
+// DIR/road.ply (x y z float64 and every attribute), DIR/road_labels.ply (LABELS.ply of CONTRACT.md)
+// and DIR/truth.json. Creates DIR.
+void writeRoad(const RoadSurvey& road, const std::filesystem::path& dir, RoadFormat format = RoadFormat::Las);
+
+} // namespace pave::synth

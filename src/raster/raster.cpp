@@ -1,0 +1,163 @@
+#include "pave/raster.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+namespace pave {
+
+namespace {
+
+constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+
+float cellValue(std::vector<float>& z, CellStatistic s) {
+  switch (s) {
+  case CellStatistic::Mean: return std::accumulate(z.begin(), z.end(), 0.0f) / static_cast<float>(z.size());
+  case CellStatistic::Min: return *std::min_element(z.begin(), z.end());
+  case CellStatistic::Max: return *std::max_element(z.begin(), z.end());
+  case CellStatistic::Median: {
+    const auto mid = z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2);
+    std::nth_element(z.begin(), mid, z.end());
+    if (z.size() % 2) return *mid;
+    return 0.5f * (*mid + *std::max_element(z.begin(), mid));
+  }
+  }
+  return kNaN;
+}
+
+// Linear interpolation across runs of at most maxGap NaN cells, along a line of n cells `stride` apart.
+void fillLine(const float* in, float* out, int n, std::ptrdiff_t stride, int maxGap) {
+  int last = -1;
+  for (int i = 0; i < n; ++i) {
+    const float v = in[i * stride];
+    if (std::isnan(v)) continue;
+    if (last >= 0 && i - last > 1 && i - last - 1 <= maxGap) {
+      const float a = in[last * stride];
+      for (int k = last + 1; k < i; ++k)
+        out[k * stride] = a + (v - a) * static_cast<float>(k - last) / static_cast<float>(i - last);
+    }
+    last = i;
+  }
+}
+
+} // namespace
+
+Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
+  if (cloud.empty()) throw Error("raster", {}, {}, "cloud is empty");
+  if (!(p.cell > 0)) throw Error("raster", {}, {}, "cell size must be positive");
+  const Bounds b = bounds(cloud);
+  const double x0 = b.min.x() - p.margin, y0 = b.min.y() - p.margin;
+  const double cols = std::floor((b.max.x() + p.margin - x0) / p.cell) + 1;
+  const double rows = std::floor((b.max.y() + p.margin - y0) / p.cell) + 1;
+  if (rows * cols > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
+    throw Error("raster", {}, {},
+                "grid of " + std::to_string(rows) + " × " + std::to_string(cols) +
+                    " cells is too large; use a coarser cell");
+  Raster r;
+  r.grid = HeightGrid(x0, y0, p.cell, static_cast<int>(rows), static_cast<int>(cols));
+  const std::size_t cells = r.grid.z.size();
+  const int nc = r.grid.cols, nr = r.grid.rows;
+
+  // Bucket the points by cell (counting sort), so that each cell's statistic sees its own points.
+  r.pointCell.resize(cloud.size());
+  const double lx = x0 - cloud.origin.x(), ly = y0 - cloud.origin.y();
+  std::vector<std::int32_t> start(cells + 1, 0);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const int c = std::min(nc - 1, static_cast<int>((cloud.x[i] - lx) / p.cell));
+    const int row = std::min(nr - 1, static_cast<int>((cloud.y[i] - ly) / p.cell));
+    r.pointCell[i] = row * nc + c;
+    ++start[static_cast<std::size_t>(r.pointCell[i]) + 1];
+  }
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<std::int32_t> members(cloud.size());
+  {
+    std::vector<std::int32_t> next(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      members[static_cast<std::size_t>(next[static_cast<std::size_t>(r.pointCell[i])]++)] =
+          static_cast<std::int32_t>(i);
+  }
+  r.state.assign(cells, CellState::Empty);
+  tbb::parallel_for(0, nr, [&](int row) {
+    std::vector<float> z;
+    for (int c = 0; c < nc; ++c) {
+      const std::size_t k = static_cast<std::size_t>(row) * nc + c;
+      z.clear();
+      for (auto m = start[k]; m < start[k + 1]; ++m)
+        z.push_back(
+            static_cast<float>(cloud.z[static_cast<std::size_t>(members[static_cast<std::size_t>(m)])]));
+      if (z.empty()) continue;
+      r.grid.z[k] = cellValue(z, p.statistic);
+      r.state[k] = CellState::Measured;
+    }
+  });
+
+  if (p.rejectSpikes) {
+    std::vector<float> base = r.grid.z;
+    const int w = p.spikeWindow;
+    tbb::parallel_for(0, nr, [&](int row) {
+      std::vector<float> nb, dev;
+      for (int c = 0; c < nc; ++c) {
+        const std::size_t k = static_cast<std::size_t>(row) * nc + c;
+        if (std::isnan(base[k])) continue;
+        nb.clear();
+        for (int dr = -w; dr <= w; ++dr)
+          for (int dc = -w; dc <= w; ++dc) {
+            if ((dr == 0 && dc == 0) || !r.grid.inside(row + dr, c + dc)) continue;
+            const float v = base[static_cast<std::size_t>(row + dr) * nc + c + dc];
+            if (!std::isnan(v)) nb.push_back(v);
+          }
+        if (nb.size() < 4) continue;
+        const auto mid = nb.begin() + static_cast<std::ptrdiff_t>(nb.size() / 2);
+        std::nth_element(nb.begin(), mid, nb.end());
+        const float median = *mid;
+        dev.clear();
+        for (float v : nb) dev.push_back(std::abs(v - median));
+        const auto dmid = dev.begin() + static_cast<std::ptrdiff_t>(dev.size() / 2);
+        std::nth_element(dev.begin(), dmid, dev.end());
+        const double sigma = 1.4826 * *dmid;
+        if (std::abs(base[k] - median) > std::max(p.spikeMinDeviation, p.spikeSigma * sigma)) {
+          r.grid.z[k] = kNaN;
+          r.state[k] = CellState::Spike;
+        }
+      }
+    });
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (r.state[static_cast<std::size_t>(r.pointCell[i])] == CellState::Spike) r.pointCell[i] = -1;
+  }
+
+  // Holes: linear interpolation along rows and along columns between measured cells; the mean of
+  // both where both reach a cell.
+  std::vector<float> alongRows(cells, kNaN), alongCols(cells, kNaN);
+  tbb::parallel_for(0, nr, [&](int row) {
+    const std::size_t k = static_cast<std::size_t>(row) * nc;
+    fillLine(&r.grid.z[k], &alongRows[k], nc, 1, p.maxFillGap);
+  });
+  tbb::parallel_for(0, nc, [&](int c) {
+    fillLine(&r.grid.z[static_cast<std::size_t>(c)], &alongCols[static_cast<std::size_t>(c)], nr, nc,
+             p.maxFillGap);
+  });
+  for (std::size_t k = 0; k < cells; ++k) {
+    if (r.state[k] == CellState::Measured) {
+      ++r.measuredCells;
+      continue;
+    }
+    const float a = alongRows[k], c = alongCols[k];
+    const float v = std::isnan(a) ? c : (std::isnan(c) ? a : 0.5f * (a + c));
+    if (r.state[k] == CellState::Spike) ++r.spikeCells;
+    if (std::isnan(v)) {
+      if (r.state[k] != CellState::Spike) ++r.emptyCells;
+      continue;
+    }
+    r.grid.z[k] = v;
+    if (r.state[k] != CellState::Spike) {
+      r.state[k] = CellState::Interpolated;
+      ++r.interpolatedCells;
+    }
+  }
+  return r;
+}
+
+} // namespace pave

@@ -1,0 +1,126 @@
+// Point-to-plane ICP of one height grid onto another (2.5D: the partner of a point is the target
+// surface under it), coarse to fine over a grid pyramid.
+#include "pave/registration.hpp"
+
+#include <Eigen/Dense>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_reduce.h>
+
+#include <cmath>
+
+namespace pave {
+
+HeightGrid coarsen(const HeightGrid& g, int factor) {
+  if (factor <= 1) return g;
+  HeightGrid out(g.x0, g.y0, g.cell * factor, (g.rows + factor - 1) / factor, (g.cols + factor - 1) / factor);
+  for (int r = 0; r < out.rows; ++r)
+    for (int c = 0; c < out.cols; ++c) {
+      double sum = 0;
+      int n = 0, inside = 0;
+      for (int dr = 0; dr < factor; ++dr)
+        for (int dc = 0; dc < factor; ++dc) {
+          const int rr = r * factor + dr, cc = c * factor + dc;
+          if (!g.inside(rr, cc)) continue;
+          ++inside;
+          if (g.filled(rr, cc)) {
+            sum += g.at(rr, cc);
+            ++n;
+          }
+        }
+      // Only blocks without holes: a block at a hole's edge would bias the height.
+      if (n == inside) out.at(r, c) = static_cast<float>(sum / n);
+    }
+  return out;
+}
+
+namespace {
+
+struct Normal6 {
+  Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+  double ss = 0;
+  std::size_t used = 0, over = 0;
+  void add(const Normal6& o) {
+    A += o.A;
+    b += o.b;
+    ss += o.ss;
+    used += o.used;
+    over += o.over;
+  }
+};
+
+} // namespace
+
+IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
+                          const IcpParams& p) {
+  IcpResult result;
+  result.transform = initial;
+  for (std::size_t level = 0; level < p.pyramid.size(); ++level) {
+    const int f = std::max(1, p.pyramid[level]);
+    const HeightGrid src = coarsen(source, f), tgt = coarsen(target, f);
+    std::vector<Eigen::Vector3d> pts;
+    const int stride = f == 1 ? std::max(1, p.stride) : 1;
+    for (int r = 0; r < src.rows; r += stride)
+      for (int c = 0; c < src.cols; c += stride)
+        if (src.filled(r, c)) {
+          const Eigen::Vector2d xy = src.cellCentre(r, c);
+          pts.emplace_back(xy.x(), xy.y(), src.at(r, c));
+        }
+    if (pts.size() < 6) continue;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    for (const auto& q : pts) centre += q;
+    centre /= static_cast<double>(pts.size());
+    const double limit = p.maxDistance * f;
+    for (int it = 0; it < p.iterations; ++it) {
+      const RigidTransform T = result.transform;
+      const Eigen::Vector3d c = T * centre;
+      const Normal6 sum = tbb::parallel_reduce(
+          tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
+          [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
+            for (std::size_t i = range.begin(); i != range.end(); ++i) {
+              const Eigen::Vector3d q = T * pts[i];
+              double z, gx, gy;
+              if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
+              ++acc.over;
+              if (gx * gx + gy * gy > p.maxSlope * p.maxSlope) continue;
+              const Eigen::Vector3d n = Eigen::Vector3d(-gx, -gy, 1.0).normalized();
+              const double res = (q.z() - z) * n.z();
+              if (std::abs(res) > limit) continue;
+              Eigen::Matrix<double, 6, 1> J;
+              J << (q - c).cross(n), n;
+              acc.A.selfadjointView<Eigen::Upper>().rankUpdate(J);
+              acc.b += J * res;
+              acc.ss += res * res;
+              ++acc.used;
+            }
+            return acc;
+          },
+          [](Normal6 a, const Normal6& b) {
+            a.add(b);
+            return a;
+          });
+      ++result.iterations;
+      if (level + 1 == p.pyramid.size()) {
+        result.rms = sum.used ? std::sqrt(sum.ss / static_cast<double>(sum.used)) : 0;
+        result.overlap = static_cast<double>(sum.over) / static_cast<double>(pts.size());
+        result.samples = sum.used;
+      }
+      if (sum.used < 6) break;
+      Eigen::Matrix<double, 6, 6> A = sum.A.selfadjointView<Eigen::Upper>();
+      // A little damping: on smooth pavement the in-plane motion is weakly constrained.
+      A.diagonal().array() += 1e-9 * A.diagonal().maxCoeff();
+      const Eigen::Matrix<double, 6, 1> x = -A.ldlt().solve(sum.b);
+      if (!x.allFinite()) break;
+      RigidTransform step = RigidTransform::Identity();
+      const double angle = x.head<3>().norm();
+      if (angle > 0) step.rotate(Eigen::AngleAxisd(angle, x.head<3>() / angle));
+      step.pretranslate(c - step.linear() * c + x.tail<3>());
+      result.transform = step * T;
+      if (angle < p.convergence && x.tail<3>().norm() < p.convergence) break;
+    }
+  }
+  return result;
+}
+
+} // namespace pave

@@ -1,0 +1,237 @@
+// Keypoints, descriptors and feature-space matching (§2.2.1–2.2.2).
+#include "pave/registration.hpp"
+
+#include <nanoflann.hpp>
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace pave {
+
+std::string_view similarityName(Similarity s) {
+  switch (s) {
+  case Similarity::Euclidean: return "euclidean";
+  case Similarity::Manhattan: return "manhattan";
+  case Similarity::Cosine: return "cosine";
+  case Similarity::Correlation: return "correlation";
+  }
+  return "unknown";
+}
+
+double featureDistance(std::span<const float> a, std::span<const float> b, Similarity s) {
+  const std::size_t n = std::min(a.size(), b.size());
+  double d = 0;
+  switch (s) {
+  case Similarity::Euclidean:
+    for (std::size_t i = 0; i < n; ++i) d += (a[i] - b[i]) * double(a[i] - b[i]);
+    return std::sqrt(d);
+  case Similarity::Manhattan:
+    for (std::size_t i = 0; i < n; ++i) d += std::abs(double(a[i]) - b[i]);
+    return d;
+  case Similarity::Cosine:
+  case Similarity::Correlation: {
+    double ma = 0, mb = 0;
+    if (s == Similarity::Correlation && n > 0) {
+      ma = std::accumulate(a.begin(), a.begin() + n, 0.0) / n;
+      mb = std::accumulate(b.begin(), b.begin() + n, 0.0) / n;
+    }
+    double ab = 0, aa = 0, bb = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      ab += (a[i] - ma) * (b[i] - mb);
+      aa += (a[i] - ma) * (a[i] - ma);
+      bb += (b[i] - mb) * (b[i] - mb);
+    }
+    return aa > 0 && bb > 0 ? 1.0 - ab / std::sqrt(aa * bb) : 1.0;
+  }
+  }
+  return 0;
+}
+
+namespace {
+
+// Detail-band energy of each cell summed over a (2w+1)² window, by a summed-area table.
+std::vector<double> localEnergy(const TextureFeatures& f, int w) {
+  const int R = f.rows, C = f.cols;
+  std::vector<double> sat(static_cast<std::size_t>(R + 1) * (C + 1), 0.0);
+  for (int r = 0; r < R; ++r) {
+    double rowSum = 0;
+    for (int c = 0; c < C; ++c) {
+      for (int k = 0; k < f.levels; ++k) rowSum += double(f.at(r, c, k)) * f.at(r, c, k);
+      sat[static_cast<std::size_t>(r + 1) * (C + 1) + c + 1] =
+          sat[static_cast<std::size_t>(r) * (C + 1) + c + 1] + rowSum;
+    }
+  }
+  std::vector<double> e(static_cast<std::size_t>(R) * C, 0.0);
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < C; ++c) {
+      const int r0 = std::max(0, r - w), r1 = std::min(R, r + w + 1), c0 = std::max(0, c - w),
+                c1 = std::min(C, c + w + 1);
+      const auto at = [&](int rr, int cc) { return sat[static_cast<std::size_t>(rr) * (C + 1) + cc]; };
+      e[static_cast<std::size_t>(r) * C + c] = at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
+    }
+  return e;
+}
+
+void normalise(std::span<float> v, Similarity s) {
+  if (s == Similarity::Correlation) {
+    const double m = std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+    for (float& x : v) x = static_cast<float>(x - m);
+  }
+  if (s == Similarity::Cosine || s == Similarity::Correlation) {
+    double n = 0;
+    for (float x : v) n += double(x) * x;
+    n = std::sqrt(n);
+    if (n > 0)
+      for (float& x : v) x = static_cast<float>(x / n);
+  }
+}
+
+// nanoflann's dataset concept over a row-major descriptor matrix.
+struct DescriptorSet {
+  const std::vector<float>* data;
+  std::size_t dims;
+  std::size_t kdtree_get_point_count() const { return data->size() / dims; }
+  float kdtree_get_pt(std::size_t i, std::size_t d) const { return (*data)[i * dims + d]; }
+  template <class B> bool kdtree_get_bbox(B&) const { return false; }
+};
+
+template <class Metric>
+using Tree = nanoflann::KDTreeSingleIndexAdaptor<Metric, DescriptorSet, -1, std::uint32_t>;
+
+// For each query row its nearest and second-nearest rows of `base`; distances in the metric's units.
+template <class Metric>
+void nearestTwo(const std::vector<float>& base, const std::vector<float>& query, std::size_t dims,
+                std::vector<std::uint32_t>& nn, std::vector<float>& d1, std::vector<float>& d2) {
+  const DescriptorSet set{&base, dims};
+  Tree<Metric> tree(static_cast<int>(dims), set, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  const std::size_t n = query.size() / dims;
+  nn.assign(n, 0);
+  d1.assign(n, INFINITY);
+  d2.assign(n, INFINITY);
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    std::uint32_t idx[2];
+    float dist[2];
+    const auto found = tree.knnSearch(&query[i * dims], 2, idx, dist);
+    if (found >= 1) {
+      nn[i] = idx[0];
+      d1[i] = dist[0];
+    }
+    if (found >= 2) d2[i] = dist[1];
+  });
+}
+
+// Mutual / ratio-tested nearest neighbours under one measure; returns, per source keypoint, its
+// accepted target (or −1) and the distance.
+std::vector<std::pair<int, float>> matchUnder(const FrameFeatures& src, const FrameFeatures& tgt,
+                                              Similarity s, const MatchParams& p) {
+  const std::size_t dims = static_cast<std::size_t>(src.dims);
+  std::vector<float> a = src.descriptor, b = tgt.descriptor;
+  for (std::size_t i = 0; i < src.size(); ++i) normalise({a.data() + i * dims, dims}, s);
+  for (std::size_t i = 0; i < tgt.size(); ++i) normalise({b.data() + i * dims, dims}, s);
+  std::vector<std::uint32_t> fwd, back;
+  std::vector<float> f1, f2, b1, b2;
+  if (s == Similarity::Manhattan) {
+    nearestTwo<nanoflann::L1_Adaptor<float, DescriptorSet, float>>(b, a, dims, fwd, f1, f2);
+    if (p.mutual) nearestTwo<nanoflann::L1_Adaptor<float, DescriptorSet, float>>(a, b, dims, back, b1, b2);
+  } else {
+    nearestTwo<nanoflann::L2_Adaptor<float, DescriptorSet, float>>(b, a, dims, fwd, f1, f2);
+    if (p.mutual) nearestTwo<nanoflann::L2_Adaptor<float, DescriptorSet, float>>(a, b, dims, back, b1, b2);
+  }
+  // L2_Adaptor reports squared distances: compare the ratio on true distances.
+  const bool squared = s != Similarity::Manhattan;
+  std::vector<std::pair<int, float>> out(src.size(), {-1, 0.0f});
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    if (!std::isfinite(f1[i])) continue;
+    const double d1 = squared ? std::sqrt(f1[i]) : f1[i], d2 = squared ? std::sqrt(f2[i]) : f2[i];
+    if (p.ratio < 1 && !(d1 <= p.ratio * d2)) continue;
+    if (p.mutual && back[fwd[i]] != i) continue;
+    out[i] = {static_cast<int>(fwd[i]), static_cast<float>(featureDistance(src.at(i), tgt.at(fwd[i]), s))};
+  }
+  return out;
+}
+
+} // namespace
+
+FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, const MatchParams& p) {
+  if (f.rows != grid.rows || f.cols != grid.cols)
+    throw Error("registration", {}, {}, "texture features and height grid differ in size");
+  FrameFeatures out;
+  if (f.rows == 0 || f.levels < 1) return out;
+  const int R = f.rows, C = f.cols;
+  const int margin = (p.descriptor == Descriptor::Neighbourhood ? p.patchRadius : 0) + p.border;
+  const std::vector<double> energy = localEnergy(f, p.energyWindow);
+
+  // Keypoints: cells that are the energy maximum within the suppression radius, strongest first.
+  std::vector<std::pair<double, int>> candidates;
+  const int s = std::max(1, p.suppression);
+  for (int r = margin; r < R - margin; ++r)
+    for (int c = margin; c < C - margin; ++c) {
+      const double e = energy[static_cast<std::size_t>(r) * C + c];
+      if (!(e > 0) || !grid.filled(r, c)) continue;
+      bool isMax = true;
+      for (int dr = -s; dr <= s && isMax; ++dr)
+        for (int dc = -s; dc <= s && isMax; ++dc) {
+          if (dr == 0 && dc == 0) continue;
+          const int rr = r + dr, cc = c + dc;
+          if (rr < 0 || cc < 0 || rr >= R || cc >= C) continue;
+          const double o = energy[static_cast<std::size_t>(rr) * C + cc];
+          isMax = e > o || (e == o && (dr > 0 || (dr == 0 && dc > 0))); // ties: the first in scan order
+        }
+      if (isMax) candidates.emplace_back(e, r * C + c);
+    }
+  const std::size_t keep =
+      std::min<std::size_t>(candidates.size(), static_cast<std::size_t>(std::max(0, p.keypoints)));
+  std::partial_sort(candidates.begin(), candidates.begin() + static_cast<std::ptrdiff_t>(keep),
+                    candidates.end(), [](const auto& a, const auto& b) {
+                      return a.first > b.first || (a.first == b.first && a.second < b.second);
+                    });
+  candidates.resize(keep);
+
+  const int levels = std::min(f.levels, std::max(1, p.detailLevels));
+  const int blocks = std::max(1, p.patchBlocks);
+  out.dims = p.descriptor == Descriptor::Cell ? f.features() : blocks * blocks * levels;
+  out.descriptor.assign(keep * static_cast<std::size_t>(out.dims), 0.0f);
+  for (std::size_t i = 0; i < keep; ++i) {
+    const int r = candidates[i].second / C, c = candidates[i].second % C;
+    out.row.push_back(r);
+    out.col.push_back(c);
+    const Eigen::Vector2d xy = grid.cellCentre(r, c);
+    out.point.emplace_back(xy.x(), xy.y(), grid.at(r, c));
+    float* d = out.descriptor.data() + i * static_cast<std::size_t>(out.dims);
+    if (p.descriptor == Descriptor::Cell) {
+      for (int k = 0; k < f.features(); ++k) d[k] = f.at(r, c, k);
+      continue;
+    }
+    // Block means of each detail level over the patch: texture around the cell, not at it.
+    const int size = 2 * p.patchRadius + 1;
+    for (int dr = 0; dr < size; ++dr)
+      for (int dc = 0; dc < size; ++dc) {
+        const int br = dr * blocks / size, bc = dc * blocks / size;
+        for (int k = 0; k < levels; ++k)
+          d[(br * blocks + bc) * levels + k] += f.at(r - p.patchRadius + dr, c - p.patchRadius + dc, k);
+      }
+  }
+  return out;
+}
+
+std::vector<Match> matchFeatures(const FrameFeatures& source, const FrameFeatures& target,
+                                 const MatchParams& p) {
+  std::vector<Match> out;
+  if (source.size() < 2 || target.size() < 2 || source.dims != target.dims || p.similarity.empty())
+    return out;
+  std::vector<std::vector<std::pair<int, float>>> per;
+  for (Similarity s : p.similarity) per.push_back(matchUnder(source, target, s, p));
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    const int t = per[0][i].first;
+    if (t < 0) continue;
+    bool agreed = true;
+    for (std::size_t m = 1; m < per.size() && agreed; ++m) agreed = per[m][i].first == t;
+    if (agreed) out.push_back({static_cast<int>(i), t, per[0][i].second});
+  }
+  return out;
+}
+
+} // namespace pave

@@ -1,0 +1,218 @@
+// Frames → sections: level, rasterise, describe, register each frame onto its predecessor,
+// compose, merge.
+#include "pave/stitch.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace pave {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+struct Frame {
+  Levelling levelling;
+  PointCloud cloud; // levelled
+  Raster raster;
+  TextureFeatures texture;
+  FrameFeatures features;
+};
+
+double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, const HeightGrid& g) {
+  double worst = 0;
+  for (double x : {g.x0, g.x0 + g.cols * g.cell})
+    for (double y : {g.y0, g.y0 + g.rows * g.cell})
+      worst = std::max(worst, (a * Eigen::Vector3d(x, y, 0) - b * Eigen::Vector3d(x, y, 0)).norm());
+  return worst;
+}
+
+PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
+                              StageTimes& times) {
+  PairRegistration out;
+  RigidTransform coarse = RigidTransform::Identity();
+  if (p.method == RegistrationMethod::Wavelet) {
+    auto t = Clock::now();
+    const std::vector<Match> matches = matchFeatures(source.features, target.features, p.match);
+    times.match += since(t);
+    out.matches = matches.size();
+    t = Clock::now();
+    std::vector<Eigen::Vector3d> s, d;
+    for (const Match& m : matches) {
+      s.push_back(source.features.point[static_cast<std::size_t>(m.source)]);
+      d.push_back(target.features.point[static_cast<std::size_t>(m.target)]);
+    }
+    const RigidEstimate e = ransacRigid(s, d, p.ransac);
+    times.ransac += since(t);
+    out.inliers = e.inliers.size();
+    out.coarseRms = e.rms;
+    if (!e.found) {
+      out.reason = "too little texture or overlap: " + std::to_string(e.inliers.size()) + " consistent of " +
+                   std::to_string(matches.size()) + " feature matches (need " +
+                   std::to_string(p.ransac.minInliers) + ")";
+      return out;
+    }
+    coarse = e.transform;
+  }
+  const auto t = Clock::now();
+  const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, coarse, p.icp);
+  times.icp += since(t);
+  out.icpRms = icp.rms;
+  out.overlap = icp.overlap;
+  out.toPrevious = icp.transform;
+  char buf[160];
+  if (icp.overlap < p.minOverlap) {
+    std::snprintf(buf, sizeof buf, "overlap %.0f %% is below %.0f %%", 100 * icp.overlap, 100 * p.minOverlap);
+    out.reason = buf;
+  } else if (!(icp.rms <= p.maxIcpRms)) {
+    std::snprintf(buf, sizeof buf, "surfaces disagree after ICP: %.2f mm RMS (limit %.2f mm)", 1e3 * icp.rms,
+                  1e3 * p.maxIcpRms);
+    out.reason = buf;
+  } else if (p.method == RegistrationMethod::Wavelet &&
+             cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
+    std::snprintf(buf, sizeof buf, "ICP left the coarse estimate by more than %.0f mm",
+                  1e3 * p.maxCoarseToFine);
+    out.reason = buf;
+  } else {
+    out.registered = true;
+  }
+  return out;
+}
+
+// One section from frames [first, last] with their motions into the section frame.
+Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTransform>& toSection,
+                     int first, int last, double cell) {
+  Section s;
+  Bounds box;
+  std::vector<Eigen::Vector2d> centre;
+  for (int i = first; i <= last; ++i) {
+    s.frames.push_back(i);
+    const HeightGrid& g = frames[static_cast<std::size_t>(i)].raster.grid;
+    for (double x : {g.x0, g.x0 + g.cols * g.cell})
+      for (double y : {g.y0, g.y0 + g.rows * g.cell}) {
+        const Eigen::Vector3d q = toSection[static_cast<std::size_t>(i)] * Eigen::Vector3d(x, y, 0);
+        box.min = box.min.cwiseMin(q);
+        box.max = box.max.cwiseMax(q);
+      }
+    centre.push_back((toSection[static_cast<std::size_t>(i)] *
+                      Eigen::Vector3d(g.x0 + 0.5 * g.cols * g.cell, g.y0 + 0.5 * g.rows * g.cell, 0))
+                         .head<2>());
+  }
+  const int cols = static_cast<int>(std::ceil((box.max.x() - box.min.x()) / cell));
+  const int rows = static_cast<int>(std::ceil((box.max.y() - box.min.y()) / cell));
+  s.grid = HeightGrid(box.min.x(), box.min.y(), cell, rows, cols);
+  // Each cell from one frame only: of the frames that cover it, the one whose centre is nearest
+  // (overlaps are merged, not double-counted, and seams fall midway between frame centres).
+  std::vector<std::int8_t> owner(s.grid.z.size(), -1);
+  std::vector<RigidTransform> fromSection;
+  for (int i = first; i <= last; ++i) fromSection.push_back(toSection[static_cast<std::size_t>(i)].inverse());
+  tbb::parallel_for(0, rows, [&](int r) {
+    for (int c = 0; c < cols; ++c) {
+      const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
+      int best = -1;
+      double bestDist = std::numeric_limits<double>::infinity(), bestZ = 0;
+      for (int k = 0; k <= last - first; ++k) {
+        const HeightGrid& g = frames[static_cast<std::size_t>(first + k)].raster.grid;
+        const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
+        // The frame height whose section point lies over (x, y): a few fixed-point steps.
+        double h = 0, z = 0;
+        bool ok = true;
+        for (int it = 0; it < 3 && ok; ++it) {
+          const Eigen::Vector3d local =
+              fromSection[static_cast<std::size_t>(k)] * Eigen::Vector3d(xy.x(), xy.y(), h);
+          ok = g.bilinear(local.x(), local.y(), z);
+          const Eigen::Vector3d back = A * Eigen::Vector3d(local.x(), local.y(), z);
+          h = back.z();
+        }
+        if (!ok) continue;
+        const double d = (xy - centre[static_cast<std::size_t>(k)]).squaredNorm();
+        if (d < bestDist) {
+          bestDist = d;
+          best = k;
+          bestZ = h;
+        }
+      }
+      if (best < 0) continue;
+      owner[static_cast<std::size_t>(r) * cols + c] = static_cast<std::int8_t>(best);
+      s.grid.at(r, c) = static_cast<float>(bestZ);
+    }
+  });
+  for (int k = 0; k <= last - first; ++k) {
+    const Frame& f = frames[static_cast<std::size_t>(first + k)];
+    const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
+    for (std::size_t i = 0; i < f.cloud.size(); ++i) {
+      if (f.raster.pointCell[i] < 0) continue; // an outlier spike
+      const Eigen::Vector3d q = A * f.cloud.world(i);
+      const auto rc = s.grid.cellOf(q.x(), q.y());
+      if (!rc || owner[static_cast<std::size_t>(rc->first) * cols + rc->second] != k) continue;
+      s.cloud.push_back(q.x(), q.y(), q.z());
+      s.frameOfPoint.values.push_back(first + k);
+    }
+  }
+  s.cloud.coordinateType = ScalarType::Float32;
+  s.cloud.attributes.push_back(s.frameOfPoint);
+  return s;
+}
+
+} // namespace
+
+Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& p) {
+  if (input.empty()) throw Error("stitch", {}, {}, "no frames");
+  if (input.size() > 127) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
+  Stitched out;
+  const std::size_t n = input.size();
+  std::vector<Frame> frames(n);
+  auto t = Clock::now();
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    frames[i].levelling = levelPlane(input[i], p.level);
+    frames[i].cloud = levelled(input[i], frames[i].levelling);
+  });
+  out.times.level = since(t);
+  t = Clock::now();
+  tbb::parallel_for(std::size_t{0}, n,
+                    [&](std::size_t i) { frames[i].raster = rasterize(frames[i].cloud, p.raster); });
+  out.times.raster = since(t);
+  t = Clock::now();
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    if (p.method != RegistrationMethod::Wavelet) return;
+    HeightGrid filled = frames[i].raster.grid;
+    for (float& z : filled.z)
+      if (std::isnan(z)) z = 0; // residual holes: level ground, after levelling
+    frames[i].texture = textureFeatures(filled, p.texture);
+    frames[i].features = describeFrame(frames[i].raster.grid, frames[i].texture, p.match);
+  });
+  out.times.features = since(t);
+  if (p.method == RegistrationMethod::Wavelet && !frames[0].texture.note.empty())
+    out.notes.push_back("wavelet: " + frames[0].texture.note);
+
+  out.pairs.resize(n);
+  for (std::size_t i = 1; i < n; ++i) out.pairs[i] = registerPair(frames[i], frames[i - 1], p, out.times);
+
+  t = Clock::now();
+  std::vector<RigidTransform> toSection(n, RigidTransform::Identity());
+  out.sectionOf.assign(n, 0);
+  int first = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i > 0 && out.pairs[i].registered) {
+      toSection[i] = toSection[i - 1] * out.pairs[i].toPrevious;
+      out.sectionOf[i] = out.sectionOf[i - 1];
+    } else if (i > 0) {
+      out.sections.push_back(mergeSection(frames, toSection, first, static_cast<int>(i) - 1, p.raster.cell));
+      first = static_cast<int>(i);
+      out.sectionOf[i] = out.sectionOf[i - 1] + 1;
+    }
+  }
+  out.sections.push_back(mergeSection(frames, toSection, first, static_cast<int>(n) - 1, p.raster.cell));
+  for (std::size_t i = 0; i < n; ++i) {
+    out.poses.push_back(toSection[i] * frames[i].levelling.transform);
+    out.levelling.push_back(frames[i].levelling);
+  }
+  out.times.merge = since(t);
+  return out;
+}
+
+} // namespace pave

@@ -1,0 +1,256 @@
+// Distresses and scenes drawn from a seed: the first paper's three lane scenarios (§3.2).
+#include "detail.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace pave::synth {
+
+std::string_view scenarioName(Scenario s) {
+  switch (s) {
+  case Scenario::Smooth: return "smooth";
+  case Scenario::Manhole: return "manhole";
+  case Scenario::Marking: return "marking";
+  }
+  return "unknown";
+}
+
+Scenario parseScenario(std::string_view name) {
+  for (auto s : {Scenario::Smooth, Scenario::Manhole, Scenario::Marking})
+    if (name == scenarioName(s)) return s;
+  throw Error("synth", {}, {}, "unknown scenario '" + std::string(name) + "' (smooth, manhole or marking)");
+}
+
+namespace detail {
+
+constexpr double kTwoPi = 2 * std::numbers::pi;
+
+Rut drawRut(Rng& rng, const DistressRanges& r, int id, double wheelPath, double start, double end) {
+  Rut rut;
+  rut.id = id;
+  rut.wheelPath = wheelPath;
+  // The drawn depth is the rut's deepest; the nominal depth varies below it along the rut.
+  const double peak = rng.uniform(r.rutDepthMin, r.rutDepthMax);
+  rut.depthVariation = rng.uniform(0.1, 0.3);
+  rut.depth = peak / (1 + rut.depthVariation);
+  rut.width = rng.uniform(r.rutWidthMin, r.rutWidthMax);
+  if (rng.chance(r.heaveChance)) {
+    rut.heave = rng.uniform(r.heaveMin, r.heaveMax);
+    rut.heaveWidth = rng.uniform(0.1, 0.25);
+  }
+  rut.start = start;
+  rut.end = end;
+  rut.taper = std::min(0.5, (end - start) / 4);
+  rut.widthVariation = rng.uniform(0.05, 0.2);
+  rut.wander = rng.uniform(0.01, 0.05);
+  rut.variationWavelength = rng.uniform(2.0, 6.0);
+  rut.phase = rng.uniform(0, kTwoPi);
+  return rut;
+}
+
+Pothole drawPothole(Rng& rng, const DistressRanges& r, int id) {
+  Pothole h;
+  h.id = id;
+  h.centre = Eigen::Vector2d::Zero();
+  h.diameter = rng.uniform(r.potholeDiameterMin, r.potholeDiameterMax);
+  h.depth = rng.uniform(r.potholeDepthMin, r.potholeDepthMax);
+  // Walls are steep (broken asphalt edges): a run of 10–40 mm, at most a third of the radius.
+  h.wallWidth = std::min(rng.uniform(0.01, 0.04), h.diameter / 6);
+  h.bowl = rng.uniform(0.1, 0.5);
+  for (std::size_t k = 0; k < 4; ++k) {
+    h.lobes[k] = rng.uniform(0.0, 0.12) / (1.0 + 0.5 * static_cast<double>(k));
+    h.lobePhases[k] = rng.uniform(0, kTwoPi);
+  }
+  return h;
+}
+
+namespace {
+
+// A meandering polyline from `from` in direction `angle`, vertices every ~20 mm.
+std::vector<Eigen::Vector2d> meander(Rng& rng, Eigen::Vector2d from, double angle, double length,
+                                     double wiggle) {
+  std::vector<Eigen::Vector2d> pts{from};
+  const int n = std::max(2, static_cast<int>(std::ceil(length / 0.02)));
+  const double step = length / n;
+  double a = angle;
+  for (int k = 0; k < n; ++k) {
+    a += wiggle * (rng.uniform() * 2 - 1) - 0.2 * (a - angle); // a random walk pulled back to the heading
+    from += step * Eigen::Vector2d(std::cos(a), std::sin(a));
+    pts.push_back(from);
+  }
+  return pts;
+}
+
+} // namespace
+
+Crack drawCrack(Rng& rng, const DistressRanges& r, int id) {
+  Crack c;
+  c.id = id;
+  c.width = rng.uniform(r.crackWidthMin, r.crackWidthMax);
+  c.depth = rng.uniform(r.crackDepthMin, r.crackDepthMax);
+  const double length = rng.uniform(r.crackLengthMin, r.crackLengthMax);
+  c.taper = std::min(0.05, length / 6);
+  const double heading = rng.uniform(0, std::numbers::pi);
+  const bool straight = rng.chance(0.4);
+  c.branches.push_back(
+      {meander(rng, Eigen::Vector2d::Zero(), heading, length, straight ? 0.01 : 0.12), 1.0, true});
+  if (rng.chance(r.branchChance)) {
+    const int branches = 1 + static_cast<int>(rng.below(2));
+    for (int b = 0; b < branches; ++b) {
+      const auto& main = c.branches.front().points;
+      const auto at =
+          static_cast<std::size_t>(rng.uniform(0.25, 0.75) * static_cast<double>(main.size() - 1));
+      const double side = rng.chance(0.5) ? 1 : -1;
+      const double angle = heading + side * rng.uniform(0.5, 1.1);
+      c.branches.push_back({meander(rng, main[at], angle, length * rng.uniform(0.25, 0.5), 0.12),
+                            rng.uniform(0.5, 0.8), false});
+    }
+  }
+  return c;
+}
+
+Eigen::AlignedBox2d reach(const Pothole& h) {
+  double k = 1;
+  for (double a : h.lobes) k += std::abs(a);
+  const Eigen::Vector2d e = Eigen::Vector2d::Constant(h.diameter / 2 * k);
+  return {h.centre - e, h.centre + e};
+}
+
+Eigen::AlignedBox2d reach(const Crack& c) {
+  Eigen::AlignedBox2d box;
+  for (const auto& b : c.branches)
+    for (const auto& p : b.points) box.extend(p);
+  const Eigen::Vector2d e = Eigen::Vector2d::Constant(c.width / 2);
+  return {box.min() - e, box.max() + e};
+}
+
+Eigen::AlignedBox2d reach(const Rut& r, double y0, double y1) {
+  const double half = r.width * (1 + r.widthVariation) / 2 + (r.heave > 0 ? r.heaveWidth : 0) + r.wander;
+  return {Eigen::Vector2d(r.wheelPath - half, std::max(y0, r.start)),
+          Eigen::Vector2d(r.wheelPath + half, std::min(y1, r.end))};
+}
+
+void shift(Pothole& h, const Eigen::Vector2d& by) { h.centre += by; }
+void shift(Crack& c, const Eigen::Vector2d& by) {
+  for (auto& b : c.branches)
+    for (auto& p : b.points) p += by;
+}
+
+std::optional<Eigen::Vector2d> findPlace(Rng& rng, const Eigen::AlignedBox2d& box,
+                                         const Eigen::AlignedBox2d& region,
+                                         const std::vector<Eigen::AlignedBox2d>& taken, double gap,
+                                         int tries) {
+  const Eigen::Vector2d lo = region.min() - box.min(), hi = region.max() - box.max();
+  if ((hi - lo).minCoeff() < 0) return std::nullopt;
+  for (int t = 0; t < tries; ++t) {
+    const Eigen::Vector2d s(rng.uniform(lo.x(), hi.x()), rng.uniform(lo.y(), hi.y()));
+    const Eigen::AlignedBox2d placed(box.min() + s, box.max() + s);
+    bool clear = true;
+    for (const auto& o : taken) {
+      const Eigen::AlignedBox2d grown(o.min() - Eigen::Vector2d::Constant(gap),
+                                      o.max() + Eigen::Vector2d::Constant(gap));
+      if (grown.intersects(placed)) {
+        clear = false;
+        break;
+      }
+    }
+    if (clear) return s;
+  }
+  return std::nullopt;
+}
+
+} // namespace detail
+
+using namespace detail;
+
+SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
+  if (!(lane.width > 0 && lane.length > 0))
+    throw Error("synth", {}, {}, "lane width and length must be positive");
+  if (lane.ruts < 0 || lane.ruts > 2) throw Error("synth", {}, {}, "a lane has 0, 1 or 2 rutted wheel paths");
+  if (lane.potholes < 0 || lane.cracks < 0)
+    throw Error("synth", {}, {}, "distress counts must be non-negative");
+  SurfaceParams p;
+  p.width = lane.width;
+  p.length = lane.length;
+  p.crossSlope = lane.crossSlope;
+  p.grade = lane.grade;
+  const TexturePreset preset =
+      lane.texture.value_or(lane.scenario == Scenario::Smooth ? TexturePreset::Smooth : TexturePreset::Dense);
+  p.texture = texturePreset(preset, lane.textureCell);
+  p.seed = key(seed, 0x5eed);
+
+  Rng rng(key(seed, 0xd157));
+  const Eigen::AlignedBox2d region(Eigen::Vector2d(0.02, 0.02),
+                                   Eigen::Vector2d(lane.width - 0.02, lane.length - 0.02));
+  std::vector<Eigen::AlignedBox2d> taken;
+  int id = 1;
+  // Wheel paths: the lane centre ± half the track width (§2.3: ruts form within the wheel paths).
+  for (int k = 0; k < lane.ruts; ++k) {
+    const double wheelPath =
+        lane.width / 2 + (k == 0 ? -1 : 1) * lane.trackWidth / 2 + rng.uniform(-0.1, 0.1);
+    Rut r = drawRut(rng, lane.ranges, id++, wheelPath, -1e9, 1e9);
+    taken.push_back(reach(r, -p.margin, lane.length + p.margin));
+    p.ruts.push_back(r);
+  }
+  if (lane.scenario == Scenario::Manhole) {
+    Manhole m;
+    m.coverDiameter = rng.uniform(0.55, 0.65);
+    m.gap = rng.uniform(0.003, 0.008);
+    m.gapDepth = rng.uniform(0.02, 0.04);
+    m.frameWidth = rng.uniform(0.04, 0.07);
+    m.coverOffset = rng.uniform(-0.008, 0.0);
+    m.frameOffset = rng.uniform(-0.003, 0.0);
+    m.patternAngle = rng.uniform(0, std::numbers::pi / 2);
+    const double outer = m.coverDiameter / 2 + m.gap + m.frameWidth;
+    const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
+    // Between the wheel paths if there is room, else at the lane centre over the ruts' edges.
+    const Eigen::AlignedBox2d band(Eigen::Vector2d(0.3, lane.length / 2 - 0.1),
+                                   Eigen::Vector2d(lane.width - 0.3, lane.length / 2 + 0.1));
+    const Eigen::AlignedBox2d loose(band.min() - Eigen::Vector2d(outer, outer),
+                                    band.max() + Eigen::Vector2d(outer, outer));
+    const auto s = findPlace(rng, box, loose, taken, 0.02);
+    m.centre = s ? *s : Eigen::Vector2d(lane.width / 2, lane.length / 2);
+    taken.emplace_back(box.min() + m.centre, box.max() + m.centre);
+    p.manholes.push_back(m);
+  }
+  if (lane.scenario == Scenario::Marking) {
+    // An edge line along the lane and a diagonal hatch stripe: both raised 1–3 mm, smooth, bright.
+    Marking edge;
+    edge.width = rng.uniform(0.10, 0.15);
+    edge.centre = Eigen::Vector2d(rng.uniform(0.1, 0.35), lane.length / 2);
+    edge.length = lane.length + 2 * p.margin + 1.0;
+    edge.thickness = rng.uniform(0.001, 0.003);
+    p.markings.push_back(edge);
+    Marking hatch = edge;
+    hatch.width = rng.uniform(0.10, 0.15);
+    hatch.angle = rng.uniform(0.6, 1.0) * (rng.chance(0.5) ? 1 : -1);
+    hatch.length = 1.2;
+    hatch.centre = Eigen::Vector2d(rng.uniform(1.3, lane.width - 1.3), lane.length / 2);
+    hatch.thickness = rng.uniform(0.001, 0.003);
+    p.markings.push_back(hatch);
+  }
+  for (int k = 0; k < lane.potholes; ++k) {
+    Pothole h = drawPothole(rng, lane.ranges, id);
+    if (auto s = findPlace(rng, reach(h), region, taken, 0.03)) {
+      shift(h, *s);
+      taken.push_back(reach(h));
+      p.potholes.push_back(h);
+      ++id;
+    }
+  }
+  for (int k = 0; k < lane.cracks; ++k) {
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      Crack c = drawCrack(rng, lane.ranges, id);
+      if (auto s = findPlace(rng, reach(c), region, taken, 0.03, 100)) {
+        shift(c, *s);
+        taken.push_back(reach(c));
+        p.cracks.push_back(std::move(c));
+        ++id;
+        break;
+      }
+    }
+  }
+  return p;
+}
+
+} // namespace pave::synth

@@ -1,0 +1,424 @@
+// Sensor (b): a UAV photogrammetry (SfM) road cloud in a projected CRS, after the second paper
+// (Biçici & Zeybek 2021): a sloped two-lane road, 5–20 mm point spacing, σ 2–5 mm, kerbs, a
+// sidewalk and retaining wall, a grass verge with shrubs, trees and poles, potholes, ruts and cracks.
+#include "detail.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+
+namespace pave::synth {
+
+using namespace detail;
+
+std::string utmWkt(int zone) {
+  if (zone < 1 || zone > 60) throw Error("synth", {}, {}, "UTM zone must be 1–60");
+  const std::string z = std::to_string(zone), cm = std::to_string(-183 + 6 * zone);
+  return "PROJCS[\"WGS 84 / UTM zone " + z +
+         "N\",GEOGCS[\"WGS 84\",DATUM[\"WGS_1984\",SPHEROID[\"WGS 84\",6378137,298.257223563,"
+         "AUTHORITY[\"EPSG\",\"7030\"]],AUTHORITY[\"EPSG\",\"6326\"]],PRIMEM[\"Greenwich\",0,"
+         "AUTHORITY[\"EPSG\",\"8901\"]],UNIT[\"degree\",0.0174532925199433,AUTHORITY[\"EPSG\",\"9122\"]],"
+         "AUTHORITY[\"EPSG\",\"4326\"]],PROJECTION[\"Transverse_Mercator\"],PARAMETER[\"latitude_of_origin\","
+         "0],"
+         "PARAMETER[\"central_meridian\"," +
+         cm +
+         "],PARAMETER[\"scale_factor\",0.9996],PARAMETER[\"false_easting\",500000],"
+         "PARAMETER[\"false_northing\",0],UNIT[\"metre\",1,AUTHORITY[\"EPSG\",\"9001\"]],"
+         "AXIS[\"Easting\",EAST],AXIS[\"Northing\",NORTH],AUTHORITY[\"EPSG\",\"" +
+         std::to_string(32600 + zone) + "\"]]";
+}
+
+namespace {
+
+// Per-point output columns; rows are written at fixed offsets so parallel writers never meet.
+struct Columns {
+  double *x, *y, *z, *intensity, *lasClass, *cls, *distress;
+};
+
+struct Point {
+  Eigen::Vector3d p; // road frame, m
+  double reflectance;
+  LasClass las;
+  PointClass cls;
+  int distress;
+};
+
+// Smooth value noise in [0, 1] on a lattice of `spacing` (bilinear of hashed nodes).
+double valueNoise(std::uint64_t seed, double x, double y, double spacing) {
+  const double fx = x / spacing, fy = y / spacing;
+  const double ix = std::floor(fx), iy = std::floor(fy), tx = smoothstep(fx - ix), ty = smoothstep(fy - iy);
+  auto node = [&](double i, double j) {
+    return 0.5 + 0.5 * hashSigned(key(seed, static_cast<std::uint64_t>(static_cast<std::int64_t>(i)),
+                                      static_cast<std::uint64_t>(static_cast<std::int64_t>(j))));
+  };
+  const double a = node(ix, iy) + tx * (node(ix + 1, iy) - node(ix, iy));
+  const double b = node(ix, iy + 1) + tx * (node(ix + 1, iy + 1) - node(ix, iy + 1));
+  return a + ty * (b - a);
+}
+
+struct Shrub {
+  Eigen::Vector3d centre, radii;
+};
+struct Tree {
+  Eigen::Vector2d at;
+  double trunkRadius, trunkHeight, canopyRadius;
+};
+
+double ellipsoidArea(const Eigen::Vector3d& r) { // Knud Thomsen's approximation
+  constexpr double p = 1.6075;
+  const double a = std::pow(r.x(), p), b = std::pow(r.y(), p), c = std::pow(r.z(), p);
+  return 4 * std::numbers::pi * std::pow((a * b + a * c + b * c) / 3, 1 / p);
+}
+
+Eigen::Vector3d unitVector(Rng& rng) {
+  const double z = rng.uniform(-1, 1), phi = rng.uniform(0, 2 * std::numbers::pi), s = std::sqrt(1 - z * z);
+  return {s * std::cos(phi), s * std::sin(phi), z};
+}
+
+} // namespace
+
+RoadSurvey makeRoad(const RoadParams& P) {
+  auto need = [](bool ok, const char* what) {
+    if (!ok) throw Error("synth", {}, {}, what);
+  };
+  need(P.length > 0 && P.width > 0 && std::isfinite(P.length) && std::isfinite(P.width),
+       "road length and width must be positive");
+  need(P.spacing >= 0.001 && P.spacing <= 1, "point spacing must be 0.001–1 m");
+  need(P.noise >= 0 && P.noise < 0.1, "noise must be 0–0.1 m");
+  need(std::abs(P.grade) < 0.5 && std::abs(P.gradeEnd) < 0.5 && std::abs(P.superelevation) < 0.3,
+       "grade must be below 50 % and superelevation below 30 %");
+  need(P.kerbHeight >= 0 && P.kerbWidth > 0 && P.sidewalkWidth > 0 && P.wallHeight >= 0 && P.vergeWidth > 0,
+       "kerb, sidewalk, wall and verge sizes must be positive");
+  need(P.densityVariation >= 0 && P.densityVariation < 1 && P.strayPoints >= 0 && P.strayPoints < 0.1,
+       "density variation must be in [0, 1) and stray points below 10 %");
+  const double area = (P.width + 2 * P.kerbWidth + P.sidewalkWidth + P.vergeWidth + 0.3) * P.length;
+  need(area / (P.spacing * P.spacing) < 1.5e9, "too many points (over 1.5 billion); use a larger spacing");
+
+  RoadSurvey road;
+  road.params = P;
+  SurfaceParams sp;
+  sp.width = P.width;
+  sp.length = P.length;
+  sp.margin = 0.05;
+  sp.crossSlope = P.superelevation;
+  sp.grade = P.grade;
+  sp.gradeChange = (P.gradeEnd - P.grade) / P.length;
+  sp.texture = texturePreset(P.texture, P.textureCell);
+  sp.binSize = 0.1;
+  sp.seed = key(P.seed, 0x5eed);
+
+  // Distresses, manholes and markings drawn from the seed, clear of each other.
+  Rng rng(key(P.seed, 0xd157));
+  std::vector<Eigen::AlignedBox2d> taken;
+  auto count = [&](double per100m) { return static_cast<int>(std::lround(per100m * P.length / 100)); };
+  int id = 1;
+  const double laneWidth = P.width / 2;
+  for (int k = 0, n = count(P.rutsPer100m); k < n; ++k)
+    for (int attempt = 0; attempt < 50; ++attempt) {
+      const int lane = static_cast<int>(rng.below(2)), side = rng.chance(0.5) ? 1 : -1;
+      const double wheelPath = laneWidth * (lane + 0.5) + side * std::min(0.9, laneWidth / 2 - 0.5);
+      const double len = std::min(rng.uniform(P.ranges.rutLengthMin, P.ranges.rutLengthMax), P.length - 1.0);
+      if (len <= 0.5) break;
+      const double start = rng.uniform(0.5, P.length - 0.5 - len);
+      Rut r = drawRut(rng, P.ranges, id, wheelPath + rng.uniform(-0.1, 0.1), start, start + len);
+      const Eigen::AlignedBox2d box = reach(r, 0, P.length);
+      bool clear = box.min().x() > 0.05 && box.max().x() < P.width - 0.05;
+      for (const auto& t : taken) clear = clear && !t.intersects(box);
+      if (!clear) continue;
+      taken.push_back(box);
+      sp.ruts.push_back(r);
+      ++id;
+      break;
+    }
+  for (int k = 0, n = count(P.manholesPer100m); k < n; ++k) {
+    Manhole m;
+    m.coverDiameter = rng.uniform(0.55, 0.7);
+    m.gapDepth = rng.uniform(0.02, 0.04);
+    m.coverOffset = rng.uniform(-0.015, 0.0);
+    m.patternAngle = rng.uniform(0, std::numbers::pi / 2);
+    const double outer = m.coverDiameter / 2 + m.gap + m.frameWidth;
+    const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
+    const double x = laneWidth * (static_cast<double>(rng.below(2)) + 0.5);
+    const Eigen::AlignedBox2d band(Eigen::Vector2d(x - 0.2 - outer, 0.5),
+                                   Eigen::Vector2d(x + 0.2 + outer, P.length - 0.5));
+    if (auto s = findPlace(rng, box, band, taken, 0.1)) {
+      m.centre = *s;
+      taken.emplace_back(box.min() + *s, box.max() + *s);
+      sp.manholes.push_back(m);
+    }
+  }
+  const Eigen::AlignedBox2d region(Eigen::Vector2d(0.3, 0.3), Eigen::Vector2d(P.width - 0.3, P.length - 0.3));
+  for (int k = 0, n = count(P.potholesPer100m); k < n; ++k) {
+    Pothole h = drawPothole(rng, P.ranges, id);
+    if (auto s = findPlace(rng, reach(h), region, taken, 0.1)) {
+      shift(h, *s);
+      taken.push_back(reach(h));
+      sp.potholes.push_back(h);
+      ++id;
+    }
+  }
+  for (int k = 0, n = count(P.cracksPer100m); k < n; ++k)
+    for (int attempt = 0; attempt < 5; ++attempt) {
+      Crack c = drawCrack(rng, P.ranges, id);
+      if (auto s = findPlace(rng, reach(c), region, taken, 0.1, 100)) {
+        shift(c, *s);
+        taken.push_back(reach(c));
+        sp.cracks.push_back(std::move(c));
+        ++id;
+        break;
+      }
+    }
+  if (P.markings) {
+    Marking edge;
+    edge.width = 0.12;
+    edge.length = P.length;
+    edge.centre = {0.3, P.length / 2};
+    sp.markings.push_back(edge);
+    edge.centre = {P.width - 0.3, P.length / 2};
+    sp.markings.push_back(edge);
+    // Dashed centre line: 3 m dashes, 6 m gaps.
+    for (double y = 1.5; y - 1.5 < P.length; y += 9.0) {
+      Marking dash = edge;
+      dash.length = 3.0;
+      dash.centre = {P.width / 2, y};
+      sp.markings.push_back(dash);
+    }
+  }
+  road.surface = makeSurface(sp);
+  const Surface& surface = road.surface;
+
+  // Road frame → CRS: the road's y axis points along the azimuth (clockwise from grid north).
+  const double ca = std::cos(P.azimuth), sa = std::sin(P.azimuth);
+  road.roadToWorld = RigidTransform::Identity();
+  road.roadToWorld.linear() << ca, sa, 0, -sa, ca, 0, 0, 0, 1;
+  road.roadToWorld.translation() = Eigen::Vector3d(P.easting, P.northing, P.elevation);
+  PointCloud& cloud = road.cloud;
+  cloud.origin = suggestedOrigin(road.roadToWorld.translation());
+  cloud.crs.wkt = utmWkt(P.utmZone);
+  cloud.crs.epsg = 32600 + P.utmZone;
+  cloud.coordinateType = ScalarType::Float64;
+  const Eigen::Vector3d shiftToLocal = road.roadToWorld.translation() - cloud.origin;
+
+  // Cross-section (road frame x): wall top | wall face | sidewalk | kerb | carriageway | kerb | verge.
+  const double s = P.spacing, kw = P.kerbWidth, kh = P.kerbHeight;
+  const double xWall = -kw - P.sidewalkWidth, xMin = xWall - 0.3, xMax = P.width + kw + P.vergeWidth;
+  auto edgeLeft = [&](double y) { return surface.baseHeight(0, y); };
+  auto edgeRight = [&](double y) { return surface.baseHeight(P.width, y); };
+  auto sidewalkZ = [&](double x, double y) { return edgeLeft(y) + kh + 0.02 * (-kw - x); };
+  auto vergeZ = [&](double x, double y) {
+    return edgeRight(y) + kh - 0.05 - 0.1 * (x - P.width - kw) / P.vergeWidth +
+           0.06 * (valueNoise(key(P.seed, 0x9a55), x, y, 1.5) - 0.5);
+  };
+  const std::uint64_t seedGround = key(P.seed, 0x96d), seedDensity = key(P.seed, 0xde5);
+  const double sigma = P.noise;
+  const double wallTop = P.wallHeight;
+
+  // Ground: a jittered grid; a point is kept with a probability that varies smoothly (SfM density).
+  const long nx = static_cast<long>(std::ceil((xMax - xMin) / s)),
+             ny = static_cast<long>(std::ceil(P.length / s));
+  auto groundCandidate = [&](long i, long j, Rng& r, Eigen::Vector2d* at) {
+    const double x = xMin + (i + 0.5 + 0.8 * (r.uniform() - 0.5)) * s;
+    const double y = (j + 0.5 + 0.8 * (r.uniform() - 0.5)) * s;
+    *at = {x, y};
+    const double keep = 1 - P.densityVariation * valueNoise(seedDensity, x, y, 3.0);
+    return r.uniform() < keep && x < xMax && y < P.length;
+  };
+  auto groundPoint = [&](const Eigen::Vector2d& at, Rng& r) {
+    Point pt;
+    const double x = at.x(), y = at.y();
+    pt.cls = PointClass::NotRoad;
+    pt.distress = 0;
+    double z;
+    if (x >= 0 && x <= P.width) {
+      const SurfacePoint sp2 = surface.sample(x, y);
+      z = sp2.z;
+      pt.cls = sp2.cls;
+      pt.distress = sp2.distress;
+      pt.reflectance = sp2.reflectance;
+      pt.las = LasClass::RoadSurface;
+    } else if (x < xWall) {
+      z = sidewalkZ(xWall, y) + wallTop;
+      pt.reflectance = 0.4;
+      pt.las = LasClass::Building;
+    } else if (x < -kw) {
+      z = sidewalkZ(x, y);
+      pt.reflectance = 0.35;
+      pt.las = LasClass::Ground;
+    } else if (x < 0) {
+      z = edgeLeft(y) + kh;
+      pt.reflectance = 0.45;
+      pt.las = LasClass::Ground;
+    } else if (x <= P.width + kw) {
+      z = edgeRight(y) + kh;
+      pt.reflectance = 0.45;
+      pt.las = LasClass::Ground;
+    } else {
+      z = vergeZ(x, y) + 0.015 * r.normal(); // grass
+      pt.reflectance = 0.15;
+      pt.las = LasClass::Ground;
+    }
+    pt.p = {x, y, z};
+    return pt;
+  };
+  // Pass 1 counts the kept points of every row, pass 2 writes them at their offsets (no per-point
+  // allocation).
+  std::vector<std::size_t> rowStart(static_cast<std::size_t>(ny) + 1, 0);
+  tbb::parallel_for(0L, ny, [&](long j) {
+    std::size_t n = 0;
+    Eigen::Vector2d at;
+    for (long i = 0; i < nx; ++i) {
+      Rng r(key(seedGround, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
+      n += groundCandidate(i, j, r, &at) ? 1 : 0;
+    }
+    rowStart[static_cast<std::size_t>(j) + 1] = n;
+  });
+  for (std::size_t j = 0; j < static_cast<std::size_t>(ny); ++j) rowStart[j + 1] += rowStart[j];
+  const std::size_t nGround = rowStart.back();
+
+  // Vertical faces (kerbs, wall) and objects (shrubs, trees, poles), drawn serially, sampled per object.
+  std::vector<Point> extra;
+  Rng objects(key(P.seed, 0x0b1));
+  auto addNoise = [&](Point pt, Rng& r, double scale) {
+    pt.p += scale * sigma * Eigen::Vector3d(r.normal(), r.normal(), r.normal());
+    return pt;
+  };
+  auto face = [&](double x, double zFrom, double zTo, double reflectance, LasClass las, std::uint64_t tag) {
+    // The face x = const from zFrom(y) to zTo(y), on a jittered (y, z) grid.
+    const long nyf = static_cast<long>(std::ceil(P.length / s));
+    for (long j = 0; j < nyf; ++j) {
+      Rng r(key(P.seed, tag, static_cast<std::uint64_t>(j)));
+      const double y = (j + 0.5 + 0.8 * (r.uniform() - 0.5)) * s;
+      const double z0 = zFrom + (x <= 0 ? edgeLeft(y) : edgeRight(y));
+      const double z1 = zTo + (x <= 0 ? edgeLeft(y) : edgeRight(y));
+      for (double z = z0 + s * r.uniform(); z < z1; z += s)
+        extra.push_back(addNoise({{x, y, z}, reflectance, las, PointClass::NotRoad, 0}, r, 1));
+    }
+  };
+  face(0, 0, kh, 0.45, LasClass::Ground, 0xfa1);
+  face(P.width, 0, kh, 0.45, LasClass::Ground, 0xfa2);
+  // The wall face rises from the sidewalk's back edge.
+  face(xWall, kh + 0.02 * (-kw - xWall), kh + 0.02 * (-kw - xWall) + wallTop, 0.4, LasClass::Building, 0xfa3);
+
+  const double vergeMid = P.width + kw + P.vergeWidth / 2;
+  const double vegSpacing = std::max(s, 0.01) * 1.5; // SfM reconstructs foliage sparsely
+  for (int k = 0, n = count(P.shrubsPer100m); k < n; ++k) {
+    Shrub sh;
+    sh.radii = {objects.uniform(0.3, 0.8), objects.uniform(0.3, 0.8), objects.uniform(0.3, 0.7)};
+    const double x = vergeMid + objects.uniform(-0.3, 0.3) * P.vergeWidth, y = objects.uniform(0, P.length);
+    sh.centre = {x, y, vergeZ(x, y) + 0.6 * sh.radii.z()};
+    const auto m = static_cast<std::size_t>(0.7 * ellipsoidArea(sh.radii) / (vegSpacing * vegSpacing));
+    Rng r(key(P.seed, 0x5b, static_cast<std::uint64_t>(k)));
+    for (std::size_t q = 0; q < m; ++q) {
+      const Eigen::Vector3d u = unitVector(r);
+      const Eigen::Vector3d p = sh.centre + (1 + 0.1 * r.normal()) * sh.radii.cwiseProduct(u);
+      if (p.z() < vergeZ(p.x(), p.y())) continue;
+      extra.push_back(addNoise({p, 0.12, LasClass::MediumVegetation, PointClass::NotRoad, 0}, r, 3));
+    }
+  }
+  for (int k = 0, n = count(P.treesPer100m); k < n; ++k) {
+    Tree t;
+    t.canopyRadius = objects.uniform(1.5, 2.5);
+    t.at = {P.width + kw + std::max(P.vergeWidth / 2, t.canopyRadius - 0.5), objects.uniform(0, P.length)};
+    t.trunkRadius = objects.uniform(0.12, 0.2);
+    t.trunkHeight = objects.uniform(2.0, 3.0);
+    const double ground = vergeZ(t.at.x(), t.at.y());
+    Rng r(key(P.seed, 0x7ee, static_cast<std::uint64_t>(k)));
+    const auto mt = static_cast<std::size_t>(2 * std::numbers::pi * t.trunkRadius * t.trunkHeight / (s * s));
+    for (std::size_t q = 0; q < mt; ++q) {
+      const double a = r.uniform(0, 2 * std::numbers::pi), h = r.uniform(0, t.trunkHeight);
+      const Eigen::Vector3d p(t.at.x() + t.trunkRadius * std::cos(a), t.at.y() + t.trunkRadius * std::sin(a),
+                              ground + h);
+      extra.push_back(addNoise({p, 0.2, LasClass::HighVegetation, PointClass::NotRoad, 0}, r, 1));
+    }
+    const Eigen::Vector3d c(t.at.x(), t.at.y(), ground + t.trunkHeight + 0.8 * t.canopyRadius);
+    const auto mc = static_cast<std::size_t>(0.6 * 4 * std::numbers::pi * t.canopyRadius * t.canopyRadius /
+                                             (vegSpacing * vegSpacing));
+    for (std::size_t q = 0; q < mc; ++q) {
+      Eigen::Vector3d u = unitVector(r);
+      if (u.z() < -0.3) u.z() = -u.z(); // the underside is hidden from the air
+      extra.push_back(addNoise({c + t.canopyRadius * (1 + 0.12 * r.normal()) * u, 0.1,
+                                LasClass::HighVegetation, PointClass::NotRoad, 0},
+                               r, 4));
+    }
+  }
+  for (int k = 0, n = count(P.polesPer100m); k < n; ++k) {
+    const Eigen::Vector2d at(P.width + kw + 0.4, objects.uniform(0, P.length));
+    const double ground = vergeZ(at.x(), at.y()), radius = 0.08, height = 6.0;
+    Rng r(key(P.seed, 0x901e, static_cast<std::uint64_t>(k)));
+    const auto m = static_cast<std::size_t>(2 * std::numbers::pi * radius * height / (s * s));
+    for (std::size_t q = 0; q < m; ++q) {
+      const double a = r.uniform(0, 2 * std::numbers::pi), h = r.uniform(0, height);
+      const Eigen::Vector3d p(at.x() + radius * std::cos(a), at.y() + radius * std::sin(a), ground + h);
+      extra.push_back(addNoise({p, 0.3, LasClass::Unclassified, PointClass::NotRoad, 0}, r, 1));
+    }
+  }
+  {
+    // Stray SfM points floating above or sunk below the ground.
+    const auto m = static_cast<std::size_t>(P.strayPoints * static_cast<double>(nGround));
+    Rng r(key(P.seed, 0x57a));
+    for (std::size_t q = 0; q < m; ++q) {
+      const double x = r.uniform(xMin, xMax), y = r.uniform(0, P.length);
+      const double z = surface.baseHeight(std::clamp(x, 0.0, P.width), y) + r.uniform(-0.3, 2.0);
+      extra.push_back({{x, y, z}, 0.2, LasClass::LowNoise, PointClass::NotRoad, 0});
+    }
+  }
+
+  const std::size_t total = nGround + extra.size();
+  cloud.resize(total);
+  for (auto [name, type] : {std::pair{"intensity", ScalarType::UInt16},
+                            {"classification", ScalarType::UInt8},
+                            {"class", ScalarType::Int32},
+                            {"distress", ScalarType::Int32}})
+    cloud.addAttribute(name, type);
+  const Columns col{cloud.x.data(),
+                    cloud.y.data(),
+                    cloud.z.data(),
+                    cloud.attributes[0].values.data(),
+                    cloud.attributes[1].values.data(),
+                    cloud.attributes[2].values.data(),
+                    cloud.attributes[3].values.data()};
+  const Eigen::Matrix3d R = road.roadToWorld.linear();
+  auto store = [&](std::size_t at, const Point& pt, double nIntensity) {
+    const Eigen::Vector3d w = R * pt.p + shiftToLocal;
+    col.x[at] = w.x();
+    col.y[at] = w.y();
+    col.z[at] = w.z();
+    col.intensity[at] = std::round(65535 * std::clamp(pt.reflectance + 0.03 * nIntensity, 0.0, 1.0));
+    col.lasClass[at] = static_cast<double>(pt.las);
+    col.cls[at] = static_cast<double>(pt.cls);
+    col.distress[at] = pt.distress;
+  };
+  tbb::parallel_for(0L, ny, [&](long j) {
+    std::size_t at = rowStart[static_cast<std::size_t>(j)];
+    Eigen::Vector2d xy;
+    for (long i = 0; i < nx; ++i) {
+      Rng r(key(seedGround, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
+      if (!groundCandidate(i, j, r, &xy)) continue;
+      const Point pt = addNoise(groundPoint(xy, r), r, 1);
+      store(at++, pt, r.normal());
+    }
+  });
+  tbb::parallel_for(std::size_t{0}, extra.size(), [&](std::size_t q) {
+    Rng r(key(P.seed, 0x1e7, q));
+    store(nGround + q, extra[q], r.normal());
+  });
+
+  TruthParams tp;
+  tp.cell = 0.002;
+  road.distresses = measureDistresses(surface, tp);
+  // Into CRS coordinates: horizontal measures are unchanged by the turn; positions move.
+  for (DistressTruth& t : road.distresses) {
+    t.centroid = road.roadToWorld * t.centroid;
+    t.deepest = road.roadToWorld * t.deepest;
+    auto toWorld = [&](Eigen::Vector2d& v) {
+      v = (road.roadToWorld * Eigen::Vector3d(v.x(), v.y(), 0)).head<2>();
+    };
+    for (auto& v : t.polygon) toWorld(v);
+    for (auto& line : t.centreLines)
+      for (auto& v : line) toWorld(v);
+  }
+  return road;
+}
+
+} // namespace pave::synth

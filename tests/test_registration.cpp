@@ -1,0 +1,122 @@
+#include "pave/registration.hpp"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+#include <random>
+
+namespace {
+
+pave::RigidTransform motion(double yaw, double roll, double pitch, const Eigen::Vector3d& t) {
+  pave::RigidTransform T = pave::RigidTransform::Identity();
+  T.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
+           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()) *
+           Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
+  T.pretranslate(t);
+  return T;
+}
+
+double maxPointError(const pave::RigidTransform& a, const pave::RigidTransform& b, double radius) {
+  double worst = 0;
+  for (double x : {-radius, radius})
+    for (double y : {-radius, radius})
+      worst = std::max(worst, (a * Eigen::Vector3d(x, y, 0) - b * Eigen::Vector3d(x, y, 0)).norm());
+  return worst;
+}
+
+TEST(Registration, KabschRecoversExactMotion) {
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  const pave::RigidTransform T = motion(0.2, 0.02, -0.03, {0.4, -0.1, 0.005});
+  std::vector<Eigen::Vector3d> s, t;
+  for (int i = 0; i < 30; ++i) {
+    s.emplace_back(u(rng), u(rng), 0.01 * u(rng));
+    t.push_back(T * s.back());
+  }
+  EXPECT_LT(maxPointError(pave::kabsch(s, t), T, 0.3), 1e-12);
+  EXPECT_NEAR(pave::kabsch(s, t).linear().determinant(), 1.0, 1e-12);
+  EXPECT_THROW(pave::kabsch(std::span(s).first(2), std::span(t).first(2)), pave::Error);
+}
+
+TEST(Registration, RansacFindsMotionAmongSixtyPercentOutliers) {
+  std::mt19937_64 rng(2);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  std::normal_distribution<double> noise(0, 0.0003);
+  const pave::RigidTransform T = motion(-0.05, 0.01, 0.0, {0.45, 0.02, -0.002});
+  std::vector<Eigen::Vector3d> s, t;
+  for (int i = 0; i < 200; ++i) {
+    s.emplace_back(u(rng), u(rng), 0.005 * u(rng));
+    t.push_back(i % 5 < 2
+                    ? Eigen::Vector3d(T * s.back() + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)))
+                    : Eigen::Vector3d(u(rng), u(rng), 0.005 * u(rng)));
+  }
+  const pave::RigidEstimate e = pave::ransacRigid(s, t);
+  ASSERT_TRUE(e.found);
+  EXPECT_GE(e.inliers.size(), 78u);
+  EXPECT_LT(maxPointError(e.transform, T, 0.3), 0.0005);
+  // Pure noise pairs: nothing consistent.
+  std::vector<Eigen::Vector3d> r;
+  for (int i = 0; i < 200; ++i) r.emplace_back(u(rng), u(rng), 0.005 * u(rng));
+  EXPECT_FALSE(pave::ransacRigid(s, r).found);
+}
+
+// A textured surface: random-direction waves of 4–40 mm, 0.2 mm each, on a gentle slope.
+struct Texture {
+  std::vector<Eigen::Vector4d> waves; // kx, ky, phase, amplitude
+  explicit Texture(std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> dir(0, 2 * std::numbers::pi), len(0.004, 0.040);
+    for (int i = 0; i < 40; ++i) {
+      const double a = dir(rng), k = 2 * std::numbers::pi / len(rng);
+      waves.emplace_back(k * std::cos(a), k * std::sin(a), dir(rng), 0.0002);
+    }
+  }
+  double operator()(double x, double y) const {
+    double z = 0.002 * x;
+    for (const auto& w : waves) z += w[3] * std::sin(w[0] * x + w[1] * y + w[2]);
+    return z;
+  }
+};
+
+// The grid a sensor at pose M (frame → world) measures of the surface, in its own frame.
+pave::HeightGrid observe(const Texture& surface, const pave::RigidTransform& M, double x0, double size) {
+  pave::HeightGrid g(x0, x0, 0.001, static_cast<int>(size / 0.001), static_cast<int>(size / 0.001));
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c) {
+      const Eigen::Vector2d xy = g.cellCentre(r, c);
+      double h = 0;
+      for (int k = 0; k < 6; ++k) { // the frame height whose world point lies on the surface
+        const Eigen::Vector3d w = M * Eigen::Vector3d(xy.x(), xy.y(), h);
+        h += (surface(w.x(), w.y()) - w.z()) / M.linear()(2, 2);
+      }
+      g.at(r, c) = static_cast<float>(h);
+    }
+  return g;
+}
+
+TEST(Registration, GridIcpConvergesFromMillimetresToMicrometres) {
+  const Texture surface(3);
+  const pave::HeightGrid target = observe(surface, pave::RigidTransform::Identity(), 0.0, 0.2);
+  const pave::RigidTransform truth = motion(0.03, 0.01, -0.008, {0.08, 0.01, 0.001}); // source → target
+  const pave::HeightGrid source = observe(surface, truth, 0.0, 0.2);
+  const pave::RigidTransform start = motion(0.0, 0.0, 0.0, {0.004, -0.003, 0.0}) * truth;
+  EXPECT_GT(maxPointError(start, truth, 0.1), 0.003);
+  const pave::IcpResult r = pave::icpPointToPlane(source, target, start);
+  EXPECT_LT(maxPointError(r.transform, truth, 0.1), 5e-5);
+  EXPECT_LT(r.rms, 1e-4); // bilinear interpolation of 4 mm waves on 1 mm cells
+  EXPECT_NEAR(r.overlap, 0.52, 0.1);
+}
+
+TEST(Registration, CoarsenAveragesFullBlocks) {
+  pave::HeightGrid g(0, 0, 0.001, 4, 4);
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) g.at(r, c) = static_cast<float>(r * 4 + c);
+  g.at(3, 3) = std::numeric_limits<float>::quiet_NaN();
+  const pave::HeightGrid h = pave::coarsen(g, 2);
+  EXPECT_EQ(h.rows, 2);
+  EXPECT_FLOAT_EQ(h.at(0, 0), 2.5f);
+  EXPECT_DOUBLE_EQ(h.cell, 0.002);
+  EXPECT_FALSE(h.filled(1, 1)); // a block with a hole
+}
+
+} // namespace

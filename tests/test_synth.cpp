@@ -1,0 +1,469 @@
+// Synthetic pavements (issue 3): the ground truth is self-consistent, oracles for the ray caster and
+// the measurements, and the same seed gives the same bytes.
+#include "pave/io.hpp"
+#include "pave/synth.hpp"
+
+#include "scratch.hpp"
+#include "synth/detail.hpp"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <numbers>
+#include <random>
+
+namespace fs = std::filesystem;
+using namespace pave;
+using namespace pave::synth;
+
+namespace {
+
+// A small sweep that keeps the tests fast: a 1.2 m lane, two 160 × 128 frames, both wheel paths rutted.
+FrameSweepParams smallSweep(std::uint64_t seed, Scenario scenario = Scenario::Smooth) {
+  FrameSweepParams p;
+  p.seed = seed;
+  p.lane.scenario = scenario;
+  p.lane.width = 1.2;
+  p.lane.textureCell = 0.001;
+  p.lane.trackWidth = 0.6;
+  p.lane.ranges.rutWidthMin = 0.25;
+  p.lane.ranges.rutWidthMax = 0.35;
+  p.lane.ranges.rutDepthMin = 0.01;
+  p.lane.ranges.potholeDiameterMax = 0.25;
+  p.lane.ranges.crackLengthMax = 0.3;
+  p.camera.columns = 160;
+  p.camera.rows = 128;
+  p.sweep.frames = 2;
+  return p;
+}
+
+std::string readBytes(const fs::path& file) {
+  std::ifstream in(file, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Every file in a directory, by name, with its bytes.
+std::map<std::string, std::string> dirBytes(const fs::path& dir) {
+  std::map<std::string, std::string> out;
+  for (const auto& e : fs::directory_iterator(dir)) out[e.path().filename().string()] = readBytes(e.path());
+  return out;
+}
+
+double quantile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  const auto k = static_cast<std::size_t>(q * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
+SurfaceParams flatLane(double width = 1.0, double length = 1.0) {
+  SurfaceParams p;
+  p.width = width;
+  p.length = length;
+  p.texture = texturePreset(TexturePreset::Dense, 0.001);
+  return p;
+}
+
+} // namespace
+
+TEST(SynthSurface, SameSeedSameHeightsDifferentSeedDifferent) {
+  SurfaceParams p = flatLane(0.5, 0.5);
+  const Surface a = makeSurface(p), b = makeSurface(p);
+  p.seed = 2;
+  const Surface c = makeSurface(p);
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(0, 0.5);
+  int differ = 0;
+  for (int k = 0; k < 1000; ++k) {
+    const double x = u(rng), y = u(rng);
+    EXPECT_EQ(a.height(x, y), b.height(x, y));
+    differ += a.height(x, y) != c.height(x, y);
+  }
+  EXPECT_GT(differ, 990);
+}
+
+// height() is the ray march's lean path; sample() the full one: they must agree everywhere.
+TEST(SynthSurface, HeightAgreesWithSampleOverEveryFeature) {
+  for (Scenario sc : {Scenario::Smooth, Scenario::Manhole, Scenario::Marking}) {
+    LaneParams lane;
+    lane.scenario = sc;
+    lane.textureCell = 0.002;
+    lane.ranges.heaveChance = 1;
+    const Surface s = makeSurface(laneSurface(lane, 3));
+    std::mt19937_64 rng(1);
+    std::uniform_real_distribution<double> ux(-0.2, 3.95), uy(-0.2, 0.8);
+    for (int k = 0; k < 20000; ++k) {
+      const double x = ux(rng), y = uy(rng);
+      ASSERT_EQ(s.height(x, y), s.sample(x, y).z) << scenarioName(sc) << " at " << x << ", " << y;
+    }
+  }
+}
+
+TEST(SynthSurface, TextureRmsGrowsFromSmoothToOpenGraded) {
+  double previous = 0;
+  for (auto preset : {TexturePreset::Smooth, TexturePreset::Dense, TexturePreset::OpenGraded}) {
+    SurfaceParams p = flatLane(0.4, 0.4);
+    p.texture = texturePreset(preset, 0.0005);
+    const Surface s = makeSurface(p);
+    double sum2 = 0;
+    int n = 0;
+    for (double y = 0; y < 0.4; y += 0.0013)
+      for (double x = 0; x < 0.4; x += 0.0013, ++n) sum2 += std::pow(s.height(x, y) - s.baseHeight(x, y), 2);
+    const double rms = std::sqrt(sum2 / n);
+    EXPECT_GT(rms, 0.0002) << texturePresetName(preset); // 0.2–2 mm of the issue, plus the stones
+    EXPECT_LT(rms, 0.003) << texturePresetName(preset);
+    EXPECT_GT(rms, previous * 1.3) << texturePresetName(preset);
+    previous = rms;
+  }
+}
+
+// Oracle: a cylinder-shaped pothole (no lobes, vertical wall, flat bottom) has closed-form measures.
+TEST(SynthTruth, CylindricalPotholeMatchesClosedForm) {
+  SurfaceParams p = flatLane();
+  Pothole h;
+  h.id = 4;
+  h.centre = {0.5, 0.5};
+  h.diameter = 0.4;
+  h.depth = 0.05;
+  h.wallWidth = 0;
+  h.bowl = 0;
+  p.potholes.push_back(h);
+  const auto truth = measureDistresses(makeSurface(p));
+  ASSERT_EQ(truth.size(), 1u);
+  const DistressTruth& t = truth[0];
+  const double R = 0.2;
+  EXPECT_EQ(t.id, 4);
+  EXPECT_EQ(t.cls, PointClass::Pothole);
+  EXPECT_NEAR(t.maxDepth, 0.05, 1e-12);
+  EXPECT_NEAR(t.area, std::numbers::pi * R * R, 0.002 * std::numbers::pi * R * R);
+  EXPECT_NEAR(t.volume, std::numbers::pi * R * R * 0.05, 0.002 * std::numbers::pi * R * R * 0.05);
+  EXPECT_NEAR(t.perimeter, 2 * std::numbers::pi * R, 0.01 * 2 * std::numbers::pi * R);
+  EXPECT_NEAR(t.diameter, 2 * R, 0.001);
+  EXPECT_NEAR(t.width, 2 * R, 0.001);
+  EXPECT_NEAR(t.centroid.x(), 0.5, 1e-3);
+  EXPECT_NEAR(t.centroid.y(), 0.5, 1e-3);
+}
+
+// Oracle: a straight rut of constant depth and width across the whole rectangle.
+TEST(SynthTruth, StraightRutMatchesClosedForm) {
+  SurfaceParams p = flatLane(1.0, 0.6);
+  Rut r;
+  r.id = 1;
+  r.wheelPath = 0.5;
+  r.depth = 0.02;
+  r.width = 0.6;
+  r.depthVariation = r.widthVariation = r.wander = 0;
+  p.ruts.push_back(r);
+  const auto truth = measureDistresses(makeSurface(p));
+  ASSERT_EQ(truth.size(), 1u);
+  const DistressTruth& t = truth[0];
+  const double tau = p.footprintDepth, W = r.width, D = r.depth, L = p.length;
+  // Profile D·(1 − s²)², s = 2u/W: the footprint ends where it is τ deep.
+  const double sf = std::sqrt(1 - std::sqrt(tau / D)), u = W / 2 * sf;
+  const double area = 2 * u * L, volume = L * D * W * (sf - 2 * std::pow(sf, 3) / 3 + std::pow(sf, 5) / 5);
+  EXPECT_NEAR(t.maxDepth, D, 1e-12);
+  EXPECT_NEAR(t.length, L, 0.003);
+  EXPECT_NEAR(t.area, area, 0.005 * area);
+  EXPECT_NEAR(t.volume, volume, 0.005 * volume);
+  EXPECT_NEAR(t.width, 2 * u, 0.005 * 2 * u);
+  EXPECT_NEAR(t.perimeter, 2 * L + 4 * u, 0.01 * (2 * L + 4 * u));
+  EXPECT_NEAR(t.meanDepth, volume / area, 1e-4);
+}
+
+// Stated depths, areas and volumes agree with brute-force sampling of the generated surface.
+TEST(SynthTruth, StatedMeasuresMatchBruteForceSampling) {
+  LaneParams lane = smallSweep(11).lane;
+  lane.width = 1.6;
+  lane.trackWidth = 0.9;
+  lane.ranges.heaveChance = 0;
+  lane.ranges.potholeDiameterMax = 0.2;
+  const SurfaceParams p = laneSurface(lane, 11);
+  const Surface s = makeSurface(p);
+  const auto truth = measureDistresses(s);
+  ASSERT_EQ(truth.size(), 4u); // two ruts, a pothole and a crack
+  std::mt19937_64 rng(3);
+  for (const DistressTruth& t : truth) {
+    Eigen::AlignedBox2d box;
+    for (const auto& v : t.polygon) box.extend(v);
+    for (const auto& line : t.centreLines)
+      for (const auto& v : line) box.extend(v);
+    box.min() -= Eigen::Vector2d::Constant(0.02);
+    box.max() += Eigen::Vector2d::Constant(0.02);
+    box = box.intersection(Eigen::AlignedBox2d(Eigen::Vector2d::Zero(), Eigen::Vector2d(p.width, p.length)));
+    // Max depth: a dense grid of (intact − surface) where the location belongs to the distress.
+    const double step = t.cls == PointClass::Crack ? 0.0002 : 0.001;
+    double brute = 0;
+    for (double y = box.min().y(); y <= box.max().y(); y += step)
+      for (double x = box.min().x(); x <= box.max().x(); x += step)
+        if (s.sample(x, y).distress == t.id) brute = std::max(brute, s.intactHeight(x, y) - s.height(x, y));
+    EXPECT_GE(t.maxDepth, brute - 1e-9) << "distress " << t.id;
+    EXPECT_LT(t.maxDepth - brute, 0.01 * t.maxDepth + 2e-5) << "distress " << t.id;
+    // Area and volume: Monte Carlo over the box.
+    if (t.cls == PointClass::Crack)
+      continue; // too thin for a quick Monte Carlo; the rut/pothole oracles cover it
+    std::uniform_real_distribution<double> ux(box.min().x(), box.max().x()), uy(box.min().y(), box.max().y());
+    const int n = 200000;
+    double in = 0, vol = 0;
+    for (int k = 0; k < n; ++k) {
+      const double x = ux(rng), y = uy(rng);
+      if (s.sample(x, y).distress != t.id) continue;
+      in += 1;
+      vol += s.distressDepth(t.id, x, y);
+    }
+    const double a = box.volume();
+    EXPECT_NEAR(t.area, a * in / n, 0.02 * t.area) << "distress " << t.id;
+    EXPECT_NEAR(t.volume, a * vol / n, 0.02 * t.volume) << "distress " << t.id;
+  }
+}
+
+// The ray march skips whatever lies outside each index cell's height bounds: they must hold the surface.
+TEST(SynthRay, IndexCellBoundsHoldTheSurface) {
+  for (Scenario sc : {Scenario::Smooth, Scenario::Manhole, Scenario::Marking}) {
+    LaneParams lane;
+    lane.scenario = sc;
+    lane.width = 2.2;
+    lane.trackWidth = 1.2;
+    lane.textureCell = 0.001;
+    lane.ranges.heaveChance = 1;
+    SurfaceParams p = laneSurface(lane, 8);
+    p.crown = sc == Scenario::Marking;
+    p.gradeChange = sc == Scenario::Manhole ? 0.05 : 0.0;
+    const Surface s = makeSurface(p);
+    const detail::SurfaceData& d = s.data();
+    std::mt19937_64 rng(2);
+    std::uniform_real_distribution<double> ux(-0.25, 2.45), uy(-0.25, 0.85);
+    for (int k = 0; k < 100000; ++k) {
+      const double x = ux(rng), y = uy(rng);
+      const int b = d.binOf(x, y);
+      if (b < 0) continue;
+      const double z = s.height(x, y);
+      ASSERT_GE(z, d.binLo[static_cast<std::size_t>(b)]) << scenarioName(sc) << " at " << x << ", " << y;
+      ASSERT_LE(z, d.binHi[static_cast<std::size_t>(b)]) << scenarioName(sc) << " at " << x << ", " << y;
+    }
+  }
+}
+
+// Oracle: the fast ray cast against a brute-force march (10 µm steps) across a manhole's gap ring.
+TEST(SynthRay, CastRayAgreesWithBruteForceAtManholeEdges) {
+  SurfaceParams p = flatLane(1.0, 1.0);
+  Manhole m;
+  m.centre = {0.5, 0.5};
+  p.manholes.push_back(m);
+  const Surface s = makeSurface(p);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> angle(0, 2 * std::numbers::pi), radius(0.29, 0.36),
+      tilt(-0.55, 0.55);
+  int agree = 0, total = 0;
+  for (int k = 0; k < 400; ++k) {
+    // Aim rays at the gap ring from 0.6 m above, up to ~30° off vertical.
+    const double a = angle(rng), r = radius(rng);
+    const Eigen::Vector3d target(0.5 + r * std::cos(a), 0.5 + r * std::sin(a), 0);
+    const Eigen::Vector3d origin = target + Eigen::Vector3d(tilt(rng) * 0.6, tilt(rng) * 0.6, 0.6);
+    const Eigen::Vector3d dir = (target - origin).normalized();
+    const auto hit = castRay(s, origin, dir);
+    double t = (origin.z() - s.maxHeight()) / -dir.z(), tBrute = -1;
+    for (; t < (origin.z() - s.minHeight()) / -dir.z(); t += 1e-5) {
+      const Eigen::Vector3d q = origin + t * dir;
+      if (q.z() <= s.height(q.x(), q.y())) {
+        tBrute = t;
+        break;
+      }
+    }
+    ++total;
+    ASSERT_TRUE(hit.has_value());
+    ASSERT_GT(tBrute, 0);
+    agree += std::abs((*hit - origin).norm() - tBrute) < 2e-5;
+  }
+  EXPECT_GE(agree, total - 2);
+}
+
+TEST(SynthFrames, SweepFramesOverlapAsRequested) {
+  FrameSweepParams p;
+  const Surface s = makeSurface(laneSurface(LaneParams{.textureCell = 0.004}, 1));
+  const auto poses = sweepPoses(s, p.camera, p.sweep, 9);
+  ASSERT_EQ(poses.size(), 8u);
+  const double footprint = 2 * p.camera.workingDistance * std::tan(p.camera.fovX / 2);
+  EXPECT_NEAR(footprint, 0.75, 1e-6);
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    const double dx = poses[i].translation().x() - poses[i - 1].translation().x();
+    EXPECT_NEAR(1 - dx / footprint, 0.4, 0.06); // jitter σ 10 mm
+  }
+  EXPECT_LT(poses.front().translation().x() - footprint / 2, 0.0); // the sweep covers the lane
+  EXPECT_GT(poses.back().translation().x() + footprint / 2, 3.75);
+}
+
+// A true pose maps a frame's points onto the surface within the noise; spikes are centimetres off.
+TEST(SynthFrames, TruePoseMapsPointsOntoSurface) {
+  for (Scenario sc : {Scenario::Smooth, Scenario::Manhole}) {
+    const FrameSweep sweep = makeFrameSweep(smallSweep(21, sc));
+    ASSERT_EQ(sweep.frames.size(), 2u);
+    for (const Frame& f : sweep.frames) {
+      ASSERT_GT(f.cloud.size(), 160u * 128u * 9 / 10);
+      std::vector<double> residual;
+      std::size_t spikes = 0;
+      for (std::size_t i = 0; i < f.cloud.size(); ++i) {
+        const Eigen::Vector3d w = f.cameraToLane * f.cloud.local(i);
+        const double r = std::abs(w.z() - sweep.surface.height(w.x(), w.y()));
+        if (f.outlier[i]) {
+          ++spikes;
+          EXPECT_GT(r, 0.005);
+        } else {
+          residual.push_back(r);
+        }
+        EXPECT_GT(f.cloud.z[i], 0.5); // range along the optical axis, toward the road
+      }
+      EXPECT_LT(quantile(residual, 0.5), 1.5e-4) << scenarioName(sc); // σ 0.1 mm: median |N| ≈ 0.07 mm
+      EXPECT_LT(quantile(residual, 0.95), 4e-4) << scenarioName(sc);
+      EXPECT_LT(spikes, f.cloud.size() / 500 + 5);
+    }
+  }
+}
+
+// A labelled rut (or pothole, crack) point lies in that distress's footprint.
+TEST(SynthFrames, LabelledDistressPointsLieInTheirFootprint) {
+  const FrameSweep sweep = makeFrameSweep(smallSweep(31));
+  const double tau = sweep.surface.params().footprintDepth;
+  std::size_t rutPoints = 0;
+  for (const Frame& f : sweep.frames)
+    for (std::size_t i = 0; i < f.cloud.size(); ++i) {
+      if (f.outlier[i] || f.distress[i] == 0) continue;
+      const Eigen::Vector3d w = f.cameraToLane * f.cloud.local(i);
+      EXPECT_GT(sweep.surface.distressDepth(f.distress[i], w.x(), w.y()), 0.5 * tau);
+      rutPoints += f.cls[i] == PointClass::Rut;
+    }
+  EXPECT_GT(rutPoints, 1000u);
+  // And every distress id in the labels is in the truth with its class.
+  for (const Frame& f : sweep.frames)
+    for (std::size_t i = 0; i < f.cloud.size(); i += 97) {
+      if (f.distress[i] == 0) continue;
+      const auto it = std::find_if(sweep.distresses.begin(), sweep.distresses.end(),
+                                   [&](const DistressTruth& t) { return t.id == f.distress[i]; });
+      ASSERT_NE(it, sweep.distresses.end());
+      EXPECT_EQ(it->cls, f.cls[i]);
+    }
+}
+
+TEST(SynthFrames, RenderIsIndependentOfThreadCount) {
+  const FrameSweepParams p = smallSweep(41, Scenario::Marking);
+  const Surface s = makeSurface(laneSurface(p.lane, p.seed));
+  const auto poses = sweepPoses(s, p.camera, p.sweep, 1);
+  const Frame many = renderFrame(s, poses[0], p.camera, 5);
+  Frame one;
+  {
+    tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+    const Surface s1 = makeSurface(laneSurface(p.lane, p.seed));
+    one = renderFrame(s1, poses[0], p.camera, 5);
+  }
+  EXPECT_EQ(many.cloud.x, one.cloud.x);
+  EXPECT_EQ(many.cloud.y, one.cloud.y);
+  EXPECT_EQ(many.cloud.z, one.cloud.z);
+  EXPECT_EQ(many.cloud.attributes[0].values, one.cloud.attributes[0].values);
+  EXPECT_EQ(many.distress, one.distress);
+}
+
+TEST(SynthFrames, SameSeedSameBytesDifferentSeedDifferentBytes) {
+  test::Scratch dir;
+  writeFrameSweep(makeFrameSweep(smallSweep(51, Scenario::Manhole)), dir / "a");
+  writeFrameSweep(makeFrameSweep(smallSweep(51, Scenario::Manhole)), dir / "b");
+  writeFrameSweep(makeFrameSweep(smallSweep(52, Scenario::Manhole)), dir / "c");
+  const auto a = dirBytes(dir / "a"), b = dirBytes(dir / "b"), c = dirBytes(dir / "c");
+  ASSERT_EQ(a.size(), 2u * 2u + 2u); // frames, labels, poses.json, truth.json
+  EXPECT_TRUE(a == b);
+  for (const auto& [name, bytes] : a) EXPECT_NE(bytes, c.at(name)) << name;
+  // The files read back as the frames were made.
+  const PointCloud back = readCloud(dir / "a" / "frame_000.ply");
+  const FrameSweep again = makeFrameSweep(smallSweep(51, Scenario::Manhole));
+  ASSERT_EQ(back.size(), again.frames[0].cloud.size());
+  EXPECT_EQ(back.z, again.frames[0].cloud.z);
+  ASSERT_NE(back.attribute("intensity"), nullptr);
+  const PointCloud labels = readCloud(dir / "a" / "frame_000_labels.ply");
+  ASSERT_NE(labels.attribute("class"), nullptr);
+  ASSERT_NE(labels.attribute("distress"), nullptr);
+  EXPECT_EQ(labels.x, back.x);
+}
+
+// A UAV road: CRS coordinates with large offsets, labels, grade, and truth consistent with the labels.
+TEST(SynthRoad, CloudIsInUtmAndLabelsMatchTheTruth) {
+  RoadParams p;
+  p.length = 6;
+  p.spacing = 0.02;
+  p.potholesPer100m = 40;
+  p.rutsPer100m = 20;
+  p.cracksPer100m = 30;
+  const RoadSurvey road = makeRoad(p);
+  const PointCloud& c = road.cloud;
+  EXPECT_EQ(c.crs.epsg, 32637);
+  EXPECT_NE(c.crs.wkt.find("UTM zone 37N"), std::string::npos);
+  EXPECT_GT(c.origin.x(), 700000);
+  const Bounds b = bounds(c);
+  EXPECT_NEAR(b.min.x(), p.easting, 20);
+  EXPECT_NEAR(b.min.y(), p.northing, 20);
+  const Attribute *cls = c.attribute("class"), *distress = c.attribute("distress");
+  ASSERT_TRUE(cls && distress && c.attribute("classification") && c.attribute("intensity"));
+  std::map<int, std::size_t> counts;
+  for (double v : cls->values) ++counts[static_cast<int>(v)];
+  EXPECT_GT(counts[-1], 1000u);
+  EXPECT_GT(counts[0], 50000u);
+  ASSERT_GE(road.distresses.size(), 3u);
+  const RigidTransform toRoad = road.roadToWorld.inverse();
+  std::map<int, std::pair<std::size_t, std::size_t>> inFootprint; // id → (inside, all)
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    const int id = static_cast<int>(distress->values[i]);
+    if (id == 0) continue;
+    const Eigen::Vector3d q = toRoad * c.world(i);
+    auto& [inside, all] = inFootprint[id];
+    ++all;
+    inside += road.surface.distressDepth(id, q.x(), q.y()) > 0;
+  }
+  for (const DistressTruth& t : road.distresses) {
+    if (t.area < 0.01) continue;
+    const auto [inside, all] = inFootprint[t.id];
+    EXPECT_GT(all, 0u) << "distress " << t.id;
+    // σ 3 mm moves points across the outline: many of a crack's few millimetres, few of a pothole's.
+    EXPECT_GE(inside, all * (t.cls == PointClass::Crack ? 7 : 9) / 10) << "distress " << t.id;
+    EXPECT_GT(t.centroid.x(), 700000);
+  }
+  // The road climbs at the stated grades.
+  const double rise = road.surface.baseHeight(0, p.length) - road.surface.baseHeight(0, 0);
+  EXPECT_NEAR(rise, p.length * (p.grade + p.gradeEnd) / 2, 1e-9);
+}
+
+TEST(SynthRoad, SameSeedSameBytesDifferentSeedDifferentBytes) {
+  RoadParams p;
+  p.length = 3;
+  p.spacing = 0.03;
+  test::Scratch dir;
+  writeRoad(makeRoad(p), dir / "a");
+  writeRoad(makeRoad(p), dir / "b");
+  p.seed = 2;
+  writeRoad(makeRoad(p), dir / "c");
+  const auto a = dirBytes(dir / "a"), b = dirBytes(dir / "b"), c = dirBytes(dir / "c");
+  ASSERT_EQ(a.size(), 3u);
+  EXPECT_TRUE(a == b);
+  for (const auto& [name, bytes] : a) EXPECT_NE(bytes, c.at(name)) << name;
+  const PointCloud las = readCloud(dir / "a" / "road.las");
+  EXPECT_EQ(las.crs.epsg, 32637);
+  const PointCloud labels = readCloud(dir / "a" / "road_labels.ply");
+  ASSERT_EQ(las.size(), labels.size());
+  EXPECT_NEAR(las.world(0).x(), labels.world(0).x(), 1e-4);
+}
+
+TEST(SynthCli, FramesCommandIsReproducibleAndRejectsBadScenario) {
+  test::Scratch dir;
+  const std::string base =
+      std::string(PAVE_CLI) +
+      " -q synth frames --columns 96 --rows 80 --frames 2 --lane-width 1.2 --texture-cell 0.002 "
+      "--ruts 0 --seed 3 -o ";
+  ASSERT_EQ(std::system((base + (dir / "a").string()).c_str()), 0);
+  ASSERT_EQ(std::system((base + (dir / "b").string()).c_str()), 0);
+  EXPECT_TRUE(dirBytes(dir / "a") == dirBytes(dir / "b"));
+  EXPECT_NE(std::system((std::string(PAVE_CLI) + " -q synth frames --scenario gravel -o " +
+                         (dir / "c").string() + " 2>/dev/null")
+                            .c_str()),
+            0);
+}
