@@ -45,7 +45,7 @@ struct MatchParams {
   int energyWindow = 3; // cells, half-size of the window summing detail-band energy
   int suppression = 6;  // cells, radius of non-maximum suppression between keypoints
   int border = 4;       // cells kept clear of the grid border besides the patch
-  int patchRadius = 16;     // cells, half-size of the neighbourhood patch (33 mm at 1 mm cells)
+  int patchRadius = 16; // cells, half-size of the neighbourhood patch (33 mm at 1 mm cells)
   int patchBlocks = 5;  // blocks per patch side
   int detailLevels = 5; // finest levels used by the neighbourhood descriptor
   // Nearest / second-nearest distance, at most (1: no ratio test). Off by default: on smooth
@@ -53,7 +53,7 @@ struct MatchParams {
   // pairs, and RANSAC separates the mutual nearest neighbours well enough (measured: 7 of 7 pairs
   // registered without it, 3 of 7 with 0.9).
   double ratio = 1.0;
-  bool mutual = true;   // keep only mutual nearest neighbours
+  bool mutual = true; // keep only mutual nearest neighbours
 };
 
 // A frame's distinctive cells and their descriptors.

@@ -32,8 +32,10 @@ struct StitchParams {
   MatchParams match;
   RansacRigidParams ransac;
   IcpParams icp;
-  double minOverlap = 0.1;       // fraction of a frame's cells over its predecessor after ICP, at least
-  double maxIcpRms = 0.0015;     // m, point-to-plane RMS after ICP, at most
+  double minOverlap = 0.1; // fraction of a frame's cells over its predecessor after ICP, at least
+  // m, point-to-plane RMS after ICP, at most: correct pairs of the 0.1 mm-noise camera give about
+  // 0.14 mm, a wrong alignment on repetitive texture 0.8 mm and more.
+  double maxIcpRms = 0.0005;
   double maxCoarseToFine = 0.02; // m, ICP may move a frame corner this far from the coarse estimate
 };
 

@@ -103,12 +103,19 @@ Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
         const std::size_t k = static_cast<std::size_t>(row) * nc + c;
         if (std::isnan(base[k])) continue;
         nb.clear();
+        float lo = INFINITY, hi = -INFINITY;
         for (int dr = -w; dr <= w; ++dr)
           for (int dc = -w; dc <= w; ++dc) {
             if ((dr == 0 && dc == 0) || !r.grid.inside(row + dr, c + dc)) continue;
             const float v = base[static_cast<std::size_t>(row + dr) * nc + c + dc];
-            if (!std::isnan(v)) nb.push_back(v);
+            if (std::isnan(v)) continue;
+            nb.push_back(v);
+            lo = std::min(lo, v);
+            hi = std::max(hi, v);
           }
+        // The median lies within [lo, hi], so a cell within spikeMinDeviation of both ends cannot
+        // fail the test: skip the sorting for it (nearly every cell of real pavement).
+        if (!(base[k] > lo + p.spikeMinDeviation || base[k] < hi - p.spikeMinDeviation)) continue;
         if (nb.size() < 4) continue;
         const auto mid = nb.begin() + static_cast<std::ptrdiff_t>(nb.size() / 2);
         std::nth_element(nb.begin(), mid, nb.end());

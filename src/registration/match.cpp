@@ -167,20 +167,27 @@ FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, co
   // Keypoints: cells that are the energy maximum within the suppression radius, strongest first.
   std::vector<std::pair<double, int>> candidates;
   const int s = std::max(1, p.suppression);
+  // The largest energy within the suppression square, by a separable running maximum.
+  std::vector<double> rowMax(energy.size()), localMax(energy.size());
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < C; ++c) {
+      double m = 0;
+      for (int cc = std::max(0, c - s); cc <= std::min(C - 1, c + s); ++cc)
+        m = std::max(m, energy[static_cast<std::size_t>(r) * C + cc]);
+      rowMax[static_cast<std::size_t>(r) * C + c] = m;
+    }
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < C; ++c) {
+      double m = 0;
+      for (int rr = std::max(0, r - s); rr <= std::min(R - 1, r + s); ++rr)
+        m = std::max(m, rowMax[static_cast<std::size_t>(rr) * C + c]);
+      localMax[static_cast<std::size_t>(r) * C + c] = m;
+    }
   for (int r = margin; r < R - margin; ++r)
     for (int c = margin; c < C - margin; ++c) {
       const double e = energy[static_cast<std::size_t>(r) * C + c];
-      if (!(e > 0) || !grid.filled(r, c)) continue;
-      bool isMax = true;
-      for (int dr = -s; dr <= s && isMax; ++dr)
-        for (int dc = -s; dc <= s && isMax; ++dc) {
-          if (dr == 0 && dc == 0) continue;
-          const int rr = r + dr, cc = c + dc;
-          if (rr < 0 || cc < 0 || rr >= R || cc >= C) continue;
-          const double o = energy[static_cast<std::size_t>(rr) * C + cc];
-          isMax = e > o || (e == o && (dr > 0 || (dr == 0 && dc > 0))); // ties: the first in scan order
-        }
-      if (isMax) candidates.emplace_back(e, r * C + c);
+      if (e > 0 && e >= localMax[static_cast<std::size_t>(r) * C + c] && grid.filled(r, c))
+        candidates.emplace_back(e, r * C + c);
     }
   const std::size_t keep =
       std::min<std::size_t>(candidates.size(), static_cast<std::size_t>(std::max(0, p.keypoints)));

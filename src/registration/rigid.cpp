@@ -78,11 +78,13 @@ RigidEstimate ransacRigid(std::span<const Eigen::Vector3d> source, std::span<con
     const double yaw = std::atan2(v.y(), v.x()) - std::atan2(u.y(), u.x());
     const Eigen::Rotation2Dd R(yaw);
     if (std::abs(R.smallestAngle()) > p.maxRotation) continue;
-    const Eigen::Vector2d t = 0.5 * (target[i].head<2>() + target[j].head<2>() - R * (source[i].head<2>() + source[j].head<2>()));
+    const Eigen::Vector2d t =
+        0.5 * (target[i].head<2>() + target[j].head<2>() - R * (source[i].head<2>() + source[j].head<2>()));
     std::vector<int> in;
     const double limit2 = p.inlierDistance * p.inlierDistance;
     for (std::size_t k = 0; k < n; ++k)
-      if ((R * source[k].head<2>() + t - target[k].head<2>()).squaredNorm() <= limit2) in.push_back(static_cast<int>(k));
+      if ((R * source[k].head<2>() + t - target[k].head<2>()).squaredNorm() <= limit2)
+        in.push_back(static_cast<int>(k));
     if (in.size() > bestInliers.size()) bestInliers = std::move(in);
   }
   for (int it = 0; it < p.iterations && !p.planarHypotheses; ++it) {

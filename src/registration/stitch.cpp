@@ -31,6 +31,9 @@ double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, cons
   return worst;
 }
 
+PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
+                       const Frame& source, const StitchParams& p);
+
 PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
                               StageTimes& times) {
   PairRegistration out;
@@ -46,8 +49,23 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
       s.push_back(source.features.point[static_cast<std::size_t>(m.source)]);
       d.push_back(target.features.point[static_cast<std::size_t>(m.target)]);
     }
-    const RigidEstimate e = ransacRigid(s, d, p.ransac);
+    // Repetitive texture (a manhole cover's pattern) can give a second consistent set: take the
+    // best consensus and the best among the remaining matches, refine both, keep the better fit.
+    std::vector<RigidEstimate> hypotheses{ransacRigid(s, d, p.ransac)};
+    if (hypotheses[0].found) {
+      std::vector<char> used(s.size(), 0);
+      for (int i : hypotheses[0].inliers) used[static_cast<std::size_t>(i)] = 1;
+      std::vector<Eigen::Vector3d> rs, rd;
+      for (std::size_t i = 0; i < s.size(); ++i)
+        if (!used[i]) {
+          rs.push_back(s[i]);
+          rd.push_back(d[i]);
+        }
+      RigidEstimate second = ransacRigid(rs, rd, p.ransac);
+      if (second.found) hypotheses.push_back(std::move(second));
+    }
     times.ransac += since(t);
+    const RigidEstimate& e = hypotheses[0];
     out.inliers = e.inliers.size();
     out.coarseRms = e.rms;
     if (!e.found) {
@@ -56,11 +74,32 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
                    std::to_string(p.ransac.minInliers) + ")";
       return out;
     }
-    coarse = e.transform;
+    t = Clock::now();
+    IcpResult best;
+    bool haveBest = false;
+    for (const RigidEstimate& h : hypotheses) {
+      const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, h.transform, p.icp);
+      const bool usable = icp.overlap >= p.minOverlap;
+      if (!haveBest || (usable && (best.overlap < p.minOverlap || icp.rms < best.rms))) {
+        best = icp;
+        coarse = h.transform;
+        out.inliers = h.inliers.size();
+        out.coarseRms = h.rms;
+        haveBest = true;
+      }
+    }
+    times.icp += since(t);
+    return judge(out, best, coarse, source, p);
   }
   const auto t = Clock::now();
   const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, coarse, p.icp);
   times.icp += since(t);
+  return judge(out, icp, coarse, source, p);
+}
+
+// Accepts or refuses a refined motion, with the reason.
+PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
+                       const Frame& source, const StitchParams& p) {
   out.icpRms = icp.rms;
   out.overlap = icp.overlap;
   out.toPrevious = icp.transform;
