@@ -45,6 +45,8 @@ add_library(pavecloud
   src/registration/match.cpp
   src/registration/stitch.cpp
   src/report/poses.cpp
+  # eval (issue 4)
+  src/eval/registration.cpp
   # synth (issue 3)
   src/synth/texture.cpp
   src/synth/surface.cpp
@@ -77,6 +79,7 @@ add_executable(pavecloud-cli
   apps/pavecloud/stitch.cpp
   apps/pavecloud/synth.cpp
   apps/pavecloud/demo.cpp
+  apps/pavecloud/eval.cpp
 )
 set_target_properties(pavecloud-cli PROPERTIES OUTPUT_NAME pavecloud)
 target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pavecloud)

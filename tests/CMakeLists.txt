@@ -17,6 +17,8 @@ add_executable(pavecloud-tests
   test_wavelet.cpp
   # cluster (issue 5)
   test_cluster.cpp
+  # eval (issue 4)
+  test_eval.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)

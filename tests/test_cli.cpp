@@ -1,7 +1,7 @@
 // The command as users script it: exit codes, one-line errors, info output.
 #include "pave/io.hpp"
 
-#include "scratch.hpp"
+#include "cli_run.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -12,27 +12,8 @@
 
 namespace {
 
-struct CliRun {
-  int status = -1;
-  std::string out, err;
-};
-
-// Runs the pavecloud command with `args`, capturing stdout and stderr.
-CliRun pavecloud(const std::string& args, const pave::test::Scratch& dir) {
-  const std::string errFile = (dir / "stderr.txt").string();
-  const std::string cmd = std::string(PAVE_CLI) + " " + args + " 2>" + errFile;
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  std::size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int st = pclose(p);
-  r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  FILE* e = fopen(errFile.c_str(), "r");
-  while ((n = fread(buf.data(), 1, buf.size(), e)) > 0) r.err.append(buf.data(), n);
-  fclose(e);
-  return r;
-}
+using pave::test::CliRun;
+using pave::test::pavecloud;
 
 TEST(Cli, VersionAndHelpExitZero) {
   pave::test::Scratch dir;

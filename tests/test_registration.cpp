@@ -1,5 +1,7 @@
 #include "pave/registration.hpp"
 
+#include "motion.hpp"
+
 #include <gtest/gtest.h>
 
 #include <numbers>
@@ -7,14 +9,7 @@
 
 namespace {
 
-pave::RigidTransform motion(double yaw, double roll, double pitch, const Eigen::Vector3d& t) {
-  pave::RigidTransform T = pave::RigidTransform::Identity();
-  T.rotate(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
-           Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()) *
-           Eigen::AngleAxisd(pitch, Eigen::Vector3d::UnitY()));
-  T.pretranslate(t);
-  return T;
-}
+using pave::test::motion;
 
 double maxPointError(const pave::RigidTransform& a, const pave::RigidTransform& b, double radius) {
   double worst = 0;

@@ -11,7 +11,7 @@ namespace pave::cli {
 
 // Options shared by every subcommand.
 struct Globals {
-  int verbosity = 1; // 0 with -q, 1 by default, 2 with -v
+  int verbosity = 1;         // 0 with -q, 1 by default, 2 with -v
   std::ostream& log() const; // std::cerr when verbosity > 0, else a sink
 };
 
@@ -19,5 +19,6 @@ void addInfo(CLI::App& app, const Globals& globals);
 void addSynth(CLI::App& app, const Globals& globals);
 void addStitch(CLI::App& app, const Globals& globals);
 void addDemo(CLI::App& app, const Globals& globals);
+void addEval(CLI::App& app, const Globals& globals);
 
 } // namespace pave::cli

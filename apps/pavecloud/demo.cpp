@@ -30,7 +30,8 @@ void line(const char* fmt, double a, double b, double seconds) {
 
 void addDemo(CLI::App& app, const Globals&) {
   auto dir = std::make_shared<std::string>("pavecloud-demo");
-  CLI::App* cmd = app.add_subcommand("demo", "Run the embedded example survey end to end and write its outputs");
+  CLI::App* cmd =
+      app.add_subcommand("demo", "Run the embedded example survey end to end and write its outputs");
   cmd->add_option("-o,--output", *dir, "output directory")->capture_default_str();
   cmd->callback([dir] {
     namespace fs = std::filesystem;
@@ -47,8 +48,8 @@ void addDemo(CLI::App& app, const Globals&) {
     synth::writeFrameSweep(sweep, out / "frames");
     std::size_t points = 0;
     for (const auto& f : sweep.frames) points += f.cloud.size();
-    line("synthetic sweep: %.0f frames of 640×512, %.0f points (frames/)", static_cast<double>(sweep.frames.size()),
-         static_cast<double>(points), since(t));
+    line("synthetic sweep: %.0f frames of 640×512, %.0f points (frames/)",
+         static_cast<double>(sweep.frames.size()), static_cast<double>(points), since(t));
 
     // 2. Stitched into one levelled section.
     t = Clock::now();
@@ -63,7 +64,8 @@ void addDemo(CLI::App& app, const Globals&) {
     const Stitched stitched = stitchFrames(frames);
     std::vector<std::string> sectionFiles;
     for (std::size_t k = 0; k < stitched.sections.size(); ++k) {
-      sectionFiles.push_back((out / (k == 0 ? "section.ply" : "section-" + std::to_string(k + 1) + ".ply")).string());
+      sectionFiles.push_back(
+          (out / (k == 0 ? "section.ply" : "section-" + std::to_string(k + 1) + ".ply")).string());
       writePly(stitched.sections[k].cloud, sectionFiles.back(), {.coordinates = ScalarType::Float32});
     }
     writePoses(out / "poses.json", files, sectionFiles, stitched);
@@ -84,10 +86,10 @@ void addDemo(CLI::App& app, const Globals&) {
     synth::writeRoad(road, out / "road");
     const PointCloud back = readCloud(out / "road" / "road.las");
     const CloudStats s = cloudStats(back);
-    line("synthetic UAV road: %.0f points, %.0f points/m² (road/road.las, EPSG:32637)", static_cast<double>(s.points),
-         s.density, since(t));
-    std::printf("  %zu true distresses in the sweep, %zu on the road (truth.json beside each)\n", sweep.distresses.size(),
-                road.distresses.size());
+    line("synthetic UAV road: %.0f points, %.0f points/m² (road/road.las, EPSG:32637)",
+         static_cast<double>(s.points), s.density, since(t));
+    std::printf("  %zu true distresses in the sweep, %zu on the road (truth.json beside each)\n",
+                sweep.distresses.size(), road.distresses.size());
     std::printf("demo finished in %.1f s\n", since(start));
   });
 }

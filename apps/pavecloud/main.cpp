@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   pave::cli::addStitch(app, globals);
   pave::cli::addSynth(app, globals);
   pave::cli::addDemo(app, globals);
+  pave::cli::addEval(app, globals);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

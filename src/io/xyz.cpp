@@ -126,7 +126,8 @@ PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size
   parser.cloud.coordinateType = ScalarType::Float64;
   // Blocks of up to 4 MiB; a small file gets a small buffer. The cloud grows with the text, so the
   // file itself bounds the memory.
-  const std::size_t block = static_cast<std::size_t>(std::clamp<std::uint64_t>(size + 1, 4096, std::uint64_t{1} << 22));
+  const std::size_t block =
+      static_cast<std::size_t>(std::clamp<std::uint64_t>(size + 1, 4096, std::uint64_t{1} << 22));
   constexpr std::size_t maxLine = std::size_t{1} << 20;
   std::string buffer;
   std::uint64_t lineNo = 1;

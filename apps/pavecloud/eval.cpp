@@ -1,0 +1,233 @@
+// pavecloud eval registration|...: scores against ground truth.
+//
+// `eval` is a parent command; each kind of score is one subcommand added by its own function below
+// (registration now; segmentation and measurements later), sharing the helpers at the top.
+#include "commands.hpp"
+
+#include "pave/eval.hpp"
+#include "pave/io.hpp"
+#include "pave/report.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace pave::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+// NaN (no value) as JSON null.
+nlohmann::ordered_json number(double v) {
+  return std::isfinite(v) ? nlohmann::ordered_json(v) : nlohmann::ordered_json();
+}
+
+// `v · scale` right-aligned in `width` characters with 3 decimals, or "-" when it has no value.
+std::string field(double v, double scale = 1e3, int width = 9) {
+  char buf[48];
+  if (std::isfinite(v))
+    std::snprintf(buf, sizeof buf, "%*.3f", width, scale * v);
+  else
+    std::snprintf(buf, sizeof buf, "%*s", width, "-");
+  return buf;
+}
+
+// ---------------------------------------------------------------------------------------------
+// eval registration
+
+// What a POSES.json says besides the transforms (which readPoses reads): the frame files and how
+// the frames fall into sections.
+struct PosesFile {
+  std::vector<RigidTransform> transforms;
+  std::vector<std::string> files; // as written, resolved against the POSES.json folder when relative
+  std::vector<int> sectionOf;     // from "section", else split where "registered" is false
+};
+
+PosesFile readPosesFile(const fs::path& file) {
+  PosesFile out;
+  out.transforms = readPoses(file);
+  std::ifstream in(file);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  const nlohmann::json& frames = j.at("frames"); // readPoses checked it is an array
+  bool haveSections = true;
+  for (const auto& f : frames)
+    haveSections = haveSections && f.contains("section") && f["section"].is_number_integer();
+  int section = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const auto& f = frames[i];
+    std::string name = f.contains("file") && f["file"].is_string() ? f["file"].get<std::string>() : "";
+    if (!name.empty() && fs::path(name).is_relative() && !fs::exists(name) &&
+        fs::exists(file.parent_path() / name))
+      name = (file.parent_path() / name).string();
+    out.files.push_back(name);
+    if (haveSections) {
+      out.sectionOf.push_back(f["section"].get<int>());
+    } else {
+      if (i > 0 && f.contains("registered") && f["registered"].is_boolean() && !f["registered"].get<bool>())
+        ++section;
+      out.sectionOf.push_back(section);
+    }
+  }
+  return out;
+}
+
+nlohmann::ordered_json registrationJson(const RegistrationErrors& r, const RegistrationEvalParams& p) {
+  nlohmann::ordered_json pairs = nlohmann::ordered_json::array();
+  for (const PairError& e : r.pairs)
+    pairs.push_back({{"frame", e.frame},
+                     {"reference", e.frame - 1},
+                     {"registered", e.registered},
+                     {"success", e.success},
+                     {"points", e.points},
+                     {"overlap", e.overlap},
+                     {"p_p_mean_m", number(e.pointToPoint)},
+                     {"p_p_max_m", number(e.pointToPointMax)},
+                     {"p_pl_mean_m", number(e.pointToPlane)},
+                     {"p_pl_median_m", number(e.pointToPlaneMedian)},
+                     {"p_pl_truth_m", number(e.pointToPlaneTruth)},
+                     {"rotation_error_rad", number(e.rotationError)}});
+  nlohmann::ordered_json sections = nlohmann::ordered_json::array();
+  for (const SectionError& s : r.sections)
+    sections.push_back({{"section", s.section},
+                        {"frames", s.frames},
+                        {"points", s.points},
+                        {"mean_m", number(s.mean)},
+                        {"max_m", number(s.max)}});
+  const RegistrationSummary& s = r.summary;
+  return {{"schema", "pavecloud.eval.registration/1"},
+          {"params",
+           {{"overlap_radius_m", p.overlapRadius},
+            {"plane_neighbours", p.planeNeighbours},
+            {"max_points", p.maxPoints},
+            {"success_distance_m", p.successDistance}}},
+          {"pairs", pairs},
+          {"sections", sections},
+          {"summary",
+           {{"pairs", s.pairs},
+            {"registered", s.registered},
+            {"succeeded", s.succeeded},
+            {"registered_fraction", number(s.registeredFraction)},
+            {"success_fraction", number(s.successFraction)},
+            {"p_p_mean_m", number(s.meanPointToPoint)},
+            {"p_pl_mean_m", number(s.meanPointToPlane)},
+            {"p_pl_truth_mean_m", number(s.meanPointToPlaneTruth)},
+            {"p_p_max_m", number(s.maxPointToPoint)},
+            {"worst_pair", s.worstPair >= 0 ? nlohmann::ordered_json(s.worstPair) : nlohmann::ordered_json()},
+            {"worst_p_p_mean_m", number(s.worstPointToPoint)},
+            {"section_mean_m", number(s.sectionMean)},
+            {"section_max_m", number(s.sectionMax)}}}};
+}
+
+void printRegistration(std::ostream& out, const RegistrationErrors& r,
+                       const std::vector<std::string>& files) {
+  out << "pair      registered  overlap   points  P-P mean   P-P max P-Pl mean P-Pl floor   rotation\n"
+         "                                              mm        mm        mm         mm       mrad\n";
+  for (const PairError& e : r.pairs) {
+    char head[64];
+    std::snprintf(head, sizeof head, "%3d → %-3d %-11s %6.1f %% %7zu ", e.frame - 1, e.frame,
+                  e.registered ? (e.success ? "yes" : "yes (fail)") : "no", 100 * e.overlap, e.points);
+    out << head << field(e.pointToPoint) << ' ' << field(e.pointToPointMax) << ' ' << field(e.pointToPlane)
+        << ' ' << field(e.pointToPlaneTruth, 1e3, 10) << "  " << field(e.rotationError, 1e3, 10) << '\n';
+  }
+  for (const SectionError& s : r.sections) {
+    out << "section " << s.section << " (frames";
+    for (int f : s.frames) out << ' ' << f;
+    out << "): aligned to the truth, mean " << field(s.mean, 1e3, 0) << " mm, max " << field(s.max, 1e3, 0)
+        << " mm\n";
+  }
+  const RegistrationSummary& s = r.summary;
+  char line[256];
+  std::snprintf(line, sizeof line, "%zu of %zu pairs registered, %zu within the success distance (%.0f %%)\n",
+                s.registered, s.pairs, s.succeeded, s.pairs ? 100 * s.successFraction : 0.0);
+  out << line;
+  out << "mean P-P " << field(s.meanPointToPoint, 1e3, 0) << " mm, mean P-Pl "
+      << field(s.meanPointToPlane, 1e3, 0) << " mm (floor with the true motion "
+      << field(s.meanPointToPlaneTruth, 1e3, 0) << " mm), max P-P " << field(s.maxPointToPoint, 1e3, 0)
+      << " mm";
+  if (s.worstPair >= 0)
+    out << "; worst pair " << s.worstPair - 1 << " → " << s.worstPair << " ("
+        << files[static_cast<std::size_t>(s.worstPair)] << ", " << field(s.worstPointToPoint, 1e3, 0)
+        << " mm)";
+  out << '\n';
+}
+
+void addRegistration(CLI::App& eval, const Globals& globals) {
+  struct Options {
+    std::string poses, truth;
+    std::vector<std::string> frames;
+    bool json = false;
+    RegistrationEvalParams params;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = eval.add_subcommand(
+      "registration",
+      "Score a stitch's POSES.json against true poses: P-P and P-Pl per adjacent pair "
+      "(structured-light paper §3.2), and each section's error after aligning it to the truth");
+  cmd->add_option("--poses", opt->poses, "POSES.json of `pavecloud stitch` (raw frame → section)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--truth", opt->truth,
+                  "true poses (raw frame → lane): a `pavecloud synth frames` directory or its poses.json")
+      ->required()
+      ->check(CLI::ExistingPath);
+  cmd->add_option("FRAME", opt->frames, "the frames, in sweep order (default: the \"file\"s of POSES.json)");
+  cmd->add_flag("--json", opt->json, "print JSON instead of a table");
+  cmd->add_option("--overlap-radius", opt->params.overlapRadius,
+                  "m, a point is in the overlap when the other frame has a point this near (by the truth)")
+      ->capture_default_str();
+  cmd->add_option("--neighbours", opt->params.planeNeighbours,
+                  "points of the reference frame per local plane")
+      ->check(CLI::Range(3, 64))
+      ->capture_default_str();
+  cmd->add_option("--max-points", opt->params.maxPoints, "points of each frame evaluated per pair (0: all)")
+      ->capture_default_str();
+  cmd->add_option("--success", opt->params.successDistance,
+                  "m, a registered pair succeeds at this mean P-P or less")
+      ->capture_default_str();
+  cmd->callback([opt, &globals] {
+    const PosesFile estimated = readPosesFile(opt->poses);
+    const fs::path truthFile =
+        fs::is_directory(opt->truth) ? fs::path(opt->truth) / "poses.json" : fs::path(opt->truth);
+    if (!fs::exists(truthFile)) throw Error("eval", truthFile.string(), {}, "no such file");
+    const std::vector<RigidTransform> truth = readPoses(truthFile);
+    std::vector<std::string> files = opt->frames.empty() ? estimated.files : opt->frames;
+    if (files.size() != estimated.transforms.size())
+      throw Error("eval", opt->poses, {},
+                  std::to_string(estimated.transforms.size()) + " poses for " + std::to_string(files.size()) +
+                      " frames");
+    if (truth.size() != files.size())
+      throw Error("eval", truthFile.string(), {},
+                  std::to_string(truth.size()) + " true poses for " + std::to_string(files.size()) +
+                      " frames");
+    std::vector<PointCloud> frames;
+    for (const std::string& f : files) {
+      if (f.empty())
+        throw Error("eval", opt->poses, {}, "a frame has no \"file\"; name the frames on the command line");
+      frames.push_back(readCloud(f));
+      globals.log() << "eval: read " << f << " (" << frames.back().size() << " points)\n";
+    }
+    const RegistrationErrors r =
+        registrationErrors(frames, {estimated.transforms, estimated.sectionOf}, truth, opt->params);
+    if (opt->json)
+      std::cout << registrationJson(r, opt->params).dump(2) << '\n';
+    else
+      printRegistration(std::cout, r, files);
+  });
+}
+
+} // namespace
+
+void addEval(CLI::App& app, const Globals& globals) {
+  CLI::App* eval = app.add_subcommand("eval", "Scores against ground truth (see the subcommands)");
+  eval->require_subcommand(1);
+  addRegistration(*eval, globals);
+}
+
+} // namespace pave::cli

@@ -1,0 +1,109 @@
+// Scores against ground truth (`pavecloud eval`).
+//
+// Registration (structured-light paper §3.2, Table 2): how well a stitched sweep's estimated poses
+// agree with the true ones, by the paper's two metrics on every adjacent pair of frames:
+// - P-P, point-to-point: for a point p of frame i in the overlap with frame i − 1,
+//   ‖ E_{i−1}⁻¹ E_i p − G_{i−1}⁻¹ G_i p ‖, E the estimated and G the true poses. It depends on the
+//   relative motion only, so each side may live in its own coordinate system (section, lane). The
+//   paper measures it at marked control points; here every overlap point is a control point.
+// - P-Pl, point-to-plane: "the deviation of a registered point from the fitted surface plane of the
+//   corresponding reference frame": the distance of E_{i−1}⁻¹ E_i p to the least-squares plane of
+//   the k nearest points of frame i − 1 itself (a k-d tree over its raw points). Even with the true
+//   motion it is not zero (range noise, texture within the plane's neighbourhood, spikes): that floor
+//   is reported beside it.
+// and, free of the gauge of any one frame, a section-level error: every point of a section's frames
+// placed by the estimated poses, the whole section aligned to the truth by Kabsch (no scale), then the
+// remaining point error.
+//
+// The overlap of a pair is taken from the truth: the points of frame i that, placed by the true
+// motion, have a point of frame i − 1 within `overlapRadius`. So every method is scored on the same
+// points, and spikes (centimetres off the surface) fall out of it by themselves. Frames i − 1 and i in
+// different sections are "not registered" (their poses are in different coordinate systems); their
+// errors are NaN.
+//
+// Units: metres and radians. Poses map a frame's raw input coordinates (PointCloud world
+// coordinates, as read from its file) into the section (estimated) or the lane (truth), as in
+// POSES.json of CONTRACT.md. Thread-safety: pure functions (TBB inside; the results do not depend on
+// the thread count).
+#pragma once
+
+#include "pave/core.hpp"
+
+#include <cmath>
+#include <cstddef>
+#include <span>
+#include <vector>
+
+namespace pave {
+
+// ---------------------------------------------------------------------------------------------
+// Registration
+
+struct EstimatedPoses {
+  std::vector<RigidTransform> poses; // per frame: raw frame coordinates → its section's coordinates
+  std::vector<int> sectionOf;        // per frame: its section; empty: all frames in one section
+};
+
+struct RegistrationEvalParams {
+  double overlapRadius = 0.003; // m, frame i's point is in the overlap when frame i − 1 has a point this near
+  int planeNeighbours = 12; // 3..64 points of the reference frame per local plane (≈ 2 mm radius at 1.2 mm)
+  std::size_t maxPoints = 20000;  // frame i's points evaluated per pair, a regular subsample (0: all)
+  double successDistance = 0.002; // m, a registered pair succeeds when its mean P-P is at most this
+};
+
+// One adjacent pair: frame i onto frame i − 1.
+struct PairError {
+  int frame = 0;                   // i
+  bool registered = false;         // frames i − 1 and i in the same section
+  bool success = false;            // registered and pointToPoint ≤ successDistance
+  std::size_t points = 0;          // frame i's points evaluated: its overlap, subsampled
+  double overlap = 0;              // fraction of frame i's sampled points in the overlap
+  double pointToPoint = NAN;       // m, mean P-P over the evaluated points
+  double pointToPointMax = NAN;    // m, largest P-P of the evaluated points
+  double pointToPlane = NAN;       // m, mean P-Pl
+  double pointToPlaneMedian = NAN; // m, median P-Pl
+  double pointToPlaneTruth = NAN;  // m, mean P-Pl with the true motion: the floor of the data
+  double rotationError = NAN;      // rad, angle of (G_{i−1}⁻¹ G_i)⁻¹ E_{i−1}⁻¹ E_i
+};
+
+// One section, aligned to the truth as a whole.
+struct SectionError {
+  int section = 0;         // its value in EstimatedPoses::sectionOf
+  std::vector<int> frames; // its frames
+  std::size_t points = 0;  // points used (each frame subsampled as for the pairs)
+  double mean = 0;         // m, mean ‖K E p − G p‖ after the best rigid K (0 for a one-frame section)
+  double max = 0;          // m
+};
+
+struct RegistrationSummary {
+  std::size_t pairs = 0, registered = 0, succeeded = 0; // adjacent pairs; registered; successful
+  double registeredFraction = NAN;                      // registered / pairs (NaN without pairs)
+  double successFraction = NAN;                         // succeeded / pairs
+  double meanPointToPoint = NAN;                        // m, mean over the registered pairs of their mean P-P
+  double meanPointToPlane = NAN;                        // m, the same for P-Pl
+  double meanPointToPlaneTruth = NAN;                   // m, the same for the P-Pl floor (over all pairs)
+  double maxPointToPoint = NAN;                         // m, largest point P-P over the registered pairs
+  int worstPair = -1;             // frame i of the registered pair with the largest mean P-P
+  double worstPointToPoint = NAN; // m, that pair's mean P-P
+  double sectionMean = NAN;       // m, section-level error, mean over the points of sections of ≥ 2 frames
+  double sectionMax = NAN;        // m, section-level error, largest
+};
+
+struct RegistrationErrors {
+  std::vector<PairError> pairs; // pairs[k]: frame k + 1 onto frame k
+  std::vector<SectionError> sections;
+  RegistrationSummary summary;
+};
+
+// Throws pave::Error when the counts of frames, poses, sections and truths differ or a frame is empty.
+RegistrationErrors registrationErrors(const std::vector<PointCloud>& frames, const EstimatedPoses& estimated,
+                                      const std::vector<RigidTransform>& truth,
+                                      const RegistrationEvalParams& params = {});
+
+// The P-Pl kernel: for each query (world coordinates of `reference`), its distance to the
+// least-squares plane (PCA) of its `neighbours` nearest points of `reference` (k-d tree, nanoflann).
+// NaN for every query when the reference has fewer than 3 points.
+std::vector<double> localPlaneDistances(const PointCloud& reference, std::span<const Eigen::Vector3d> queries,
+                                        int neighbours = 12);
+
+} // namespace pave
