@@ -7,7 +7,7 @@ CMAKE_ARGS ?=
 DEPS       := cmake g++ make libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
               libgtest-dev libbenchmark-dev
 # Extra packages for `make bench` (baselines) and `make fuzz` (libFuzzer).
-BENCH_DEPS := $(DEPS)
+BENCH_DEPS := $(DEPS) libopen3d-dev
 FUZZ_DEPS  := $(DEPS) clang libclang-rt-14-dev
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
@@ -49,6 +49,7 @@ bench:
 	cmake -S . -B $(BUILD)-bench -DCMAKE_BUILD_TYPE=Release -DPAVE_BUILD_TESTS=OFF -DPAVE_BUILD_BENCH=ON
 	cmake --build $(BUILD)-bench -j $(JOBS)
 	./$(BUILD)-bench/bench/pavecloud-bench
+	./$(BUILD)-bench/bench/pavecloud-bench-stitch
 
 # Builds the libFuzzer targets; run one with e.g. `build-fuzz/fuzz/fuzz_ply -max_total_time=600 corpus/`.
 fuzz:
