@@ -33,6 +33,7 @@ endif()
 add_library(pavecloud
   src/core/core.cpp
   src/core/stats.cpp
+  src/core/memory.cpp
   src/io/detail.cpp
   src/io/io.cpp
   src/io/ply.cpp
@@ -40,30 +41,27 @@ add_library(pavecloud
   src/io/xyz.cpp
   src/level/level.cpp
   src/raster/raster.cpp
+  src/wavelet/filters.cpp
+  src/wavelet/kernel.cpp
+  src/wavelet/multilevel.cpp
+  src/wavelet/texture.cpp
   src/registration/rigid.cpp
   src/registration/icp.cpp
   src/registration/match.cpp
   src/registration/stitch.cpp
-  src/report/poses.cpp
-  # eval (issue 4)
+  src/registration/correlate.cpp
+  src/segment/cell_grid.cpp
+  src/segment/dbscan.cpp
+  src/segment/dbscan_params.cpp
+  src/segment/silhouette.cpp
   src/eval/registration.cpp
-  # synth (issue 3)
   src/synth/texture.cpp
   src/synth/surface.cpp
   src/synth/distress.cpp
   src/synth/camera.cpp
   src/synth/truth.cpp
   src/synth/uav.cpp
-  # wavelet (issue 4)
-  src/wavelet/filters.cpp
-  src/wavelet/kernel.cpp
-  src/wavelet/multilevel.cpp
-  src/wavelet/texture.cpp
-  # cluster (issue 5)
-  src/segment/cell_grid.cpp
-  src/segment/dbscan.cpp
-  src/segment/dbscan_params.cpp
-  src/segment/silhouette.cpp
+  src/report/poses.cpp
 )
 add_library(pave::pavecloud ALIAS pavecloud)
 target_include_directories(pavecloud

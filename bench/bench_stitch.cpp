@@ -69,7 +69,7 @@ Run runPave(const std::vector<pave::PointCloud>& frames, const pave::StitchParam
   out.poses = {s.poses, s.sectionOf};
   const pave::StageTimes& st = s.times;
   out.stages = {{"level", st.level},   {"raster", st.raster}, {"features", st.features}, {"match", st.match},
-                {"ransac", st.ransac}, {"icp", st.icp},       {"merge", st.merge}};
+                {"ransac", st.ransac}, {"correlation", st.correlation}, {"icp", st.icp},       {"merge", st.merge}};
   return out;
 }
 
@@ -373,6 +373,7 @@ int run() {
 } // namespace
 
 int main() {
+  pave::retainFreedMemory();
   try {
     return run();
   } catch (const std::exception& e) {

@@ -11,13 +11,9 @@ add_executable(pavecloud-tests
   test_level.cpp
   test_raster.cpp
   test_registration.cpp
-  # synth (issue 3)
   test_synth.cpp
-  # wavelet (issue 4)
   test_wavelet.cpp
-  # cluster (issue 5)
   test_cluster.cpp
-  # eval (issue 4)
   test_eval.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
@@ -25,7 +21,7 @@ target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${P
 target_compile_options(pavecloud-tests PRIVATE ${PAVE_WARNINGS})
 target_compile_definitions(pavecloud-tests PRIVATE PAVE_CLI="$<TARGET_FILE:pavecloud-cli>")
 add_dependencies(pavecloud-tests pavecloud-cli)
-# cluster (issue 5): committed reference outputs, and tbb::global_control for the thread-count test
+# committed reference outputs (tests/data), and tbb::global_control for the thread-count tests
 target_compile_definitions(pavecloud-tests PRIVATE PAVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(pavecloud-tests PRIVATE TBB::tbb)
 gtest_discover_tests(pavecloud-tests DISCOVERY_TIMEOUT 60)

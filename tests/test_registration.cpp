@@ -102,6 +102,24 @@ TEST(Registration, GridIcpConvergesFromMillimetresToMicrometres) {
   EXPECT_NEAR(r.overlap, 0.52, 0.1);
 }
 
+// Oracle: the motion the grids were observed under. Half the frame overlaps, turned by 4°.
+TEST(Registration, BandCorrelationFindsTurnAndShiftOfHalfOverlappingFrames) {
+  const Texture surface(5);
+  const pave::HeightGrid target = observe(surface, pave::RigidTransform::Identity(), 0.0, 0.3);
+  const pave::RigidTransform truth = motion(0.07, 0.01, -0.008, {0.15, 0.03, 0.001}); // source → target
+  const pave::HeightGrid source = observe(surface, truth, 0.0, 0.3);
+  const pave::TextureFeatures fs = pave::textureFeatures(source), ft = pave::textureFeatures(target);
+  const std::vector<pave::CorrelationPeak> peaks = pave::correlateFrames(source, fs, target, ft);
+  ASSERT_FALSE(peaks.empty());
+  EXPECT_LT(maxPointError(peaks[0].transform, truth, 0.15), 0.004); // within the 4 mm correlation cell
+  EXPECT_NEAR(peaks[0].yaw, 0.07, 0.0175);
+  EXPECT_NEAR(peaks[0].overlap, 0.45, 0.1);
+  EXPECT_GT(peaks[0].score, 0.6);
+  // ICP from there reaches the truth.
+  const pave::IcpResult r = pave::icpPointToPlane(source, target, peaks[0].transform);
+  EXPECT_LT(maxPointError(r.transform, truth, 0.15), 1e-4);
+}
+
 TEST(Registration, CoarsenAveragesFullBlocks) {
   pave::HeightGrid g(0, 0, 0.001, 4, 4);
   for (int r = 0; r < 4; ++r)

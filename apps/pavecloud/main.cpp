@@ -25,6 +25,7 @@ std::ostream& Globals::log() const {
 } // namespace pave::cli
 
 int main(int argc, char** argv) {
+  pave::retainFreedMemory();
   CLI::App app{"pavecloud: find and measure ruts, potholes and cracks in 3D point clouds of roads"};
   app.set_version_flag("--version", "pavecloud " PAVE_VERSION);
   app.require_subcommand(1);

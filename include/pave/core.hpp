@@ -156,4 +156,10 @@ Eigen::Vector3d suggestedOrigin(const Eigen::Vector3d& first);
 // Applies T to every point of the cloud in world coordinates (origin kept, locals rewritten).
 PointCloud transformed(const PointCloud& cloud, const RigidTransform& T);
 
+// Call once at the start of a program that processes many large grids (the pavecloud command,
+// the benchmarks): freed memory is kept by the allocator for reuse rather than returned to the
+// kernel after each step. A no-op where the C library offers no such control. Not thread-safe:
+// call before starting threads.
+void retainFreedMemory();
+
 } // namespace pave

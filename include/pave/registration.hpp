@@ -116,10 +116,11 @@ struct IcpParams {
 
 struct IcpResult {
   RigidTransform transform = RigidTransform::Identity(); // source → target
-  double rms = 0;          // m, RMS point-to-plane residual of the used samples, finest level
-  double overlap = 0;      // fraction of source samples over target cells (finest level)
-  std::size_t samples = 0; // samples used at the finest level
-  int iterations = 0;      // in all
+  double rms = 0;            // m, RMS point-to-plane residual of the used samples, finest level
+  double overlap = 0;        // fraction of source samples over target cells (finest level)
+  double medianResidual = 0; // m, median |point-to-plane residual| of those samples, untrimmed
+  std::size_t samples = 0;   // samples used at the finest level
+  int iterations = 0;        // in all
 };
 
 // Point-to-plane ICP of a source height grid onto a target height grid from `initial`. The target
@@ -127,6 +128,34 @@ struct IcpResult {
 // local gradient, so no neighbour search is needed (2.5D data).
 IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
                           const IcpParams& params = {});
+
+// Dense coarse registration, where matching distinctive cells finds too few consistent pairs
+// (smooth pavement, repetitive texture): every cell of both frames takes part. The frames' wavelet
+// band images are compared by masked normalised cross-correlation (Padfield 2012) over all shifts
+// at once by FFT, for each turn about z in ±maxYaw; the best distinct peaks are the hypotheses.
+struct CorrelationParams {
+  double cell = 0.004;     // m, the band images are correlated at this cell (block means)
+  int firstLevel = 2;      // the band image sums wavelet detail levels firstLevel..lastLevel
+  int lastLevel = 5;       // (1 = finest): 2–32 mm at 1 mm cells, where pavement texture is
+  int contrastWindow = 5;  // cells, half-size of the window of local contrast normalisation
+  double maxYaw = 0.15;    // rad, turns searched: ±8.6°, 3σ of the relative yaw of hand-held frames
+  double yawStep = 0.0175; // rad, 1°: a turn error of half a step moves a 0.3 m overlap's edge 1.3 mm
+  double minOverlap = 0.1; // fraction of the source cells over target cells, at least
+  int hypotheses = 3;      // best distinct peaks returned
+};
+
+struct CorrelationPeak {
+  RigidTransform transform = RigidTransform::Identity(); // source → target: a turn about z and a shift
+  double score = 0;                                      // normalised cross-correlation, −1..1
+  double overlap = 0;                                    // fraction of the source cells over the target
+  double yaw = 0;                                        // rad
+};
+
+// Best first; empty when no shift overlaps enough. `source` and `target` are the texture features
+// of the grids (textureFeatures of the hole-filled grids); NaN cells of the grids take no part.
+std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const TextureFeatures& source,
+                                             const HeightGrid& targetGrid, const TextureFeatures& target,
+                                             const CorrelationParams& params = {});
 
 // A grid of block means, `factor` cells per block side (NaN cells ignored).
 HeightGrid coarsen(const HeightGrid& grid, int factor);

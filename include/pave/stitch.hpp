@@ -32,27 +32,35 @@ struct StitchParams {
   MatchParams match;
   RansacRigidParams ransac;
   IcpParams icp;
+  // Where feature matching fails, the dense correlation of the band images (correlateFrames) gives
+  // the coarse hypotheses instead.
+  bool denseFallback = true;
+  CorrelationParams correlation;
   double minOverlap = 0.1; // fraction of a frame's cells over its predecessor after ICP, at least
-  // m, point-to-plane RMS after ICP, at most: correct pairs of the 0.1 mm-noise camera give about
-  // 0.14 mm, a wrong alignment on repetitive texture 0.8 mm and more.
-  double maxIcpRms = 0.0005;
+  // m, point-to-plane RMS after ICP, at most: correct pairs of the 0.1 mm-noise camera give
+  // 0.14 mm (0.2–0.27 mm over a manhole's edges); a smooth surface laid flat on another at a wrong
+  // place 0.3 mm and more, a wrong alignment on repetitive texture 0.4–1.7 mm.
+  double maxIcpRms = 0.0003;
+  double acceptIcpRms = 0.0002;  // m, a hypothesis refined to this RMS is taken without trying the next
   double maxCoarseToFine = 0.02; // m, ICP may move a frame corner this far from the coarse estimate
 };
 
 struct PairRegistration {
   bool registered = false;
   std::string reason;                                     // why not, when not registered
+  std::string coarse;                                     // "features" or "correlation" (the last tried)
   std::size_t matches = 0;                                // feature matches
   std::size_t inliers = 0;                                // RANSAC-consistent matches
   double coarseRms = 0;                                   // m, RANSAC inlier RMS
+  double correlation = 0;                                 // best band-image correlation, when tried
   double icpRms = 0;                                      // m, point-to-plane RMS after ICP
   double overlap = 0;                                     // fraction of the frame over its predecessor
   RigidTransform toPrevious = RigidTransform::Identity(); // levelled frame i → levelled frame i − 1
 };
 
 struct StageTimes {
-  double level = 0, raster = 0, features = 0, match = 0, ransac = 0, icp = 0, merge = 0; // s
-  double total() const { return level + raster + features + match + ransac + icp + merge; }
+  double level = 0, raster = 0, features = 0, match = 0, ransac = 0, correlation = 0, icp = 0, merge = 0; // s
+  double total() const { return level + raster + features + match + ransac + correlation + icp + merge; }
 };
 
 struct Section {
@@ -60,6 +68,7 @@ struct Section {
   PointCloud cloud;        // merged points, z up, each point from one frame only
   HeightGrid grid;         // merged heights
   Attribute frameOfPoint{"frame", ScalarType::Int32, {}}; // which frame each point of `cloud` came from
+  Attribute pointOfFrame{"point", ScalarType::Int32, {}}; // and its index in that frame's input
 };
 
 struct Stitched {

@@ -56,10 +56,13 @@ IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, co
                           const IcpParams& p) {
   IcpResult result;
   result.transform = initial;
+  HeightGrid tgt;
+  std::vector<Eigen::Vector3d> pts;
   for (std::size_t level = 0; level < p.pyramid.size(); ++level) {
     const int f = std::max(1, p.pyramid[level]);
-    const HeightGrid src = coarsen(source, f), tgt = coarsen(target, f);
-    std::vector<Eigen::Vector3d> pts;
+    const HeightGrid src = coarsen(source, f);
+    tgt = coarsen(target, f);
+    pts.clear();
     const int stride = f == 1 ? std::max(1, p.stride) : 1;
     for (int r = 0; r < src.rows; r += stride)
       for (int c = 0; c < src.cols; c += stride)
@@ -119,6 +122,20 @@ IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, co
       result.transform = step * T;
       if (angle < p.convergence && x.tail<3>().norm() < p.convergence) break;
     }
+  }
+  // The median |residual| under the final motion, untrimmed: the noise floor where the surfaces
+  // agree, larger where a smooth surface was merely laid flat on another.
+  std::vector<float> residuals;
+  for (const Eigen::Vector3d& q0 : pts) {
+    const Eigen::Vector3d q = result.transform * q0;
+    double z, gx, gy;
+    if (tgt.bilinear(q.x(), q.y(), z, &gx, &gy) && gx * gx + gy * gy <= p.maxSlope * p.maxSlope)
+      residuals.push_back(static_cast<float>(std::abs(q.z() - z) / std::sqrt(1 + gx * gx + gy * gy)));
+  }
+  if (!residuals.empty()) {
+    const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+    std::nth_element(residuals.begin(), mid, residuals.end());
+    result.medianResidual = *mid;
   }
   return result;
 }

@@ -89,6 +89,10 @@ void normalise(std::span<float> v, Similarity s) {
   }
 }
 
+// Up to this many dimensions a k-d tree (nanoflann) finds the nearest descriptors; beyond it, one
+// matrix product does (L2 measures; Manhattan always uses the tree).
+constexpr std::size_t kTreeDims = 16;
+
 // nanoflann's dataset concept over a row-major descriptor matrix.
 struct DescriptorSet {
   const std::vector<float>* data;
@@ -123,6 +127,43 @@ void nearestTwo(const std::vector<float>& base, const std::vector<float>& query,
   });
 }
 
+// Nearest and second-nearest rows of `base` for every row of `query`, and the nearest row of
+// `query` for every row of `base`, by one matrix product: in the tens of dimensions of the
+// neighbourhood descriptor a k-d tree visits nearly every leaf, and ‖a − b‖² = ‖a‖² + ‖b‖² − 2 a·b
+// for all pairs at once is several times faster. Squared distances.
+void nearestByProduct(const std::vector<float>& base, const std::vector<float>& query, std::size_t dims,
+                      std::vector<std::uint32_t>& nn, std::vector<float>& d1, std::vector<float>& d2,
+                      std::vector<std::uint32_t>& back) {
+  using Rows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  const auto nb = static_cast<Eigen::Index>(base.size() / dims),
+             nq = static_cast<Eigen::Index>(query.size() / dims);
+  const Eigen::Map<const Rows> B(base.data(), nb, static_cast<Eigen::Index>(dims)),
+      Q(query.data(), nq, static_cast<Eigen::Index>(dims));
+  const Rows dot = Q * B.transpose();
+  const Eigen::VectorXf qq = Q.rowwise().squaredNorm(), bb = B.rowwise().squaredNorm();
+  nn.assign(static_cast<std::size_t>(nq), 0);
+  d1.assign(static_cast<std::size_t>(nq), INFINITY);
+  d2.assign(static_cast<std::size_t>(nq), INFINITY);
+  back.assign(static_cast<std::size_t>(nb), 0);
+  std::vector<float> backBest(static_cast<std::size_t>(nb), INFINITY);
+  for (Eigen::Index i = 0; i < nq; ++i)
+    for (Eigen::Index j = 0; j < nb; ++j) {
+      const float d = std::max(0.0f, qq[i] + bb[j] - 2 * dot(i, j));
+      const auto I = static_cast<std::size_t>(i), J = static_cast<std::size_t>(j);
+      if (d < d1[I]) {
+        d2[I] = d1[I];
+        d1[I] = d;
+        nn[I] = static_cast<std::uint32_t>(j);
+      } else if (d < d2[I]) {
+        d2[I] = d;
+      }
+      if (d < backBest[J]) {
+        backBest[J] = d;
+        back[J] = static_cast<std::uint32_t>(i);
+      }
+    }
+}
+
 // Mutual / ratio-tested nearest neighbours under one measure; returns, per source keypoint, its
 // accepted target (or −1) and the distance.
 std::vector<std::pair<int, float>> matchUnder(const FrameFeatures& src, const FrameFeatures& tgt,
@@ -136,6 +177,8 @@ std::vector<std::pair<int, float>> matchUnder(const FrameFeatures& src, const Fr
   if (s == Similarity::Manhattan) {
     nearestTwo<nanoflann::L1_Adaptor<float, DescriptorSet, float>>(b, a, dims, fwd, f1, f2);
     if (p.mutual) nearestTwo<nanoflann::L1_Adaptor<float, DescriptorSet, float>>(a, b, dims, back, b1, b2);
+  } else if (dims > kTreeDims) {
+    nearestByProduct(b, a, dims, fwd, f1, f2, back);
   } else {
     nearestTwo<nanoflann::L2_Adaptor<float, DescriptorSet, float>>(b, a, dims, fwd, f1, f2);
     if (p.mutual) nearestTwo<nanoflann::L2_Adaptor<float, DescriptorSet, float>>(a, b, dims, back, b1, b2);

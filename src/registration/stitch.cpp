@@ -4,6 +4,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -34,67 +35,103 @@ double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, cons
 PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
                        const Frame& source, const StitchParams& p);
 
+// ICP from each coarse hypothesis; the best usable fit is judged.
+PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransform>& hypotheses,
+                            const Frame& source, const Frame& target, const StitchParams& p,
+                            StageTimes& times) {
+  const auto t = Clock::now();
+  IcpResult best;
+  RigidTransform coarse = RigidTransform::Identity();
+  for (std::size_t h = 0; h < hypotheses.size(); ++h) {
+    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, hypotheses[h], p.icp);
+    const bool usable = icp.overlap >= p.minOverlap;
+    if (h == 0 || (usable && (best.overlap < p.minOverlap || icp.rms < best.rms))) {
+      best = icp;
+      coarse = hypotheses[h];
+    }
+    if (usable && icp.rms <= p.acceptIcpRms && judge(out, icp, hypotheses[h], source, p).registered) break;
+  }
+  times.icp += since(t);
+  return judge(out, best, coarse, source, p);
+}
+
+PairRegistration byFeatures(const Frame& source, const Frame& target, const StitchParams& p,
+                            StageTimes& times) {
+  PairRegistration out;
+  out.coarse = "features";
+  auto t = Clock::now();
+  const std::vector<Match> matches = matchFeatures(source.features, target.features, p.match);
+  times.match += since(t);
+  out.matches = matches.size();
+  t = Clock::now();
+  std::vector<Eigen::Vector3d> s, d;
+  for (const Match& m : matches) {
+    s.push_back(source.features.point[static_cast<std::size_t>(m.source)]);
+    d.push_back(target.features.point[static_cast<std::size_t>(m.target)]);
+  }
+  // Repetitive texture (a manhole cover's pattern) can give a second consistent set: take the
+  // best consensus and the best among the remaining matches, refine both, keep the better fit.
+  std::vector<RigidEstimate> consensus{ransacRigid(s, d, p.ransac)};
+  if (consensus[0].found) {
+    std::vector<char> used(s.size(), 0);
+    for (int i : consensus[0].inliers) used[static_cast<std::size_t>(i)] = 1;
+    std::vector<Eigen::Vector3d> rs, rd;
+    for (std::size_t i = 0; i < s.size(); ++i)
+      if (!used[i]) {
+        rs.push_back(s[i]);
+        rd.push_back(d[i]);
+      }
+    RigidEstimate second = ransacRigid(rs, rd, p.ransac);
+    if (second.found) consensus.push_back(std::move(second));
+  }
+  times.ransac += since(t);
+  out.inliers = consensus[0].inliers.size();
+  out.coarseRms = consensus[0].rms;
+  if (!consensus[0].found) {
+    out.reason = std::to_string(consensus[0].inliers.size()) + " consistent of " +
+                 std::to_string(matches.size()) + " feature matches (need " +
+                 std::to_string(p.ransac.minInliers) + ")";
+    return out;
+  }
+  std::vector<RigidTransform> hypotheses;
+  for (const RigidEstimate& e : consensus) hypotheses.push_back(e.transform);
+  return refineBest(out, hypotheses, source, target, p, times);
+}
+
+PairRegistration byCorrelation(const Frame& source, const Frame& target, const StitchParams& p,
+                               StageTimes& times) {
+  PairRegistration out;
+  out.coarse = "correlation";
+  const auto t = Clock::now();
+  const std::vector<CorrelationPeak> peaks =
+      correlateFrames(source.raster.grid, source.texture, target.raster.grid, target.texture, p.correlation);
+  times.correlation += since(t);
+  if (peaks.empty()) {
+    out.reason =
+        "no shift overlaps " + std::to_string(static_cast<int>(100 * p.correlation.minOverlap)) + " %";
+    return out;
+  }
+  out.correlation = peaks[0].score;
+  std::vector<RigidTransform> hypotheses;
+  for (const CorrelationPeak& q : peaks) hypotheses.push_back(q.transform);
+  return refineBest(out, hypotheses, source, target, p, times);
+}
+
 PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
                               StageTimes& times) {
-  PairRegistration out;
-  RigidTransform coarse = RigidTransform::Identity();
-  if (p.method == RegistrationMethod::Wavelet) {
-    auto t = Clock::now();
-    const std::vector<Match> matches = matchFeatures(source.features, target.features, p.match);
-    times.match += since(t);
-    out.matches = matches.size();
-    t = Clock::now();
-    std::vector<Eigen::Vector3d> s, d;
-    for (const Match& m : matches) {
-      s.push_back(source.features.point[static_cast<std::size_t>(m.source)]);
-      d.push_back(target.features.point[static_cast<std::size_t>(m.target)]);
-    }
-    // Repetitive texture (a manhole cover's pattern) can give a second consistent set: take the
-    // best consensus and the best among the remaining matches, refine both, keep the better fit.
-    std::vector<RigidEstimate> hypotheses{ransacRigid(s, d, p.ransac)};
-    if (hypotheses[0].found) {
-      std::vector<char> used(s.size(), 0);
-      for (int i : hypotheses[0].inliers) used[static_cast<std::size_t>(i)] = 1;
-      std::vector<Eigen::Vector3d> rs, rd;
-      for (std::size_t i = 0; i < s.size(); ++i)
-        if (!used[i]) {
-          rs.push_back(s[i]);
-          rd.push_back(d[i]);
-        }
-      RigidEstimate second = ransacRigid(rs, rd, p.ransac);
-      if (second.found) hypotheses.push_back(std::move(second));
-    }
-    times.ransac += since(t);
-    const RigidEstimate& e = hypotheses[0];
-    out.inliers = e.inliers.size();
-    out.coarseRms = e.rms;
-    if (!e.found) {
-      out.reason = "too little texture or overlap: " + std::to_string(e.inliers.size()) + " consistent of " +
-                   std::to_string(matches.size()) + " feature matches (need " +
-                   std::to_string(p.ransac.minInliers) + ")";
-      return out;
-    }
-    t = Clock::now();
-    IcpResult best;
-    bool haveBest = false;
-    for (const RigidEstimate& h : hypotheses) {
-      const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, h.transform, p.icp);
-      const bool usable = icp.overlap >= p.minOverlap;
-      if (!haveBest || (usable && (best.overlap < p.minOverlap || icp.rms < best.rms))) {
-        best = icp;
-        coarse = h.transform;
-        out.inliers = h.inliers.size();
-        out.coarseRms = h.rms;
-        haveBest = true;
-      }
-    }
+  if (p.method == RegistrationMethod::Icp) {
+    const auto t = Clock::now();
+    const IcpResult icp =
+        icpPointToPlane(source.raster.grid, target.raster.grid, RigidTransform::Identity(), p.icp);
     times.icp += since(t);
-    return judge(out, best, coarse, source, p);
+    return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
   }
-  const auto t = Clock::now();
-  const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, coarse, p.icp);
-  times.icp += since(t);
-  return judge(out, icp, coarse, source, p);
+  PairRegistration out = byFeatures(source, target, p, times);
+  if (out.registered || !p.denseFallback) return out;
+  PairRegistration dense = byCorrelation(source, target, p, times);
+  if (dense.registered) return dense;
+  out.reason = "too little texture or overlap: " + out.reason + "; dense correlation: " + dense.reason;
+  return out;
 }
 
 // Accepts or refuses a refined motion, with the reason.
@@ -111,7 +148,7 @@ PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTr
     std::snprintf(buf, sizeof buf, "surfaces disagree after ICP: %.2f mm RMS (limit %.2f mm)", 1e3 * icp.rms,
                   1e3 * p.maxIcpRms);
     out.reason = buf;
-  } else if (p.method == RegistrationMethod::Wavelet &&
+  } else if (p.method != RegistrationMethod::Icp &&
              cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
     std::snprintf(buf, sizeof buf, "ICP left the coarse estimate by more than %.0f mm",
                   1e3 * p.maxCoarseToFine);
@@ -145,55 +182,89 @@ Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTr
   const int rows = static_cast<int>(std::ceil((box.max.y() - box.min.y()) / cell));
   s.grid = HeightGrid(box.min.x(), box.min.y(), cell, rows, cols);
   // Each cell from one frame only: of the frames that cover it, the one whose centre is nearest
-  // (overlaps are merged, not double-counted, and seams fall midway between frame centres).
+  // (overlaps are merged, not double-counted, and seams fall midway between frame centres). A frame
+  // visits only the cells of its own footprint's bounding box.
   std::vector<std::int8_t> owner(s.grid.z.size(), -1);
-  std::vector<RigidTransform> fromSection;
-  for (int i = first; i <= last; ++i) fromSection.push_back(toSection[static_cast<std::size_t>(i)].inverse());
-  tbb::parallel_for(0, rows, [&](int r) {
-    for (int c = 0; c < cols; ++c) {
-      const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
-      int best = -1;
-      double bestDist = std::numeric_limits<double>::infinity(), bestZ = 0;
-      for (int k = 0; k <= last - first; ++k) {
-        const HeightGrid& g = frames[static_cast<std::size_t>(first + k)].raster.grid;
-        const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
-        // The frame height whose section point lies over (x, y): a few fixed-point steps.
-        double h = 0, z = 0;
+  std::vector<float> ownerDist(s.grid.z.size(), std::numeric_limits<float>::infinity());
+  for (int k = 0; k <= last - first; ++k) {
+    const HeightGrid& g = frames[static_cast<std::size_t>(first + k)].raster.grid;
+    const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
+    const RigidTransform B = A.inverse();
+    Eigen::AlignedBox2d foot;
+    for (double x : {g.x0, g.x0 + g.cols * g.cell})
+      for (double y : {g.y0, g.y0 + g.rows * g.cell}) foot.extend((A * Eigen::Vector3d(x, y, 0)).head<2>());
+    const int c0 = std::max(0, static_cast<int>((foot.min().x() - s.grid.x0) / cell) - 1),
+              c1 = std::min(cols, static_cast<int>((foot.max().x() - s.grid.x0) / cell) + 2),
+              r0 = std::max(0, static_cast<int>((foot.min().y() - s.grid.y0) / cell) - 1),
+              r1 = std::min(rows, static_cast<int>((foot.max().y() - s.grid.y0) / cell) + 2);
+    const Eigen::Vector2d mid = centre[static_cast<std::size_t>(k)];
+    tbb::parallel_for(r0, r1, [&](int r) {
+      double h = 0; // warm start from the row's previous cell
+      for (int c = c0; c < c1; ++c) {
+        const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
+        const std::size_t i = static_cast<std::size_t>(r) * cols + c;
+        const float d = static_cast<float>((xy - mid).squaredNorm());
+        if (d >= ownerDist[i]) continue;
+        // The frame height whose section point lies over (x, y), by fixed-point steps: frames
+        // differ by ~1° of tilt, so a height error e moves the footprint by e·sin 1° and each step
+        // shrinks the error ~50-fold on slopes up to 0.3; two steps from a neighbour's height reach µm.
+        double z = 0;
         bool ok = true;
-        for (int it = 0; it < 3 && ok; ++it) {
-          const Eigen::Vector3d local =
-              fromSection[static_cast<std::size_t>(k)] * Eigen::Vector3d(xy.x(), xy.y(), h);
+        for (int it = 0; it < 2 && ok; ++it) {
+          const Eigen::Vector3d local = B * Eigen::Vector3d(xy.x(), xy.y(), h);
           ok = g.bilinear(local.x(), local.y(), z);
-          const Eigen::Vector3d back = A * Eigen::Vector3d(local.x(), local.y(), z);
-          h = back.z();
+          if (ok) h = (A * Eigen::Vector3d(local.x(), local.y(), z)).z();
         }
-        if (!ok) continue;
-        const double d = (xy - centre[static_cast<std::size_t>(k)]).squaredNorm();
-        if (d < bestDist) {
-          bestDist = d;
-          best = k;
-          bestZ = h;
+        if (!ok) {
+          h = 0;
+          continue;
         }
+        ownerDist[i] = d;
+        owner[i] = static_cast<std::int8_t>(k);
+        s.grid.z[i] = static_cast<float>(h);
       }
-      if (best < 0) continue;
-      owner[static_cast<std::size_t>(r) * cols + c] = static_cast<std::int8_t>(best);
-      s.grid.at(r, c) = static_cast<float>(bestZ);
-    }
-  });
+    });
+  }
+  // The points of each cell's owner, in frame order and each frame's point order.
+  std::vector<std::size_t> offset(static_cast<std::size_t>(last - first + 2), 0);
+  std::vector<std::vector<char>> keep(static_cast<std::size_t>(last - first + 1));
   for (int k = 0; k <= last - first; ++k) {
     const Frame& f = frames[static_cast<std::size_t>(first + k)];
     const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
-    for (std::size_t i = 0; i < f.cloud.size(); ++i) {
-      if (f.raster.pointCell[i] < 0) continue; // an outlier spike
+    std::vector<char>& kept = keep[static_cast<std::size_t>(k)];
+    kept.assign(f.cloud.size(), 0);
+    tbb::parallel_for(std::size_t{0}, f.cloud.size(), [&](std::size_t i) {
+      if (f.raster.pointCell[i] < 0) return; // an outlier spike
       const Eigen::Vector3d q = A * f.cloud.world(i);
       const auto rc = s.grid.cellOf(q.x(), q.y());
-      if (!rc || owner[static_cast<std::size_t>(rc->first) * cols + rc->second] != k) continue;
-      s.cloud.push_back(q.x(), q.y(), q.z());
-      s.frameOfPoint.values.push_back(first + k);
+      kept[i] = rc && owner[static_cast<std::size_t>(rc->first) * cols + rc->second] == k;
+    });
+    offset[static_cast<std::size_t>(k) + 1] =
+        offset[static_cast<std::size_t>(k)] +
+        static_cast<std::size_t>(std::count(kept.begin(), kept.end(), 1));
+  }
+  s.cloud.resize(offset.back());
+  s.frameOfPoint.values.resize(offset.back());
+  s.pointOfFrame.values.resize(offset.back());
+  for (int k = 0; k <= last - first; ++k) {
+    const Frame& f = frames[static_cast<std::size_t>(first + k)];
+    const RigidTransform A =
+        Eigen::Translation3d(-s.cloud.origin) * toSection[static_cast<std::size_t>(first + k)];
+    const std::vector<char>& kept = keep[static_cast<std::size_t>(k)];
+    std::size_t j = offset[static_cast<std::size_t>(k)];
+    for (std::size_t i = 0; i < f.cloud.size(); ++i) {
+      if (!kept[i]) continue;
+      const Eigen::Vector3d q = A * f.cloud.world(i);
+      s.cloud.x[j] = q.x();
+      s.cloud.y[j] = q.y();
+      s.cloud.z[j] = q.z();
+      s.frameOfPoint.values[j] = first + k;
+      s.pointOfFrame.values[j++] = static_cast<double>(i);
     }
   }
   s.cloud.coordinateType = ScalarType::Float32;
   s.cloud.attributes.push_back(s.frameOfPoint);
+  s.cloud.attributes.push_back(s.pointOfFrame);
   return s;
 }
 

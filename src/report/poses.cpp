@@ -36,6 +36,8 @@ void writePoses(const std::filesystem::path& file, const std::vector<std::string
       const PairRegistration& p = s.pairs[i];
       f["registered"] = p.registered;
       if (!p.registered) f["reason"] = p.reason;
+      if (!p.coarse.empty()) f["coarse"] = p.coarse;
+      if (p.coarse == "correlation") f["correlation"] = p.correlation;
       f["matches"] = p.matches;
       f["inliers"] = p.inliers;
       f["coarse_rms_m"] = p.coarseRms;
@@ -52,8 +54,8 @@ void writePoses(const std::filesystem::path& file, const std::vector<std::string
                         {"points", s.sections[k].cloud.size()}});
   j["sections"] = sections;
   j["timing_s"] = {{"level", s.times.level}, {"raster", s.times.raster}, {"features", s.times.features},
-                   {"match", s.times.match}, {"ransac", s.times.ransac}, {"icp", s.times.icp},
-                   {"merge", s.times.merge}, {"total", s.times.total()}};
+                   {"match", s.times.match}, {"ransac", s.times.ransac}, {"correlation", s.times.correlation},
+                   {"icp", s.times.icp},     {"merge", s.times.merge},   {"total", s.times.total()}};
   j["notes"] = s.notes;
   const std::string text = j.dump(2) + "\n";
   writeAtomically(file, [&](std::ostream& out) { out << text; });

@@ -1,0 +1,249 @@
+// Dense coarse registration: masked normalised cross-correlation (Padfield, IEEE TIP 2012) of two
+// frames' wavelet band images, over a range of turns about z, by FFT.
+#include "pave/registration.hpp"
+
+#include <unsupported/Eigen/FFT>
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <complex>
+
+namespace pave {
+namespace {
+
+using Complex = std::complex<double>;
+
+// The smallest 2^a 3^b 5^c ≥ n: sizes kissfft transforms fast.
+int fftSize(int n) {
+  for (int m = std::max(1, n);; ++m) {
+    int k = m;
+    for (int f : {2, 3, 5})
+      while (k % f == 0) k /= f;
+    if (k == 1) return m;
+  }
+}
+
+// A rows × cols complex image, row-major, transformed in place along both axes.
+struct Spectrum {
+  int rows = 0, cols = 0;
+  std::vector<Complex> v;
+  Spectrum(int r, int c) : rows(r), cols(c), v(static_cast<std::size_t>(r) * c) {}
+  Complex& at(int r, int c) { return v[static_cast<std::size_t>(r) * cols + c]; }
+};
+
+void fft2(Spectrum& s, bool inverse, Eigen::FFT<double>& fft) {
+  std::vector<Complex> in(static_cast<std::size_t>(std::max(s.rows, s.cols))), out(in.size());
+  for (int r = 0; r < s.rows; ++r) {
+    Complex* row = &s.at(r, 0);
+    std::copy(row, row + s.cols, in.begin());
+    inverse ? fft.inv(row, in.data(), s.cols) : fft.fwd(row, in.data(), s.cols);
+  }
+  for (int c = 0; c < s.cols; ++c) {
+    for (int r = 0; r < s.rows; ++r) in[static_cast<std::size_t>(r)] = s.at(r, c);
+    inverse ? fft.inv(out.data(), in.data(), s.rows) : fft.fwd(out.data(), in.data(), s.rows);
+    for (int r = 0; r < s.rows; ++r) s.at(r, c) = out[static_cast<std::size_t>(r)];
+  }
+}
+
+// Spectra of two real images packed as a + i·b: A(k) = (Z(k) + Z*(−k)) / 2, B(k) = (Z(k) − Z*(−k)) / 2i.
+void unpack(const Spectrum& z, Spectrum& a, Spectrum& b) {
+  for (int r = 0; r < z.rows; ++r)
+    for (int c = 0; c < z.cols; ++c) {
+      const Complex p = z.v[static_cast<std::size_t>(r) * z.cols + c];
+      const Complex q =
+          std::conj(z.v[static_cast<std::size_t>((z.rows - r) % z.rows) * z.cols + (z.cols - c) % z.cols]);
+      a.at(r, c) = 0.5 * (p + q);
+      b.at(r, c) = Complex(0, -0.5) * (p - q);
+    }
+}
+
+// The band image at the correlation cell: detail levels first..last summed, block means, NaN
+// where the frame has no data.
+HeightGrid bandImage(const HeightGrid& grid, const TextureFeatures& f, const CorrelationParams& p) {
+  HeightGrid band(grid.x0, grid.y0, grid.cell, grid.rows, grid.cols);
+  const int k0 = std::max(1, p.firstLevel) - 1, k1 = std::min(f.levels, p.lastLevel);
+  for (int r = 0; r < grid.rows; ++r)
+    for (int c = 0; c < grid.cols; ++c) {
+      if (!grid.filled(r, c)) continue;
+      float v = 0;
+      for (int k = k0; k < k1; ++k) v += f.at(r, c, k);
+      band.at(r, c) = v;
+    }
+  HeightGrid out = coarsen(band, std::max(1, static_cast<int>(std::lround(p.cell / grid.cell))));
+  // Local contrast normalisation: each value over the RMS of its neighbourhood, so that asphalt
+  // texture weighs as much as a manhole's ribs and gap, whose pattern repeats; clipped at ±3.
+  const int R = out.rows, C = out.cols, w = std::max(1, p.contrastWindow);
+  std::vector<double> sat(static_cast<std::size_t>(R + 1) * (C + 1), 0.0), cnt(sat.size(), 0.0);
+  for (int r = 0; r < R; ++r) {
+    double row = 0, n = 0;
+    for (int c = 0; c < C; ++c) {
+      const float v = out.at(r, c);
+      if (!std::isnan(v)) row += double(v) * v, n += 1;
+      const std::size_t i = static_cast<std::size_t>(r + 1) * (C + 1) + c + 1, up = i - (C + 1);
+      sat[i] = sat[up] + row;
+      cnt[i] = cnt[up] + n;
+    }
+  }
+  const auto box = [&](const std::vector<double>& t, int r0, int c0, int r1, int c1) {
+    const auto at = [&](int rr, int cc) { return t[static_cast<std::size_t>(rr) * (C + 1) + cc]; };
+    return at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
+  };
+  HeightGrid normalised = out;
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < C; ++c) {
+      if (std::isnan(out.at(r, c))) continue;
+      const int r0 = std::max(0, r - w), r1 = std::min(R, r + w + 1), c0 = std::max(0, c - w),
+                c1 = std::min(C, c + w + 1);
+      const double rms = std::sqrt(box(sat, r0, c0, r1, c1) / std::max(1.0, box(cnt, r0, c0, r1, c1)));
+      normalised.at(r, c) = rms > 0 ? static_cast<float>(std::clamp(out.at(r, c) / rms, -3.0, 3.0)) : 0.0f;
+    }
+  return normalised;
+}
+
+struct Peak {
+  double score = -1, overlap = 0;
+  // score · √(cells compared): a correlation over few cells is high by chance far more often, so
+  // peaks are ranked by how unlikely they are under no match (score ~ N(0, 1/cells)).
+  double significance = 0;
+  double yaw = 0, dx = 0, dy = 0; // m: target = R(yaw)(s − centre) + centre + (dx, dy)
+};
+
+} // namespace
+
+std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const TextureFeatures& source,
+                                             const HeightGrid& targetGrid, const TextureFeatures& target,
+                                             const CorrelationParams& p) {
+  const HeightGrid a = bandImage(sourceGrid, source, p), b = bandImage(targetGrid, target, p);
+  std::vector<CorrelationPeak> out;
+  if (a.empty() || b.empty()) return out;
+  const double h = a.cell;
+  const Eigen::Vector2d centre(a.x0 + 0.5 * a.cols * h, a.y0 + 0.5 * a.rows * h);
+  const std::size_t sourceCells =
+      static_cast<std::size_t>(std::count_if(a.z.begin(), a.z.end(), [](float v) { return !std::isnan(v); }));
+  // The turned source goes on a canvas with a margin for its corners.
+  const int margin = static_cast<int>(std::ceil(0.5 * std::max(a.rows, a.cols) * std::sin(p.maxYaw))) + 1;
+  const int ra = a.rows + 2 * margin, ca = a.cols + 2 * margin;
+  const double ax0 = a.x0 - margin * h, ay0 = a.y0 - margin * h;
+  const int R = fftSize(ra + b.rows - 1), C = fftSize(ca + b.cols - 1);
+
+  // Target spectra, once: G + i·G², and the mask mG.
+  Eigen::FFT<double> fft;
+  Spectrum tz(R, C), tm(R, C), G(R, C), G2(R, C), unused(R, C);
+  for (int r = 0; r < b.rows; ++r)
+    for (int c = 0; c < b.cols; ++c)
+      if (b.filled(r, c)) {
+        const double g = b.at(r, c);
+        tz.at(r, c) = Complex(g, g * g);
+        tm.at(r, c) = 1;
+      }
+  fft2(tz, false, fft);
+  fft2(tm, false, fft);
+  unpack(tz, G, G2);
+
+  const int steps = std::max(0, static_cast<int>(std::floor(p.maxYaw / p.yawStep + 1e-9)));
+  std::vector<std::vector<Peak>> perYaw(static_cast<std::size_t>(2 * steps + 1));
+  tbb::parallel_for(0, 2 * steps + 1, [&](int s) {
+    const double yaw = (s - steps) * p.yawStep;
+    const Eigen::Rotation2Dd back(-yaw);
+    Eigen::FFT<double> local;
+    Spectrum sz(R, C), sm(R, C), F(R, C), F2(R, C);
+    // Canvas cell → source point under the turn about the centre, bilinear where all four are data.
+    for (int r = 0; r < ra; ++r)
+      for (int c = 0; c < ca; ++c) {
+        const Eigen::Vector2d q =
+            back * (Eigen::Vector2d(ax0 + (c + 0.5) * h, ay0 + (r + 0.5) * h) - centre) + centre;
+        const double u = (q.x() - a.x0) / h - 0.5, v = (q.y() - a.y0) / h - 0.5;
+        const int c0 = static_cast<int>(std::floor(u)), r0 = static_cast<int>(std::floor(v));
+        if (r0 < 0 || c0 < 0 || r0 + 1 >= a.rows || c0 + 1 >= a.cols) continue;
+        const float z00 = a.at(r0, c0), z01 = a.at(r0, c0 + 1), z10 = a.at(r0 + 1, c0),
+                    z11 = a.at(r0 + 1, c0 + 1);
+        if (std::isnan(z00) || std::isnan(z01) || std::isnan(z10) || std::isnan(z11)) continue;
+        const double fu = u - c0, fv = v - r0;
+        const double f = (1 - fv) * ((1 - fu) * z00 + fu * z01) + fv * ((1 - fu) * z10 + fu * z11);
+        sz.at(r, c) = Complex(f, f * f);
+        sm.at(r, c) = 1;
+      }
+    fft2(sz, false, local);
+    fft2(sm, false, local);
+    unpack(sz, F, F2);
+    // corr(x, y)[k] = Σ x[n] y[n + k] ↔ conj(X)·Y. Two real results per inverse transform.
+    Spectrum fg_n(R, C), f2_g2(R, C), f_g(R, C);
+    for (std::size_t i = 0; i < fg_n.v.size(); ++i) {
+      const Complex cF = std::conj(F.v[i]), cF2 = std::conj(F2.v[i]), cM = std::conj(sm.v[i]);
+      fg_n.v[i] = cF * G.v[i] + Complex(0, 1) * (cM * tm.v[i]);    // SFG + i·N
+      f2_g2.v[i] = cF2 * tm.v[i] + Complex(0, 1) * (cM * G2.v[i]); // SF² + i·SG²
+      f_g.v[i] = cF * tm.v[i] + Complex(0, 1) * (cM * G.v[i]);     // SF + i·SG
+    }
+    fft2(fg_n, true, local);
+    fft2(f2_g2, true, local);
+    fft2(f_g, true, local);
+    // Shifts k (cells) with canvas cell n over target cell n + k; stored at k mod size.
+    std::vector<double> score(static_cast<std::size_t>(R) * C, -1);
+    const double minCells = std::max(16.0, p.minOverlap * static_cast<double>(sourceCells));
+    for (std::size_t i = 0; i < score.size(); ++i) {
+      const double n = std::round(fg_n.v[i].imag());
+      if (n < minCells) continue;
+      const double sf = f_g.v[i].real(), sg = f_g.v[i].imag();
+      const double num = fg_n.v[i].real() - sf * sg / n;
+      const double vf = f2_g2.v[i].real() - sf * sf / n, vg = f2_g2.v[i].imag() - sg * sg / n;
+      if (vf > 0 && vg > 0) score[i] = num / std::sqrt(vf * vg);
+    }
+    // Local maxima (3 × 3, circular), the best few, with a parabolic sub-cell shift.
+    const auto at = [&](int r, int c) {
+      return score[static_cast<std::size_t>((r + R) % R) * C + static_cast<std::size_t>((c + C) % C)];
+    };
+    std::vector<Peak>& peaks = perYaw[static_cast<std::size_t>(s)];
+    for (int r = 0; r < R; ++r)
+      for (int c = 0; c < C; ++c) {
+        const double v = at(r, c);
+        if (v <= 0) continue;
+        bool top = true;
+        for (int dr = -1; dr <= 1 && top; ++dr)
+          for (int dc = -1; dc <= 1 && top; ++dc)
+            if ((dr || dc) && at(r + dr, c + dc) > v) top = false;
+        if (!top) continue;
+        const auto vertex = [](double m, double z, double q) {
+          const double d = m - 2 * z + q;
+          return m > 0 && q > 0 && d < 0 ? std::clamp(0.5 * (m - q) / d, -0.5, 0.5) : 0.0;
+        };
+        const double kr = (r < R - ra + 1 ? r : r - R) + vertex(at(r - 1, c), v, at(r + 1, c));
+        const double kc = (c < C - ca + 1 ? c : c - C) + vertex(at(r, c - 1), v, at(r, c + 1));
+        Peak pk;
+        pk.score = v;
+        pk.significance = v * std::sqrt(fg_n.v[static_cast<std::size_t>(r) * C + c].imag());
+        pk.overlap = std::round(fg_n.v[static_cast<std::size_t>(r) * C + c].imag()) / sourceCells;
+        pk.yaw = yaw;
+        pk.dx = b.x0 - ax0 + kc * h;
+        pk.dy = b.y0 - ay0 + kr * h;
+        peaks.push_back(pk);
+      }
+    const std::size_t keep = std::min<std::size_t>(peaks.size(), static_cast<std::size_t>(p.hypotheses));
+    std::partial_sort(peaks.begin(), peaks.begin() + static_cast<std::ptrdiff_t>(keep), peaks.end(),
+                      [](const Peak& x, const Peak& y) { return x.significance > y.significance; });
+    peaks.resize(keep);
+  });
+
+  std::vector<Peak> all;
+  for (const auto& v : perYaw) all.insert(all.end(), v.begin(), v.end());
+  std::sort(all.begin(), all.end(), [](const Peak& x, const Peak& y) {
+    return x.significance > y.significance || (x.significance == y.significance && x.yaw < y.yaw);
+  });
+  for (const Peak& pk : all) {
+    if (static_cast<int>(out.size()) >= p.hypotheses) break;
+    RigidTransform T = RigidTransform::Identity();
+    const Eigen::Rotation2Dd turn(pk.yaw);
+    T.linear().topLeftCorner<2, 2>() = turn.toRotationMatrix();
+    T.translation().head<2>() = centre - turn * centre + Eigen::Vector2d(pk.dx, pk.dy);
+    // One hypothesis per place: the same motion at a neighbouring yaw is the same peak.
+    const bool seen = std::any_of(out.begin(), out.end(), [&](const CorrelationPeak& q) {
+      return (q.transform.translation() - T.translation()).norm() <
+             3 * p.cell + 0.3 * std::abs(q.yaw - pk.yaw);
+    });
+    if (!seen) out.push_back({T, pk.score, pk.overlap, pk.yaw});
+  }
+  return out;
+}
+
+} // namespace pave
