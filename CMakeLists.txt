@@ -54,6 +54,7 @@ add_library(pavecloud
   src/segment/dbscan.cpp
   src/segment/dbscan_params.cpp
   src/segment/silhouette.cpp
+  src/measure/profile.cpp
   src/eval/registration.cpp
   src/synth/texture.cpp
   src/synth/surface.cpp

@@ -15,6 +15,7 @@ add_executable(pavecloud-tests
   test_wavelet.cpp
   test_cluster.cpp
   test_eval.cpp
+  test_profile.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
