@@ -40,6 +40,7 @@ add_library(pavecloud
   src/io/las.cpp
   src/io/xyz.cpp
   src/level/level.cpp
+  src/level/dominant.cpp
   src/raster/raster.cpp
   src/wavelet/filters.cpp
   src/wavelet/kernel.cpp
@@ -50,11 +51,16 @@ add_library(pavecloud
   src/registration/match.cpp
   src/registration/stitch.cpp
   src/registration/correlate.cpp
+  src/registration/fpfh.cpp
   src/segment/cell_grid.cpp
   src/segment/dbscan.cpp
   src/segment/dbscan_params.cpp
   src/segment/silhouette.cpp
+  src/segment/reference.cpp
+  src/segment/ruts.cpp
   src/measure/profile.cpp
+  src/measure/severity.cpp
+  src/pipeline/detect.cpp
   src/eval/registration.cpp
   src/synth/texture.cpp
   src/synth/surface.cpp
@@ -63,6 +69,7 @@ add_library(pavecloud
   src/synth/truth.cpp
   src/synth/uav.cpp
   src/report/poses.cpp
+  src/report/report.cpp
 )
 add_library(pave::pavecloud ALIAS pavecloud)
 target_include_directories(pavecloud
@@ -76,6 +83,7 @@ add_executable(pavecloud-cli
   apps/pavecloud/main.cpp
   apps/pavecloud/info.cpp
   apps/pavecloud/stitch.cpp
+  apps/pavecloud/detect.cpp
   apps/pavecloud/synth.cpp
   apps/pavecloud/demo.cpp
   apps/pavecloud/eval.cpp

@@ -5,8 +5,9 @@
 //
 // Methods:
 //   pavecloud          stitchFrames with the default StitchParams (what `pavecloud stitch` ships)
-//   paper per-cell     the same with MatchParams::descriptor = Descriptor::Cell: the paper's literal
-//                      matching of each cell's own 1 × 9 wavelet level vector
+//   features only      the same without the dense band-image correlation where matching fails
+//   paper per-cell     features only with MatchParams::descriptor = Descriptor::Cell: the paper's
+//                      literal matching of each cell's own 1 × 9 wavelet level vector
 //   pavecloud ICP      RegistrationMethod::Icp: point-to-plane ICP on the height grids from the identity
 //   Open3D FPFH        Open3D 0.16 FPFH + RANSAC (registration_ransac_based_on_feature_matching) +
 //                      point-to-plane ICP, on the levelled frames (pave::levelPlane), voxel-downsampled
@@ -258,9 +259,15 @@ int run() {
   const int seeds = seedsFromEnvironment();
   std::vector<Method> methods;
   methods.push_back({"pavecloud (shipped)", [](const auto& f) { return runPave(f, {}); }});
+  methods.push_back({"pavecloud features only", [](const auto& f) {
+                       pave::StitchParams p;
+                       p.denseFallback = false;
+                       return runPave(f, p);
+                     }});
   methods.push_back({"paper per-cell match", [](const auto& f) {
                        pave::StitchParams p;
                        p.match.descriptor = pave::Descriptor::Cell;
+                       p.denseFallback = false;
                        return runPave(f, p);
                      }});
   methods.push_back({"pavecloud ICP (identity)", [](const auto& f) {

@@ -16,6 +16,9 @@ add_executable(pavecloud-tests
   test_cluster.cpp
   test_eval.cpp
   test_profile.cpp
+  test_rut.cpp
+  test_fpfh.cpp
+  test_detect.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)

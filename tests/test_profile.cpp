@@ -12,7 +12,7 @@
 
 namespace {
 
-using pave::RutSeverity;
+using pave::Severity;
 using pave::StationRange;
 using pave::TransverseProfile;
 
@@ -316,25 +316,25 @@ TEST(Profile, SummariesAverageEachIntervalAndRateItsSeverity) {
   EXPECT_EQ(s[0].left.maxStraightedge, 0.008);
   EXPECT_NEAR(s[0].left.meanWire, 0.007, 1e-15);
   EXPECT_EQ(s[0].left.maxWire, 0.009);
-  EXPECT_EQ(s[0].left.severity, RutSeverity::Low);
+  EXPECT_EQ(s[0].left.severity, Severity::Low);
   EXPECT_EQ(s[0].right.count, 0u);
   EXPECT_FALSE(s[0].right.severity.has_value());
   EXPECT_EQ(s[1].begin, 20);
-  EXPECT_EQ(s[1].left.severity, RutSeverity::High);
-  EXPECT_EQ(s[1].right.severity, RutSeverity::Low);
+  EXPECT_EQ(s[1].left.severity, Severity::High);
+  EXPECT_EQ(s[1].right.severity, Severity::Low);
   pave::RutSummaryParams byWire;
   byWire.severityFrom = pave::RutMethod::Wire;
-  EXPECT_EQ(pave::rutSummaries(ruts, byWire)[1].right.severity, RutSeverity::Medium);
+  EXPECT_EQ(pave::rutSummaries(ruts, byWire)[1].right.severity, Severity::Moderate);
 }
 
 TEST(Profile, SeverityBandsFollowAstmD6433) {
-  EXPECT_EQ(pave::rutSeverity(0.0059), RutSeverity::None);
-  EXPECT_EQ(pave::rutSeverity(0.006), RutSeverity::Low);
-  EXPECT_EQ(pave::rutSeverity(0.013), RutSeverity::Low);
-  EXPECT_EQ(pave::rutSeverity(0.0131), RutSeverity::Medium);
-  EXPECT_EQ(pave::rutSeverity(0.025), RutSeverity::Medium);
-  EXPECT_EQ(pave::rutSeverity(0.0251), RutSeverity::High);
-  EXPECT_EQ(pave::rutSeverityName(RutSeverity::Medium), "medium");
+  EXPECT_EQ(pave::rutSeverity(0.0059), Severity::None);
+  EXPECT_EQ(pave::rutSeverity(0.006), Severity::Low);
+  EXPECT_EQ(pave::rutSeverity(0.013), Severity::Low);
+  EXPECT_EQ(pave::rutSeverity(0.0131), Severity::Moderate);
+  EXPECT_EQ(pave::rutSeverity(0.025), Severity::Moderate);
+  EXPECT_EQ(pave::rutSeverity(0.0251), Severity::High);
+  EXPECT_EQ(pave::severityName(Severity::Moderate), "moderate");
 }
 
 TEST(Profile, BadInputIsAnError) {

@@ -18,6 +18,7 @@ struct Globals {
 void addInfo(CLI::App& app, const Globals& globals);
 void addSynth(CLI::App& app, const Globals& globals);
 void addStitch(CLI::App& app, const Globals& globals);
+void addDetect(CLI::App& app, const Globals& globals);
 void addDemo(CLI::App& app, const Globals& globals);
 void addEval(CLI::App& app, const Globals& globals);
 

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
       "-v,--verbose", [&] { globals.verbosity = 2; }, "print progress details");
   pave::cli::addInfo(app, globals);
   pave::cli::addStitch(app, globals);
+  pave::cli::addDetect(app, globals);
   pave::cli::addSynth(app, globals);
   pave::cli::addDemo(app, globals);
   pave::cli::addEval(app, globals);

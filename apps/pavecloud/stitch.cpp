@@ -1,4 +1,4 @@
-// pavecloud stitch FRAME... -o SECTION.ply [--poses POSES.json] [--method wavelet|icp]
+// pavecloud stitch FRAME... -o SECTION.ply [--poses POSES.json] [--method wavelet|fpfh|icp]
 #include "commands.hpp"
 
 #include "pave/io.hpp"
@@ -40,12 +40,19 @@ void addStitch(CLI::App& app, const Globals& globals) {
       ->required();
   cmd->add_option("--poses", opt->poses, "write POSES.json: each frame's raw → section transform");
   const std::map<std::string, RegistrationMethod> methods{{"wavelet", RegistrationMethod::Wavelet},
-                                                          {"icp", RegistrationMethod::Icp}};
-  cmd->add_option("--method", opt->method,
-                  "registration: wavelet (texture features + SVD + ICP) or icp (from identity)")
+                                                          {"icp", RegistrationMethod::Icp},
+                                                          {"fpfh", RegistrationMethod::Fpfh}};
+  cmd->add_option(
+         "--method", opt->method,
+         "registration: wavelet (texture features + SVD + ICP; pavecloud), fpfh (FPFH + RANSAC + ICP, as "
+         "Open3D) or icp (ICP from the identity)")
       ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
       ->capture_default_str();
   cmd->add_option("--cell", opt->params.raster.cell, "raster cell, m")->capture_default_str();
+  cmd->add_option(
+         "--fpfh-iterations", opt->params.fpfh.ransac.iterations,
+         "RANSAC samples of --method fpfh (Open3D's tutorial value; 10 000 000 registers more pairs)")
+      ->capture_default_str();
   cmd->callback([opt, &globals] {
     std::vector<PointCloud> frames;
     for (const std::string& f : opt->frames) {

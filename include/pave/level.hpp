@@ -50,4 +50,26 @@ Levelling levelPlane(const PointCloud& cloud, const LevelParams& params = {});
 // The cloud in the levelled frame: `transformed(cloud, levelling.transform)`.
 PointCloud levelled(const PointCloud& cloud, const Levelling& levelling);
 
+// The largest plane of a cloud in any orientation (a road, or a wall when there is no road), by
+// RANSAC in point–normal form on a regular subsample, refitted by PCA on its inliers.
+struct DominantPlaneParams {
+  int iterations = 300;             // random triples tried
+  std::size_t maxSamples = 50000;   // points used (a regular subsample beyond)
+  double relativeThreshold = 0.002; // inlier distance as a fraction of the cloud's bounding diagonal,
+  double minThreshold = 0.003;      // m, clamped to [min, max]: above texture, below a kerb
+  double maxThreshold = 0.05;       // m
+  std::uint64_t seed = 1;
+};
+
+struct DominantPlane {
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // unit, with n_z ≥ 0
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // m, world coordinates, the inliers' mean
+  double inlierFraction = 0;                         // of the sampled points within `threshold`
+  double threshold = 0;                              // m, the inlier distance used
+  double tilt = 0;                                   // rad, between the normal and the z axis
+};
+
+// Throws pave::Error when the cloud has fewer than 3 points.
+DominantPlane dominantPlane(const PointCloud& cloud, const DominantPlaneParams& params = {});
+
 } // namespace pave

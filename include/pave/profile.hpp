@@ -12,6 +12,7 @@
 #pragma once
 
 #include "pave/core.hpp"
+#include "pave/severity.hpp"
 
 #include <cmath>
 #include <cstddef>
@@ -110,17 +111,13 @@ std::vector<ProfileRuts> profileRuts(std::span<const TransverseProfile> profiles
 // PCI rutting severity (ASTM D6433, distress "rutting"; the US Army TM 5-623 alike), rated by the
 // mean rut depth under a straightedge: L 6–13 mm (1/4–1/2 in), M > 13–25 mm, H > 25 mm. Below
 // 6 mm the PCI records no rutting.
-enum class RutSeverity : std::uint8_t { None, Low, Medium, High };
-
-std::string_view rutSeverityName(RutSeverity s); // "none", "low", "medium", "high"
-
 struct RutSeverityBands {
-  double low = 0.006;    // m, least mean depth rated low
-  double medium = 0.013; // m, mean depths above this are medium
-  double high = 0.025;   // m, mean depths above this are high
+  double low = 0.006;      // m, least mean depth rated low
+  double moderate = 0.013; // m, mean depths above this are moderate
+  double high = 0.025;     // m, mean depths above this are high
 };
 
-RutSeverity rutSeverity(double meanDepth, const RutSeverityBands& bands = {});
+Severity rutSeverity(double meanDepth, const RutSeverityBands& bands = {});
 
 enum class RutMethod : std::uint8_t { Straightedge, Wire };
 
@@ -137,7 +134,7 @@ struct WheelPathSummary {
   double maxStraightedge = std::numeric_limits<double>::quiet_NaN();  // m
   double meanWire = std::numeric_limits<double>::quiet_NaN();         // m
   double maxWire = std::numeric_limits<double>::quiet_NaN();          // m
-  std::optional<RutSeverity> severity; // from the mean depth; nullopt when count is 0
+  std::optional<Severity> severity; // from the mean depth; nullopt when count is 0
 };
 
 struct RutInterval {

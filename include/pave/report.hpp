@@ -2,6 +2,7 @@
 // Every writer is atomic (temporary file, then rename). Thread-safe: pure functions.
 #pragma once
 
+#include "pave/pipeline.hpp"
 #include "pave/stitch.hpp"
 
 #include <filesystem>
@@ -19,5 +20,18 @@ void writePoses(const std::filesystem::path& file, const std::vector<std::string
 // Reads the transforms back from a POSES.json (in frame order). Throws pave::Error naming the file
 // and the JSON place on a malformed file.
 std::vector<RigidTransform> readPoses(const std::filesystem::path& file);
+
+// REPORT.json of CONTRACT.md ("schema": "pavecloud.report/1"): every distress with its class,
+// measurements, severity and outline, the per-interval rut depths (`sections`), the transverse
+// profiles, how the cloud was oriented, and the stage times. Coordinates are the input's own
+// (results in a levelled frame are mapped back; no hidden offset).
+std::string reportJson(const PointCloud& input, const Detection& detection, const std::string& inputName,
+                       const std::string& method);
+void writeReport(const std::filesystem::path& file, const PointCloud& input, const Detection& detection,
+                 const std::string& inputName, const std::string& method);
+
+// LABELS.ply of CONTRACT.md: every input point in input order, x y z as read (double unless the
+// input was float), int class, int distress.
+void writeLabels(const std::filesystem::path& file, const PointCloud& input, const Detection& detection);
 
 } // namespace pave

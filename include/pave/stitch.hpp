@@ -9,6 +9,7 @@
 // frames are never silently misplaced. Thread-safety: a pure function (TBB inside).
 #pragma once
 
+#include "pave/fpfh.hpp"
 #include "pave/level.hpp"
 #include "pave/raster.hpp"
 #include "pave/registration.hpp"
@@ -22,6 +23,7 @@ namespace pave {
 enum class RegistrationMethod : std::uint8_t {
   Wavelet, // wavelet texture matching + RANSAC/Kabsch + point-to-plane ICP (pavecloud)
   Icp,     // baseline: point-to-plane ICP from the identity
+  Fpfh,    // baseline: FPFH + RANSAC (pave/fpfh.hpp, as Open3D 0.16) + point-to-plane ICP
 };
 
 struct StitchParams {
@@ -31,6 +33,7 @@ struct StitchParams {
   TextureParams texture;
   MatchParams match;
   RansacRigidParams ransac;
+  FpfhParams fpfh; // RegistrationMethod::Fpfh
   IcpParams icp;
   // Where feature matching fails, the dense correlation of the band images (correlateFrames) gives
   // the coarse hypotheses instead.

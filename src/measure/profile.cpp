@@ -338,21 +338,11 @@ std::vector<ProfileRuts> profileRuts(std::span<const TransverseProfile> profiles
   return out;
 }
 
-std::string_view rutSeverityName(RutSeverity s) {
-  switch (s) {
-  case RutSeverity::None: return "none";
-  case RutSeverity::Low: return "low";
-  case RutSeverity::Medium: return "medium";
-  case RutSeverity::High: return "high";
-  }
-  return "unknown";
-}
-
-RutSeverity rutSeverity(double meanDepth, const RutSeverityBands& bands) {
-  if (!(meanDepth >= bands.low)) return RutSeverity::None;
-  if (meanDepth <= bands.medium) return RutSeverity::Low;
-  if (meanDepth <= bands.high) return RutSeverity::Medium;
-  return RutSeverity::High;
+Severity rutSeverity(double meanDepth, const RutSeverityBands& bands) {
+  if (!(meanDepth >= bands.low)) return Severity::None;
+  if (meanDepth <= bands.moderate) return Severity::Low;
+  if (meanDepth <= bands.high) return Severity::Moderate;
+  return Severity::High;
 }
 
 std::vector<RutInterval> rutSummaries(std::span<const ProfileRuts> ruts, const RutSummaryParams& params) {

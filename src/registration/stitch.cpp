@@ -22,6 +22,7 @@ struct Frame {
   Raster raster;
   TextureFeatures texture;
   FrameFeatures features;
+  FpfhFrame fpfh; // RegistrationMethod::Fpfh
 };
 
 double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, const HeightGrid& g) {
@@ -125,6 +126,21 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
         icpPointToPlane(source.raster.grid, target.raster.grid, RigidTransform::Identity(), p.icp);
     times.icp += since(t);
     return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
+  }
+  if (p.method == RegistrationMethod::Fpfh) {
+    PairRegistration out;
+    out.coarse = "fpfh";
+    auto t = Clock::now();
+    const RigidEstimate e = registerFpfh(source.fpfh, target.fpfh, p.fpfh);
+    times.ransac += since(t);
+    out.inliers = e.inliers.size();
+    out.coarseRms = e.rms;
+    if (!e.found) {
+      out.reason = "FPFH: " + std::to_string(e.inliers.size()) + " consistent feature matches (need " +
+                   std::to_string(p.fpfh.ransac.minInliers) + ")";
+      return out;
+    }
+    return refineBest(out, {e.transform}, source, target, p, times);
   }
   PairRegistration out = byFeatures(source, target, p, times);
   if (out.registered || !p.denseFallback) return out;
@@ -288,6 +304,7 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   out.times.raster = since(t);
   t = Clock::now();
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    if (p.method == RegistrationMethod::Fpfh) frames[i].fpfh = describeFpfh(frames[i].cloud, p.fpfh);
     if (p.method != RegistrationMethod::Wavelet) return;
     HeightGrid filled = frames[i].raster.grid;
     for (float& z : filled.z)

@@ -1,0 +1,67 @@
+// pavecloud detect CLOUD -o REPORT.json [--labels LABELS.ply] [--method auto|ransac-dbscan]
+#include "commands.hpp"
+
+#include "pave/io.hpp"
+#include "pave/pipeline.hpp"
+#include "pave/report.hpp"
+
+#include <iostream>
+#include <map>
+#include <memory>
+
+namespace pave::cli {
+
+void addDetect(CLI::App& app, const Globals& globals) {
+  struct Options {
+    std::string cloud, output, labels, method = "auto";
+    DetectParams params;
+    std::optional<double> eps;
+    int minPts = 0;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = app.add_subcommand("detect", "Find and measure ruts, potholes and cracks in a road cloud");
+  cmd->add_option("CLOUD", opt->cloud, "PLY, LAS or XYZ: a z-up section, or a camera frame (levelled first)")
+      ->required();
+  cmd->add_option("-o,--output", opt->output, "REPORT.json: distresses, rut depths, timings")->required();
+  cmd->add_option("--labels", opt->labels, "LABELS.ply: every input point with int class and int distress");
+  cmd->add_option("--method", opt->method,
+                  "auto or ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter)")
+      ->check(CLI::IsMember({"auto", "ransac-dbscan"}))
+      ->capture_default_str();
+  const std::map<std::string, SurfaceModel> models{{"plane", SurfaceModel::Plane},
+                                                   {"crowned", SurfaceModel::Crowned},
+                                                   {"crown-line", SurfaceModel::CrownLine},
+                                                   {"quadratic", SurfaceModel::Quadratic}};
+  cmd->add_option("--surface", opt->params.ruts.reference.model, "reference surface model")
+      ->transform(CLI::CheckedTransformer(models, CLI::ignore_case))
+      ->default_str("plane");
+  cmd->add_option("--candidate-depth", opt->params.ruts.reference.candidateDepth,
+                  "m, points deeper than this below the reference are candidates")
+      ->capture_default_str();
+  cmd->add_option("--eps", opt->eps, "m, DBSCAN Eps (default: chosen by the silhouette)");
+  cmd->add_option("--min-pts", opt->minPts, "DBSCAN MinPts, with --eps");
+  cmd->add_option("--straightedge", opt->params.rutDepth.straightedge, "m, straightedge length")
+      ->capture_default_str();
+  cmd->add_option("--interval", opt->params.summary.interval, "m, length of the rut-depth summaries")
+      ->capture_default_str();
+  cmd->callback([opt, &globals] {
+    const PointCloud cloud = readCloud(opt->cloud);
+    if (opt->eps) opt->params.ruts.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 10};
+    Detection d;
+    try {
+      d = detectDistresses(cloud, opt->params);
+    } catch (const Error& e) {
+      throw Error(e.stage(), opt->cloud, e.place(), e.message());
+    }
+    writeReport(opt->output, cloud, d, opt->cloud, "ransac-dbscan");
+    if (!opt->labels.empty()) writeLabels(opt->labels, cloud, d);
+    std::map<DistressClass, int> count;
+    for (const Distress& x : d.segmentation.distresses) ++count[x.cls];
+    globals.log() << "detect: " << d.orientationNote << "\n"
+                  << "detect: " << count[DistressClass::Rut] << " rut(s), " << count[DistressClass::Pothole]
+                  << " pothole(s), " << count[DistressClass::Crack] << " crack(s) in " << cloud.size()
+                  << " points (" << d.timings.total() << " s) → " << opt->output << '\n';
+  });
+}
+
+} // namespace pave::cli

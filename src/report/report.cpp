@@ -1,0 +1,130 @@
+// REPORT.json and LABELS.ply (CONTRACT.md).
+#include "pave/report.hpp"
+#include "pave/io.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+
+namespace pave {
+
+namespace {
+
+// NaN and infinities are not JSON: null.
+nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json wheelPath(const WheelPathSummary& w) {
+  return {{"profiles", w.count},
+          {"mean_straightedge_m", number(w.meanStraightedge)},
+          {"max_straightedge_m", number(w.maxStraightedge)},
+          {"mean_wire_m", number(w.meanWire)},
+          {"max_wire_m", number(w.maxWire)},
+          {"severity", w.severity ? nlohmann::json(severityName(*w.severity)) : nlohmann::json(nullptr)}};
+}
+
+nlohmann::json rutDepth(const RutDepth& r) {
+  return {{"depth_m", number(r.depth)}, {"station_m", number(r.station)}};
+}
+
+} // namespace
+
+std::string reportJson(const PointCloud& input, const Detection& d, const std::string& inputName,
+                       const std::string& method) {
+  const RigidTransform back = d.toLevelled.inverse();
+  const RutSegmentation& s = d.segmentation;
+  // Results' local coordinates → the input's world coordinates.
+  const auto toInput = [&](const Eigen::Vector3d& local) {
+    return Eigen::Vector3d(back * (d.origin + local));
+  };
+  nlohmann::json j;
+  j["schema"] = "pavecloud.report/1";
+  j["input"] = inputName;
+  j["crs"] = input.crs.known()
+                 ? nlohmann::json(input.crs.epsg ? "EPSG:" + std::to_string(input.crs.epsg) : input.crs.wkt)
+                 : nlohmann::json(nullptr);
+  j["method"] = method;
+  j["points"] = input.size();
+  j["orientation"] = {{"kind", d.orientation == Orientation::CameraFrame ? "camera_frame" : "z_up"},
+                      {"note", d.orientationNote}};
+  j["reference"] = {{"model", surfaceModelName(s.reference.model)},
+                    {"inlier_fraction", s.reference.inlierFraction},
+                    {"residual_rms_m", s.reference.residualRms},
+                    {"candidates", s.candidates}};
+  j["dbscan"] = {{"eps_m", s.dbscan.eps},
+                 {"min_pts", s.dbscan.minPts},
+                 {"silhouette", number(s.silhouette)},
+                 {"clusters", s.clusters}};
+  nlohmann::json list = nlohmann::json::array();
+  for (std::size_t k = 0; k < s.distresses.size(); ++k) {
+    const Distress& x = s.distresses[k];
+    const Eigen::Vector3d c = toInput(x.centroid);
+    nlohmann::json polygon = nlohmann::json::array();
+    for (const Eigen::Vector2d& q : x.polygon) {
+      const Eigen::Vector3d w = toInput({q.x(), q.y(), s.reference.height(q.x(), q.y())});
+      polygon.push_back({w.x(), w.y()});
+    }
+    list.push_back({{"id", x.id},
+                    {"class", distressClassName(x.cls)},
+                    {"centroid", {c.x(), c.y(), c.z()}},
+                    {"max_depth_m", x.maxDepth},
+                    {"mean_depth_m", x.meanDepth},
+                    {"area_m2", x.area},
+                    {"perimeter_m", x.perimeter},
+                    {"length_m", x.length},
+                    {"width_m", x.width},
+                    {"diameter_m", x.diameter},
+                    {"volume_m3", x.volume},
+                    {"points", x.points},
+                    {"severity", severityName(d.severity[k])},
+                    {"polygon", polygon}});
+  }
+  j["distresses"] = list;
+  nlohmann::json sections = nlohmann::json::array();
+  for (const RutInterval& r : d.intervals)
+    sections.push_back({{"begin_m", r.begin},
+                        {"end_m", r.end},
+                        {"profiles", r.profiles},
+                        {"left", wheelPath(r.left)},
+                        {"right", wheelPath(r.right)}});
+  j["sections"] = sections;
+  nlohmann::json profiles = nlohmann::json::array();
+  for (const ProfileRuts& p : d.profiles)
+    profiles.push_back(
+        {{"position_m", p.position},
+         {"straightedge",
+          {{"left", rutDepth(p.straightedge.left)}, {"right", rutDepth(p.straightedge.right)}}},
+         {"wire", {{"left", rutDepth(p.wire.left)}, {"right", rutDepth(p.wire.right)}}}});
+  j["profiles"] = profiles;
+  const RutTimings& t = s.timings;
+  j["timing_s"] = {
+      {"orient", d.timings.orient},     {"reference", t.reference},  {"candidates", t.candidates},
+      {"dbscan_choice", t.choice},      {"dbscan", t.dbscan},        {"measure", t.measure},
+      {"profiles", d.timings.profiles}, {"total", d.timings.total()}};
+  return j.dump(2) + "\n";
+}
+
+void writeReport(const std::filesystem::path& file, const PointCloud& input, const Detection& d,
+                 const std::string& inputName, const std::string& method) {
+  const std::string text = reportJson(input, d, inputName, method);
+  writeAtomically(file, [&](std::ostream& out) { out << text; });
+}
+
+void writeLabels(const std::filesystem::path& file, const PointCloud& input, const Detection& d) {
+  PointCloud labels;
+  labels.origin = input.origin;
+  labels.x = input.x;
+  labels.y = input.y;
+  labels.z = input.z;
+  labels.crs = input.crs;
+  Attribute cls{"class", ScalarType::Int32, {}}, distress{"distress", ScalarType::Int32, {}};
+  cls.values.resize(d.segmentation.pointClass.size());
+  for (std::size_t i = 0; i < cls.values.size(); ++i)
+    cls.values[i] = static_cast<double>(static_cast<int>(d.segmentation.pointClass[i]));
+  distress.values.assign(d.segmentation.pointDistress.begin(), d.segmentation.pointDistress.end());
+  labels.attributes = {cls, distress};
+  const ScalarType coordinates =
+      input.coordinateType == ScalarType::Float32 ? ScalarType::Float32 : ScalarType::Float64;
+  writePly(labels, file, {.coordinates = coordinates});
+}
+
+} // namespace pave

@@ -1,0 +1,485 @@
+// The reference surface of the intact pavement (structured-light paper §2.3.1, Algorithm 1): RANSAC
+// hypotheses scored on a seeded sample, the consensus refit by least squares on its inliers
+// (fit–reject–refit, as the levelling of §2.1), then the depth of every point below it.
+#include "pave/rut.hpp"
+
+#include <Eigen/Dense>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numeric>
+#include <string>
+
+namespace pave {
+
+std::string_view distressClassName(DistressClass c) {
+  switch (c) {
+  case DistressClass::NotRoad: return "not_road";
+  case DistressClass::Intact: return "intact";
+  case DistressClass::Rut: return "rut";
+  case DistressClass::Pothole: return "pothole";
+  case DistressClass::Crack: return "crack";
+  }
+  return "unknown";
+}
+
+std::string_view surfaceModelName(SurfaceModel m) {
+  switch (m) {
+  case SurfaceModel::Plane: return "plane";
+  case SurfaceModel::Crowned: return "crowned";
+  case SurfaceModel::CrownLine: return "crown-line";
+  case SurfaceModel::Quadratic: return "quadratic";
+  }
+  return "unknown";
+}
+
+int surfaceModelTerms(SurfaceModel m) {
+  switch (m) {
+  case SurfaceModel::Plane: return 3;
+  case SurfaceModel::Crowned: return 4;
+  case SurfaceModel::CrownLine: return 4;
+  case SurfaceModel::Quadratic: return 6;
+  }
+  return 3;
+}
+
+namespace {
+
+constexpr int kMaxTerms = 6;
+// A levelled road is within a few per cent of level: a hypothesis steeper than 45° at the centre
+// comes from a nearly collinear sample, not from the pavement.
+constexpr double kMaxSlope = 1.0;
+// Hypotheses scored between two checks of Stop_Threshold (fixed, so that the result does not
+// depend on the thread count).
+constexpr int kBatch = 64;
+
+[[noreturn]] void fail(const std::string& message) { throw Error("reference", {}, {}, message); }
+
+// SplitMix64 (Steele, Lea & Flood 2014): a seeded stream of 64-bit values.
+class Stream {
+public:
+  explicit Stream(std::uint64_t key) : state_(mix(key)) {}
+  static std::uint64_t mix(std::uint64_t z) {
+    z += 0x9e3779b97f4a7c15ULL;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+  std::uint64_t next() { return mix(state_++); }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; } // [0, 1)
+  std::size_t below(std::size_t n) {
+    return std::min(n - 1, static_cast<std::size_t>(uniform() * static_cast<double>(n)));
+  }
+
+private:
+  std::uint64_t state_;
+};
+
+std::uint64_t key(std::uint64_t seed, std::uint64_t stream) {
+  return Stream::mix(seed ^ Stream::mix(stream));
+}
+
+// Points in centred coordinates (X, Y, U, z).
+struct Centred {
+  std::vector<double> X, Y, U, z;
+  std::size_t size() const { return X.size(); }
+};
+
+// The model's terms at one point; u0 is the crown line's U.
+inline void terms(SurfaceModel m, double X, double Y, double U, double u0, double* phi) {
+  phi[0] = 1;
+  phi[1] = X;
+  phi[2] = Y;
+  switch (m) {
+  case SurfaceModel::Plane: break;
+  case SurfaceModel::Crowned: phi[3] = U * U; break;
+  case SurfaceModel::CrownLine: phi[3] = std::abs(U - u0); break;
+  case SurfaceModel::Quadratic:
+    phi[3] = X * X;
+    phi[4] = X * Y;
+    phi[5] = Y * Y;
+    break;
+  }
+}
+
+template <SurfaceModel M> inline double evaluate(const double* c, double X, double Y, double U, double u0) {
+  if constexpr (M == SurfaceModel::Plane)
+    return c[0] + c[1] * X + c[2] * Y;
+  else if constexpr (M == SurfaceModel::Crowned)
+    return c[0] + c[1] * X + c[2] * Y + c[3] * U * U;
+  else if constexpr (M == SurfaceModel::CrownLine)
+    return c[0] + c[1] * X + c[2] * Y + c[3] * std::abs(U - u0);
+  else
+    return c[0] + c[1] * X + c[2] * Y + c[3] * X * X + c[4] * X * Y + c[5] * Y * Y;
+}
+
+// Calls f.template operator()<M>() for the runtime model m.
+template <class F> decltype(auto) dispatch(SurfaceModel m, F&& f) {
+  switch (m) {
+  case SurfaceModel::Plane: return f.template operator()<SurfaceModel::Plane>();
+  case SurfaceModel::Crowned: return f.template operator()<SurfaceModel::Crowned>();
+  case SurfaceModel::CrownLine: return f.template operator()<SurfaceModel::CrownLine>();
+  case SurfaceModel::Quadratic: break;
+  }
+  return f.template operator()<SurfaceModel::Quadratic>();
+}
+
+struct Model {
+  std::array<double, kMaxTerms> c{};
+  double u0 = 0; // crown line, U
+};
+
+// Points of `pts` within `limit` of the model.
+std::size_t countInliers(SurfaceModel m, const Centred& pts, const Model& model, double limit) {
+  return dispatch(m, [&]<SurfaceModel M>() {
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      count +=
+          std::abs(pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0)) <= limit;
+    return count;
+  });
+}
+
+// Least squares over the points with use[i] (all when use is empty); false when degenerate.
+bool leastSquares(SurfaceModel m, const Centred& pts, const std::vector<std::uint8_t>& use, Model& model) {
+  const int k = surfaceModelTerms(m);
+  Eigen::Matrix<double, kMaxTerms, kMaxTerms> A = Eigen::Matrix<double, kMaxTerms, kMaxTerms>::Zero();
+  Eigen::Matrix<double, kMaxTerms, 1> r = Eigen::Matrix<double, kMaxTerms, 1>::Zero();
+  std::size_t n = 0;
+  double phi[kMaxTerms];
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (!use.empty() && !use[i]) continue;
+    terms(m, pts.X[i], pts.Y[i], pts.U[i], model.u0, phi);
+    for (int a = 0; a < k; ++a) {
+      r[a] += phi[a] * pts.z[i];
+      for (int b = a; b < k; ++b) A(a, b) += phi[a] * phi[b];
+    }
+    ++n;
+  }
+  if (n < static_cast<std::size_t>(k)) return false;
+  const Eigen::MatrixXd N = A.topLeftCorner(k, k).selfadjointView<Eigen::Upper>();
+  // A rank-revealing solve: the normal equations of collinear points are singular.
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(N);
+  qr.setThreshold(1e-12);
+  if (qr.rank() < k) return false;
+  const Eigen::VectorXd c = qr.solve(r.head(k));
+  if (!c.allFinite()) return false;
+  for (int a = 0; a < k; ++a) model.c[a] = c[a];
+  for (int a = k; a < kMaxTerms; ++a) model.c[a] = 0;
+  return true;
+}
+
+double sumSquares(SurfaceModel m, const Centred& pts, const std::vector<std::uint8_t>& use,
+                  const Model& model) {
+  return dispatch(m, [&]<SurfaceModel M>() {
+    double ss = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      if (use.empty() || use[i]) {
+        const double e = pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0);
+        ss += e * e;
+      }
+    return ss;
+  });
+}
+
+// The crown line's U that minimises the least-squares residual on the flagged points, searched on a
+// grid of `step` over [u0 − reach, u0 + reach], then by golden section around the best node.
+void searchCrown(const Centred& pts, const std::vector<std::uint8_t>& use, Model& model, double reach,
+                 double step, double lo, double hi) {
+  const auto cost = [&](double u0) {
+    Model trial = model;
+    trial.u0 = u0;
+    if (!leastSquares(SurfaceModel::CrownLine, pts, use, trial))
+      return std::numeric_limits<double>::infinity();
+    return sumSquares(SurfaceModel::CrownLine, pts, use, trial);
+  };
+  double best = model.u0, bestCost = cost(best);
+  for (double u = std::max(lo, model.u0 - reach); u <= std::min(hi, model.u0 + reach); u += step) {
+    const double c = cost(u);
+    if (c < bestCost) bestCost = c, best = u;
+  }
+  double a = best - step, b = best + step;
+  constexpr double kGolden = 0.6180339887498949;
+  double x1 = b - kGolden * (b - a), x2 = a + kGolden * (b - a), f1 = cost(x1), f2 = cost(x2);
+  for (int it = 0; it < 30; ++it) {
+    if (f1 < f2) {
+      b = x2, x2 = x1, f2 = f1;
+      x1 = b - kGolden * (b - a), f1 = cost(x1);
+    } else {
+      a = x1, x1 = x2, f1 = f2;
+      x2 = a + kGolden * (b - a), f2 = cost(x2);
+    }
+  }
+  const double u = (a + b) / 2;
+  if (cost(u) <= bestCost) best = u;
+  model.u0 = best;
+  leastSquares(SurfaceModel::CrownLine, pts, use, model);
+}
+
+// The hypothesis fitted to a random sample; false when the sample is degenerate.
+bool hypothesis(SurfaceModel m, const Centred& pts, int sampleSize, bool freeCrown, double uLo, double uHi,
+                Stream& rng, Model& model) {
+  const int k = surfaceModelTerms(m);
+  std::array<std::size_t, 64> pick{};
+  const int s = std::min<int>(sampleSize, static_cast<int>(pick.size()));
+  for (int j = 0; j < s; ++j) {
+    // Distinct points (a few redraws; the sample is far larger than the hypothesis).
+    for (int attempt = 0; attempt < 8; ++attempt) {
+      pick[j] = rng.below(pts.size());
+      if (std::find(pick.begin(), pick.begin() + j, pick[j]) == pick.begin() + j) break;
+    }
+  }
+  if (freeCrown) model.u0 = uLo + rng.uniform() * (uHi - uLo);
+  Eigen::MatrixXd A(s, k);
+  Eigen::VectorXd z(s);
+  double phi[kMaxTerms];
+  for (int j = 0; j < s; ++j) {
+    const std::size_t i = pick[j];
+    terms(m, pts.X[i], pts.Y[i], pts.U[i], model.u0, phi);
+    for (int a = 0; a < k; ++a) A(j, a) = phi[a];
+    z[j] = pts.z[i];
+  }
+  Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(A);
+  qr.setThreshold(1e-9);
+  if (qr.rank() < k) return false;
+  const Eigen::VectorXd c = qr.solve(z);
+  if (!c.allFinite() || std::hypot(c[1], c[2]) > kMaxSlope) return false;
+  for (int a = 0; a < kMaxTerms; ++a) model.c[a] = a < k ? c[a] : 0.0;
+  return true;
+}
+
+// m points drawn uniformly (with replacement) from n, or all of them when m is 0 or at least n.
+std::vector<std::size_t> sampleOf(std::size_t n, std::size_t m, std::uint64_t seed, std::uint64_t stream) {
+  std::vector<std::size_t> out;
+  if (m == 0 || m >= n) {
+    out.resize(n);
+    std::iota(out.begin(), out.end(), std::size_t{0});
+    return out;
+  }
+  Stream rng(key(seed, stream));
+  out.resize(m);
+  for (auto& i : out) i = rng.below(n);
+  return out;
+}
+
+Centred centred(const PointsView& p, const std::vector<std::size_t>& idx, const Eigen::Vector2d& centre,
+                const Eigen::Vector2d& across) {
+  Centred out;
+  out.X.resize(idx.size()), out.Y.resize(idx.size()), out.U.resize(idx.size()), out.z.resize(idx.size());
+  for (std::size_t j = 0; j < idx.size(); ++j) {
+    const std::size_t i = idx[j];
+    out.X[j] = p.x[i] - centre.x();
+    out.Y[j] = p.y[i] - centre.y();
+    out.U[j] = across.x() * out.X[j] + across.y() * out.Y[j];
+    out.z[j] = p.z[i];
+  }
+  return out;
+}
+
+double medianOf(std::vector<double>& v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+void check(const PointsView& points, const ReferenceParams& p) {
+  const int k = surfaceModelTerms(p.model);
+  if (points.z.empty()) fail("the points need heights (z)");
+  if (points.y.size() != points.size() || points.z.size() != points.size())
+    fail("x, y and z have different lengths");
+  if (points.size() < static_cast<std::size_t>(k))
+    fail("need at least " + std::to_string(k) + " points for a " + std::string(surfaceModelName(p.model)) +
+         " reference, not " + std::to_string(points.size()));
+  if (!(p.distanceThreshold > 0) || !std::isfinite(p.distanceThreshold))
+    fail("distanceThreshold must be positive");
+  if (p.maxIterations < 1) fail("maxIterations must be at least 1");
+  if (!(p.stopInlierFraction > 0 && p.stopInlierFraction <= 1)) fail("stopInlierFraction must be in (0, 1]");
+  if (p.sampleSize != 0 && (p.sampleSize < k || p.sampleSize > 64))
+    fail("sampleSize must be 0 or between " + std::to_string(k) + " and 64");
+  if (!(p.confidence >= 0 && p.confidence <= 1)) fail("confidence must be in [0, 1]");
+  if (p.refitIterations < 1) fail("refitIterations must be at least 1");
+  if (!(p.rejectSigma > 0) || !(p.minRejectDistance >= 0)) fail("rejectSigma must be positive");
+  if (!(p.candidateDepth >= 0) || !std::isfinite(p.candidateDepth))
+    fail("candidateDepth must be non-negative");
+  if (!(p.across.norm() > 0) || !p.across.allFinite()) fail("across must be a non-zero direction");
+  if (p.crownAt && !std::isfinite(*p.crownAt)) fail("crownAt must be finite");
+  const bool finite = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, points.size(), 65536), true,
+      [&](const tbb::blocked_range<std::size_t>& r, bool ok) {
+        for (std::size_t i = r.begin(); ok && i != r.end(); ++i)
+          ok = std::isfinite(points.x[i]) && std::isfinite(points.y[i]) && std::isfinite(points.z[i]);
+        return ok;
+      },
+      [](bool a, bool b) { return a && b; });
+  if (!finite) fail("a coordinate is not finite");
+}
+
+} // namespace
+
+double ReferenceSurface::height(double x, double y) const {
+  const double X = x - centre.x(), Y = y - centre.y(), U = across.x() * X + across.y() * Y;
+  double phi[kMaxTerms];
+  terms(model, X, Y, U, crownAt - across.dot(centre), phi);
+  double z = 0;
+  for (int a = 0; a < std::min<int>(static_cast<int>(coefficients.size()), kMaxTerms); ++a)
+    z += coefficients[a] * phi[a];
+  return z;
+}
+
+ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferenceParams& params) {
+  check(points, params);
+  const SurfaceModel m = params.model;
+  const int k = surfaceModelTerms(m);
+  const std::size_t n = points.size();
+  const Eigen::Vector2d across = params.across.normalized();
+
+  // Algorithm 1 on the score sample.
+  const std::vector<std::size_t> scoreIdx = sampleOf(n, params.scoreSample, params.seed, 1);
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const std::size_t i : scoreIdx) centre += Eigen::Vector2d(points.x[i], points.y[i]);
+  centre /= static_cast<double>(scoreIdx.size());
+  const Centred score = centred(points, scoreIdx, centre, across);
+  const auto [uLoIt, uHiIt] = std::minmax_element(score.U.begin(), score.U.end());
+  const double uLo = *uLoIt, uHi = *uHiIt;
+  const bool freeCrown = m == SurfaceModel::CrownLine && !params.crownAt;
+  const double fixedU0 = params.crownAt ? *params.crownAt - across.dot(centre) : 0.0;
+  const int sampleSize = params.sampleSize == 0 ? k : params.sampleSize;
+
+  Model best;
+  best.u0 = fixedU0;
+  std::size_t bestCount = 0;
+  int tried = 0;
+  bool found = false;
+  std::vector<Model> models(kBatch);
+  std::vector<std::size_t> counts(kBatch);
+  std::vector<std::uint8_t> valid(kBatch);
+  while (tried < params.maxIterations) {
+    const int batch = std::min(kBatch, params.maxIterations - tried);
+    tbb::parallel_for(0, batch, [&](int j) {
+      Stream rng(key(params.seed, 0x100000000ULL + static_cast<std::uint64_t>(tried + j)));
+      Model h;
+      h.u0 = fixedU0;
+      valid[j] = hypothesis(m, score, sampleSize, freeCrown, uLo, uHi, rng, h);
+      counts[j] = valid[j] ? countInliers(m, score, h, params.distanceThreshold) : 0;
+      models[j] = h;
+    });
+    for (int j = 0; j < batch; ++j)
+      if (valid[j] && (!found || counts[j] > bestCount)) {
+        found = true;
+        bestCount = counts[j];
+        best = models[j];
+      }
+    tried += batch;
+    if (!found) continue;
+    const double w = static_cast<double>(bestCount) / static_cast<double>(score.size());
+    if (w >= params.stopInlierFraction) break;
+    // Fischler & Bolles' count: enough hypotheses that one of them, with the given confidence, was
+    // drawn from inliers only (and, for a fitted crown line, with its crown within 10 cm).
+    if (params.confidence > 0 && params.confidence < 1) {
+      const double crown = freeCrown ? std::min(1.0, 0.2 / std::max(uHi - uLo, 1e-9)) : 1.0;
+      const double good = std::pow(w, sampleSize) * crown;
+      if (good >= 1 ||
+          (good > 0 && static_cast<double>(tried) >= std::log(1 - params.confidence) / std::log1p(-good)))
+        break;
+    }
+  }
+  if (!found)
+    fail("no " + std::string(surfaceModelName(m)) +
+         " hypothesis is a height function of x and y (are the points collinear, or not levelled?)");
+
+  const auto inliersOf = [&](const Centred& pts, const Model& model, double limit) {
+    std::vector<std::uint8_t> use(pts.size());
+    dispatch(m, [&]<SurfaceModel M>() {
+      for (std::size_t i = 0; i < pts.size(); ++i)
+        use[i] =
+            std::abs(pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0)) <= limit;
+    });
+    return use;
+  };
+  // The crown line of the consensus, on the score sample: where it is wrong, a strip beside the true
+  // line is lost from the inliers, so the position is refined on them, twice.
+  if (freeCrown)
+    for (const double reach : {0.25, 0.02}) {
+      const std::vector<std::uint8_t> use = inliersOf(score, best, params.distanceThreshold);
+      searchCrown(score, use, best, reach, reach / 25, uLo, uHi);
+    }
+
+  // Fit–reject–refit on the fit sample.
+  const std::vector<std::size_t> fitIdx =
+      params.fitSample == params.scoreSample ? scoreIdx : sampleOf(n, params.fitSample, params.seed, 2);
+  const Centred fit = centred(points, fitIdx, centre, across);
+  double limit = params.distanceThreshold;
+  std::vector<std::uint8_t> use = inliersOf(fit, best, limit);
+  std::vector<double> absResidual;
+  for (int it = 0; it < params.refitIterations; ++it) {
+    Model refit = best;
+    if (!leastSquares(m, fit, use, refit)) break; // keep the last good model
+    best = refit;
+    if (it + 1 == params.refitIterations) break;
+    absResidual.clear();
+    dispatch(m, [&]<SurfaceModel M>() {
+      for (std::size_t i = 0; i < fit.size(); ++i)
+        if (use[i])
+          absResidual.push_back(
+              std::abs(fit.z[i] - evaluate<M>(best.c.data(), fit.X[i], fit.Y[i], fit.U[i], best.u0)));
+    });
+    if (absResidual.empty()) break;
+    const double sigma = 1.4826 * medianOf(absResidual);
+    limit =
+        std::min(params.distanceThreshold, std::max(params.rejectSigma * sigma, params.minRejectDistance));
+    use = inliersOf(fit, best, limit);
+  }
+
+  ReferenceSurface out;
+  out.model = m;
+  out.coefficients = Eigen::Map<const Eigen::VectorXd>(best.c.data(), k);
+  out.centre = centre;
+  out.across = across;
+  out.crownAt = m == SurfaceModel::CrownLine ? best.u0 + across.dot(centre) : 0.0;
+  out.inlierThreshold = limit;
+  out.iterations = tried;
+  {
+    std::size_t used = 0;
+    const double ss = sumSquares(m, fit, use, best);
+    for (const auto u : use) used += u;
+    out.residualRms = used ? std::sqrt(ss / static_cast<double>(used)) : 0.0;
+  }
+
+  // The depth of every point, once.
+  out.depth.resize(n);
+  struct Counts {
+    std::size_t inliers = 0, below = 0, above = 0;
+  };
+  const double candidateDepth = params.candidateDepth;
+  const Counts counted = dispatch(m, [&]<SurfaceModel M>() {
+    return tbb::parallel_reduce(
+        tbb::blocked_range<std::size_t>(0, n, 16384), Counts{},
+        [&](const tbb::blocked_range<std::size_t>& r, Counts c) {
+          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const double X = points.x[i] - centre.x(), Y = points.y[i] - centre.y();
+            const double U = across.x() * X + across.y() * Y;
+            const double d = evaluate<M>(best.c.data(), X, Y, U, best.u0) - points.z[i];
+            out.depth[i] = static_cast<float>(d);
+            c.inliers += std::abs(d) <= limit;
+            c.below += d > candidateDepth;
+            c.above += d < -limit;
+          }
+          return c;
+        },
+        [](Counts a, const Counts& b) {
+          a.inliers += b.inliers, a.below += b.below, a.above += b.above;
+          return a;
+        });
+  });
+  out.inliers = counted.inliers;
+  out.below = counted.below;
+  out.above = counted.above;
+  out.inlierFraction = static_cast<double>(counted.inliers) / static_cast<double>(n);
+  return out;
+}
+
+} // namespace pave

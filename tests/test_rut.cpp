@@ -1,0 +1,491 @@
+// Rut segmentation (issue 5, structured-light paper §2.3): the RANSAC reference surface against
+// closed forms, the measurements against shapes of known size, and the whole RANSAC–DBSCAN chain
+// against the truth of synthetic lanes (per-point precision, recall and F1 as in §3.3.1).
+#include "pave/rut.hpp"
+#include "pave/synth.hpp"
+
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <numbers>
+#include <random>
+#include <vector>
+
+namespace {
+
+using namespace pave;
+using synth::PointClass;
+
+std::uint64_t mix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  return z ^ (z >> 31);
+}
+
+// A standard normal value that is a pure function of (seed, i), so that a parallel fill is seeded.
+double gaussian(std::uint64_t seed, std::uint64_t i) {
+  const double u1 = (static_cast<double>(mix64(seed ^ mix64(2 * i)) >> 11) + 0.5) * 0x1.0p-53;
+  const double u2 = (static_cast<double>(mix64(seed ^ mix64(2 * i + 1)) >> 11) + 0.5) * 0x1.0p-53;
+  return std::sqrt(-2 * std::log(u1)) * std::cos(2 * std::numbers::pi * u2);
+}
+
+// A section sampled on a regular grid, with the true class and distress id of every point.
+struct Section {
+  PointCloud cloud;
+  std::vector<PointClass> cls;
+  std::vector<int> distress;
+};
+
+// The surface's rectangle [0, width] × [0, length] sampled every `step` (m), heights with Gaussian
+// noise of σ = sigma (m), like a structured-light section (0.1 mm: the sensor's repeatability).
+Section sampleSurface(const synth::Surface& s, double step, double sigma, std::uint64_t seed) {
+  const auto nx = static_cast<long>(std::floor(s.params().width / step));
+  const auto ny = static_cast<long>(std::floor(s.params().length / step));
+  Section out;
+  const auto n = static_cast<std::size_t>(nx * ny);
+  out.cloud.resize(n);
+  out.cls.resize(n);
+  out.distress.resize(n);
+  tbb::parallel_for(0L, ny, [&](long r) {
+    for (long c = 0; c < nx; ++c) {
+      const auto i = static_cast<std::size_t>(r * nx + c);
+      const double x = (static_cast<double>(c) + 0.5) * step, y = (static_cast<double>(r) + 0.5) * step;
+      const synth::SurfacePoint p = s.sample(x, y);
+      out.cloud.x[i] = x;
+      out.cloud.y[i] = y;
+      out.cloud.z[i] = p.z + sigma * gaussian(seed, i);
+      out.cls[i] = p.cls;
+      out.distress[i] = p.distress;
+    }
+  });
+  return out;
+}
+
+struct Score {
+  double precision = 0, recall = 0, f1 = 0;
+};
+
+// §3.3.1: per-point precision, recall and F1 of one class.
+Score score(const Section& s, const RutSegmentation& r, PointClass truth, DistressClass found) {
+  std::size_t tp = 0, fp = 0, fn = 0;
+  for (std::size_t i = 0; i < s.cls.size(); ++i) {
+    const bool t = s.cls[i] == truth, f = r.pointClass[i] == found;
+    tp += t && f, fp += !t && f, fn += t && !f;
+  }
+  Score out;
+  out.precision = tp + fp ? double(tp) / double(tp + fp) : 0.0;
+  out.recall = tp + fn ? double(tp) / double(tp + fn) : 0.0;
+  out.f1 = tp ? 2.0 * double(tp) / double(2 * tp + fp + fn) : 0.0;
+  return out;
+}
+
+// The found distress most of whose points belong to true distress `id`, or nullptr.
+const Distress* matchOf(const Section& s, const RutSegmentation& r, int id) {
+  std::map<int, std::size_t> votes;
+  for (std::size_t i = 0; i < s.distress.size(); ++i)
+    if (s.distress[i] == id && r.pointDistress[i] != 0) ++votes[r.pointDistress[i]];
+  const auto best = std::max_element(votes.begin(), votes.end(),
+                                     [](const auto& a, const auto& b) { return a.second < b.second; });
+  if (best == votes.end()) return nullptr;
+  for (const Distress& d : r.distresses)
+    if (d.id == best->first) return &d;
+  return nullptr;
+}
+
+// A lane of the first paper's smooth scenario, 3.75 m × 0.6 m: both wheel paths rutted with heave
+// shoulders, a pothole and a crack placed near them.
+synth::SurfaceParams rutLane(std::uint64_t seed) {
+  synth::LaneParams lane;
+  lane.textureCell = 0.001;
+  lane.ranges.heaveChance = 1;
+  return synth::laneSurface(lane, seed);
+}
+
+// Points on a regular grid of `step` over [0, w] × [0, l], height z(x, y), noise σ = 0.1 mm.
+template <class Height>
+PointCloud gridCloud(double w, double l, double step, Height&& z, std::uint64_t seed) {
+  PointCloud c;
+  std::size_t i = 0;
+  for (double y = step / 2; y < l; y += step)
+    for (double x = step / 2; x < w; x += step, ++i) {
+      c.x.push_back(x);
+      c.y.push_back(y);
+      c.z.push_back(z(x, y) + 0.0001 * gaussian(seed, i));
+    }
+  return c;
+}
+
+std::size_t countClass(const RutSegmentation& r, DistressClass c) {
+  return static_cast<std::size_t>(std::count(r.pointClass.begin(), r.pointClass.end(), c));
+}
+
+} // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Reference surface
+
+// Algorithm 1 oracle: a known plane under 30 % of its points pushed 5–40 mm down (ruts, potholes);
+// the consensus and its least-squares refit recover the plane itself.
+TEST(RutReference, PlaneUnderThirtyPercentOutliersBelowIsWithinATenthOfAMillimetre) {
+  const auto plane = [](double x, double y) { return 0.3 + 0.02 * x - 0.01 * y; };
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> ux(0, 3), uy(0, 2), drop(0.005, 0.04), u(0, 1);
+  std::normal_distribution<double> noise(0, 0.0001);
+  PointCloud c;
+  std::size_t outliers = 0;
+  for (int i = 0; i < 60000; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    const bool out = u(rng) < 0.3;
+    outliers += out;
+    c.push_back(x, y, plane(x, y) + noise(rng) - (out ? drop(rng) : 0.0));
+  }
+  const ReferenceSurface ref = fitReferenceSurface(pointsView(c));
+  for (const auto& [x, y] : {std::pair{0.0, 0.0}, {3.0, 0.0}, {0.0, 2.0}, {3.0, 2.0}, {1.5, 1.0}})
+    EXPECT_NEAR(ref.height(x, y), plane(x, y), 1e-4) << "at " << x << ", " << y;
+  EXPECT_NEAR(ref.inlierFraction, 0.7, 0.01);
+  EXPECT_NEAR(static_cast<double>(ref.below), static_cast<double>(outliers), 0.01 * 60000);
+  EXPECT_LT(ref.residualRms, 0.00015);
+  ASSERT_EQ(ref.depth.size(), c.size());
+}
+
+// On exact data every model is recovered exactly; with every point an inlier (a wide band), the
+// least-squares refit is the closed-form solution of the normal equations over all points.
+TEST(RutReference, LeastSquaresRefitOnExactDataIsTheClosedForm) {
+  struct Case {
+    SurfaceModel model;
+    std::vector<double> c; // coefficients in X = x − x̄, Y = y − ȳ, U = X (across = x)
+    bool freeCrown;
+  };
+  const std::vector<Case> cases = {
+      {SurfaceModel::Plane, {0.1, -0.02, 0.01}, false},
+      {SurfaceModel::Crowned, {0.1, 0.001, 0.01, -0.006}, false},
+      {SurfaceModel::CrownLine, {0.1, 0.0005, 0.01, -0.02}, false},
+      {SurfaceModel::CrownLine, {0.1, 0.0005, 0.01, -0.02}, true},
+      {SurfaceModel::Quadratic, {0.1, -0.02, 0.01, 0.003, -0.002, 0.004}, false},
+  };
+  const double crownAt = 1.9; // m, x of the crown line
+  for (const Case& k : cases) {
+    SCOPED_TRACE(std::string(surfaceModelName(k.model)) + (k.freeCrown ? " (crown fitted)" : ""));
+    std::mt19937_64 rng(3);
+    std::uniform_real_distribution<double> ux(0, 3.75), uy(0, 1.2);
+    std::vector<double> xs(20000), ys(20000);
+    for (std::size_t i = 0; i < xs.size(); ++i) xs[i] = ux(rng), ys[i] = uy(rng);
+    double mx = 0, my = 0;
+    for (std::size_t i = 0; i < xs.size(); ++i) mx += xs[i], my += ys[i];
+    mx /= double(xs.size()), my /= double(xs.size());
+    const auto phi = [&](double x, double y) {
+      const double X = x - mx, Y = y - my;
+      switch (k.model) {
+      case SurfaceModel::Plane: return std::vector<double>{1, X, Y};
+      case SurfaceModel::Crowned: return std::vector<double>{1, X, Y, X * X};
+      case SurfaceModel::CrownLine: return std::vector<double>{1, X, Y, std::abs(x - crownAt)};
+      case SurfaceModel::Quadratic: return std::vector<double>{1, X, Y, X * X, X * Y, Y * Y};
+      }
+      return std::vector<double>{};
+    };
+    const auto truth = [&](double x, double y) {
+      const auto f = phi(x, y);
+      double z = 0;
+      for (std::size_t a = 0; a < f.size(); ++a) z += k.c[a] * f[a];
+      return z;
+    };
+    ReferenceParams p;
+    p.model = k.model;
+    p.scoreSample = 0; // every point: the centre is then exactly (x̄, ȳ)
+    p.fitSample = 0;
+    if (k.model == SurfaceModel::CrownLine && !k.freeCrown) p.crownAt = crownAt;
+
+    // Exact data.
+    PointCloud exact;
+    for (std::size_t i = 0; i < xs.size(); ++i) exact.push_back(xs[i], ys[i], truth(xs[i], ys[i]));
+    const ReferenceSurface e = fitReferenceSurface(pointsView(exact), p);
+    ASSERT_EQ(e.coefficients.size(), static_cast<Eigen::Index>(k.c.size()));
+    EXPECT_NEAR(e.centre.x(), mx, 1e-12);
+    for (std::size_t a = 0; a < k.c.size(); ++a)
+      EXPECT_NEAR(e.coefficients[Eigen::Index(a)], k.c[a], 1e-9) << a;
+    if (k.model == SurfaceModel::CrownLine) {
+      EXPECT_NEAR(e.crownAt, crownAt, 1e-6);
+    }
+    EXPECT_EQ(e.inliers, exact.size());
+    for (const float d : e.depth) ASSERT_LT(std::abs(d), 1e-7f);
+
+    // Noisy data, one least-squares fit over all points, against the normal equations.
+    if (k.freeCrown) continue; // the crown line makes the fit nonlinear
+    PointCloud noisy;
+    std::normal_distribution<double> noise(0, 0.0005);
+    for (std::size_t i = 0; i < xs.size(); ++i)
+      noisy.push_back(xs[i], ys[i], truth(xs[i], ys[i]) + noise(rng));
+    p.distanceThreshold = 1.0; // every point an inlier
+    p.refitIterations = 1;
+    const ReferenceSurface f = fitReferenceSurface(pointsView(noisy), p);
+    const auto m = static_cast<Eigen::Index>(k.c.size());
+    Eigen::MatrixXd A(static_cast<Eigen::Index>(xs.size()), m);
+    Eigen::VectorXd z(static_cast<Eigen::Index>(xs.size()));
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      const auto row = phi(xs[i], ys[i]);
+      for (Eigen::Index a = 0; a < m; ++a) A(Eigen::Index(i), a) = row[std::size_t(a)];
+      z[Eigen::Index(i)] = noisy.z[i];
+    }
+    const Eigen::VectorXd closed = (A.transpose() * A).ldlt().solve(A.transpose() * z);
+    for (Eigen::Index a = 0; a < m; ++a) EXPECT_NEAR(f.coefficients[a], closed[a], 1e-10) << a;
+  }
+}
+
+TEST(RutReference, BadInputIsAnError) {
+  PointCloud two;
+  two.push_back(0, 0, 0);
+  two.push_back(1, 0, 0);
+  EXPECT_THROW(fitReferenceSurface(pointsView(two)), Error);
+  PointCloud line; // collinear in xy: no plane is a height function of x and y
+  for (int i = 0; i < 100; ++i) line.push_back(0.01 * i, 0.02 * i, 0.001 * i);
+  EXPECT_THROW(fitReferenceSurface(pointsView(line)), Error);
+  PointCloud flat = gridCloud(
+      0.5, 0.5, 0.01, [](double, double) { return 0.0; }, 1);
+  flat.z[17] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(fitReferenceSurface(pointsView(flat)), Error);
+  flat.z[17] = 0;
+  ReferenceParams bad;
+  bad.distanceThreshold = 0;
+  EXPECT_THROW(fitReferenceSurface(pointsView(flat), bad), Error);
+  RutParams badCell;
+  badCell.cell = -1;
+  EXPECT_THROW(segmentRuts(flat, badCell), Error);
+  // Intact pavement is a valid result with nothing in it.
+  const RutSegmentation none = segmentRuts(flat);
+  EXPECT_EQ(none.candidates, 0u);
+  EXPECT_TRUE(none.distresses.empty());
+  EXPECT_EQ(countClass(none, DistressClass::Intact), flat.size());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Measurements of shapes of known size
+
+// A box-shaped trench (a rut of constant depth), a cylindrical pothole and a straight crack, cut
+// into a 2 % cross-sloped plane: class, area, volume, depth, length, width and perimeter as drawn,
+// to within the footprint raster's cell.
+TEST(RutMeasure, BoxTrenchCylinderAndStraightCrackMeasureAsDrawn) {
+  const Eigen::Vector2d potholeCentre(0.5, 0.8), crackFrom(1.55, 0.3), crackTo(1.75, 1.3);
+  const double trenchDepth = 0.01, potholeRadius = 0.15, potholeDepth = 0.025, crackHalfWidth = 0.006;
+  const auto depression = [&](double x, double y) {
+    if (x >= 1.0 && x <= 1.3 && y >= 0.2 && y <= 1.4) return trenchDepth;
+    if ((Eigen::Vector2d(x, y) - potholeCentre).norm() <= potholeRadius) return potholeDepth;
+    const Eigen::Vector2d d = crackTo - crackFrom, q = Eigen::Vector2d(x, y) - crackFrom;
+    const double t = std::clamp(q.dot(d) / d.squaredNorm(), 0.0, 1.0);
+    if ((q - t * d).norm() <= crackHalfWidth) return 0.006;
+    return 0.0;
+  };
+  const PointCloud cloud = gridCloud(
+      2.0, 1.6, 0.002, [&](double x, double y) { return -0.02 * x + 0.005 * y - depression(x, y); }, 2);
+  const RutSegmentation r = segmentRuts(cloud);
+  ASSERT_EQ(r.distresses.size(), 3u);
+  const double cell = RutParams{}.cell;
+  std::map<DistressClass, const Distress*> byClass;
+  for (const Distress& d : r.distresses) byClass[d.cls] = &d;
+  ASSERT_EQ(byClass.size(), 3u) << "one rut, one pothole, one crack";
+
+  const Distress& rut = *byClass.at(DistressClass::Rut);
+  EXPECT_NEAR(rut.length, 1.2, 2 * cell);
+  EXPECT_NEAR(rut.width, 0.3, 2 * cell);
+  EXPECT_NEAR(rut.area, 0.36, 3.0 * cell); // perimeter · cell: one cell either side of the outline
+  EXPECT_NEAR(rut.perimeter, 3.0, 0.03 * 3.0);
+  EXPECT_NEAR(rut.volume, 0.36 * trenchDepth, 0.02 * 0.36 * trenchDepth);
+  EXPECT_NEAR(rut.maxDepth, trenchDepth, 0.0003);
+  EXPECT_NEAR(rut.centroid.x(), 1.15, cell);
+  EXPECT_NEAR(rut.centroid.y(), 0.8, cell);
+  EXPECT_NEAR(rut.axis.y(), 1.0, 1e-12); // the lane frame's y
+
+  const Distress& hole = *byClass.at(DistressClass::Pothole);
+  const double discArea = std::numbers::pi * potholeRadius * potholeRadius;
+  EXPECT_NEAR(hole.diameter, 2 * potholeRadius, 2 * cell);
+  EXPECT_NEAR(hole.width, 2 * potholeRadius, 2 * cell);
+  EXPECT_NEAR(hole.area, discArea, 2 * std::numbers::pi * potholeRadius * cell);
+  EXPECT_NEAR(hole.perimeter, 2 * std::numbers::pi * potholeRadius,
+              0.05 * 2 * std::numbers::pi * potholeRadius);
+  EXPECT_NEAR(hole.volume, discArea * potholeDepth, 0.02 * discArea * potholeDepth);
+  EXPECT_NEAR(hole.maxDepth, potholeDepth, 0.0003);
+  EXPECT_NEAR(hole.centroid.x(), potholeCentre.x(), cell);
+  EXPECT_NEAR(hole.centroid.y(), potholeCentre.y(), cell);
+  EXPECT_LT(hole.elongation, 1.1);
+
+  const Distress& crack = *byClass.at(DistressClass::Crack);
+  const double crackLength = (crackTo - crackFrom).norm();
+  EXPECT_NEAR(crack.length, crackLength, 0.1 * crackLength);
+  EXPECT_NEAR(crack.width, 2 * crackHalfWidth, cell);
+  EXPECT_NEAR(crack.maxDepth, 0.006, 0.001);
+
+  // The outline: counter-clockwise, around the footprint, its shoelace area that of the footprint.
+  for (const Distress& d : r.distresses) {
+    ASSERT_GE(d.polygon.size(), 4u);
+    double area = 0;
+    for (std::size_t i = 0; i < d.polygon.size(); ++i) {
+      const Eigen::Vector2d &a = d.polygon[i], &b = d.polygon[(i + 1) % d.polygon.size()];
+      area += (a.x() * b.y() - b.x() * a.y()) / 2;
+    }
+    EXPECT_NEAR(area, d.area, 0.1 * d.area) << distressClassName(d.cls);
+  }
+  // Labels: every point of a distress, and only those, carry its id and class.
+  for (const Distress& d : r.distresses) {
+    std::size_t labelled = 0;
+    for (std::size_t i = 0; i < cloud.size(); ++i)
+      if (r.pointDistress[i] == d.id) {
+        ++labelled;
+        ASSERT_EQ(r.pointClass[i], d.cls);
+      }
+    EXPECT_EQ(labelled, d.points);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Synthetic lanes
+
+// §3.3: ruts with heave shoulders, and a pothole and a crack beside them: the rut points found are
+// the true ones (F1 ≥ 0.95; the paper reports 0.905 on field data), each rut's max depth is within
+// 1 mm of the truth, and the pothole is a pothole.
+TEST(RutSegment, RutsWithHeaveBesidePotholeAndCrackMatchTheTruth) {
+  for (const std::uint64_t seed : {2u, 5u}) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const synth::Surface surface = synth::makeSurface(rutLane(seed));
+    ASSERT_EQ(surface.params().ruts.size(), 2u);
+    for (const auto& rut : surface.params().ruts) ASSERT_GT(rut.heave, 0);
+    ASSERT_EQ(surface.params().potholes.size(), 1u);
+    ASSERT_EQ(surface.params().cracks.size(), 1u);
+    const Section s = sampleSurface(surface, 0.002, 0.0001, seed);
+    const std::vector<synth::DistressTruth> truth = synth::measureDistresses(surface);
+    const RutSegmentation r = segmentRuts(s.cloud);
+
+    const Score ruts = score(s, r, PointClass::Rut, DistressClass::Rut);
+    EXPECT_GE(ruts.f1, 0.95) << "precision " << ruts.precision << ", recall " << ruts.recall;
+    EXPECT_GE(ruts.precision, 0.95);
+    EXPECT_GE(ruts.recall, 0.95);
+    std::size_t foundRuts = 0;
+    for (const Distress& d : r.distresses) foundRuts += d.cls == DistressClass::Rut;
+    EXPECT_EQ(foundRuts, 2u);
+
+    for (const synth::DistressTruth& t : truth) {
+      const Distress* d = matchOf(s, r, t.id);
+      if (t.cls == PointClass::Crack) continue; // narrow cracks are found or not: not this test's subject
+      ASSERT_NE(d, nullptr) << synth::className(t.cls) << " " << t.id;
+      SCOPED_TRACE(std::string(synth::className(t.cls)) + " " + std::to_string(t.id));
+      EXPECT_EQ(static_cast<int>(d->cls), static_cast<int>(t.cls));
+      EXPECT_NEAR(d->maxDepth, t.maxDepth, 0.001);
+      EXPECT_NEAR(d->meanDepth, t.meanDepth, 0.001);
+      EXPECT_NEAR(d->area, t.area, 0.03 * t.area);
+      EXPECT_NEAR(d->volume, t.volume, 0.03 * t.volume);
+      EXPECT_NEAR(d->width, t.width, 0.01);
+      EXPECT_NEAR(d->length, t.length, 0.01);
+    }
+    // No rut label on the pothole.
+    const Score hole = score(s, r, PointClass::Pothole, DistressClass::Pothole);
+    EXPECT_GE(hole.f1, 0.95);
+    for (std::size_t i = 0; i < s.cls.size(); ++i)
+      if (s.cls[i] == PointClass::Pothole) {
+        ASSERT_NE(r.pointClass[i], DistressClass::Rut);
+      }
+  }
+}
+
+// Intact lanes (flat, cross-sloped with a grade, crowned) give no rut, whatever their slope, when
+// the reference model fits them.
+TEST(RutSegment, NoRutOnIntactFlatCrossSlopedOrCrownedPavement) {
+  struct Case {
+    const char* name;
+    double crossSlope, grade;
+    bool crown;
+    SurfaceModel model;
+    synth::TexturePreset texture;
+  };
+  for (const Case& k :
+       {Case{"flat", 0.0, 0.0, false, SurfaceModel::Plane, synth::TexturePreset::Smooth},
+        Case{"cross-sloped", 0.02, 0.01, false, SurfaceModel::Plane, synth::TexturePreset::Dense},
+        Case{"crowned", 0.02, 0.01, true, SurfaceModel::CrownLine, synth::TexturePreset::Smooth}}) {
+    SCOPED_TRACE(k.name);
+    synth::LaneParams lane;
+    lane.textureCell = 0.001;
+    lane.ruts = lane.potholes = lane.cracks = 0;
+    lane.crossSlope = k.crossSlope;
+    lane.grade = k.grade;
+    lane.texture = k.texture;
+    synth::SurfaceParams sp = synth::laneSurface(lane, 11);
+    sp.crown = k.crown;
+    const Section s = sampleSurface(synth::makeSurface(sp), 0.003, 0.0001, 11);
+    RutParams p;
+    p.reference.model = k.model;
+    const RutSegmentation r = segmentRuts(s.cloud, p);
+    EXPECT_EQ(countClass(r, DistressClass::Rut), 0u);
+    EXPECT_TRUE(r.distresses.empty())
+        << r.distresses.size() << " distresses, the first a " << distressClassName(r.distresses.front().cls);
+    EXPECT_GT(r.reference.inlierFraction, 0.9);
+    if (k.crown) {
+      EXPECT_NEAR(r.reference.crownAt, sp.width / 2, 0.002);
+    }
+  }
+}
+
+// A pothole as long as a short rut (0.6 m) but as wide as it is long is a pothole.
+TEST(RutSegment, WidePotholeIsAPotholeNotARut) {
+  synth::SurfaceParams sp;
+  sp.width = 2.0;
+  sp.length = 1.2;
+  sp.texture = synth::texturePreset(synth::TexturePreset::Smooth, 0.001);
+  synth::Pothole h;
+  h.id = 1;
+  h.centre = {1.0, 0.6};
+  h.diameter = 0.6;
+  h.depth = 0.03;
+  h.lobes = {0.08, 0.05, 0.0, 0.0};
+  sp.potholes.push_back(h);
+  const synth::Surface surface = synth::makeSurface(sp);
+  const Section s = sampleSurface(surface, 0.003, 0.0001, 4);
+  const auto truth = synth::measureDistresses(surface);
+  const RutSegmentation r = segmentRuts(s.cloud);
+  ASSERT_EQ(r.distresses.size(), 1u);
+  const Distress& d = r.distresses.front();
+  EXPECT_EQ(d.cls, DistressClass::Pothole);
+  EXPECT_GE(d.extentAlong, RutParams{}.rut.minLength); // long enough to be a rut, were it not round
+  EXPECT_NEAR(d.diameter, truth.front().diameter, 0.01);
+  EXPECT_NEAR(d.maxDepth, truth.front().maxDepth, 0.001);
+  EXPECT_EQ(countClass(r, DistressClass::Rut), 0u);
+  EXPECT_GE(score(s, r, PointClass::Pothole, DistressClass::Pothole).f1, 0.95);
+}
+
+// The same seed gives the same segmentation on one thread and on all of them.
+TEST(RutSegment, SameResultOnAnyThreadCount) {
+  const Section s = sampleSurface(synth::makeSurface(rutLane(6)), 0.003, 0.0001, 6);
+  const RutSegmentation all = segmentRuts(s.cloud);
+  RutSegmentation one;
+  {
+    tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+    one = segmentRuts(s.cloud);
+  }
+  ASSERT_EQ(one.reference.coefficients.size(), all.reference.coefficients.size());
+  for (Eigen::Index a = 0; a < all.reference.coefficients.size(); ++a)
+    EXPECT_EQ(one.reference.coefficients[a], all.reference.coefficients[a]);
+  EXPECT_EQ(one.reference.depth, all.reference.depth);
+  EXPECT_EQ(one.dbscan.eps, all.dbscan.eps);
+  EXPECT_EQ(one.dbscan.minPts, all.dbscan.minPts);
+  EXPECT_EQ(one.pointClass, all.pointClass);
+  EXPECT_EQ(one.pointDistress, all.pointDistress);
+  ASSERT_EQ(one.distresses.size(), all.distresses.size());
+  for (std::size_t k = 0; k < all.distresses.size(); ++k) {
+    EXPECT_EQ(one.distresses[k].area, all.distresses[k].area);
+    EXPECT_EQ(one.distresses[k].volume, all.distresses[k].volume);
+    EXPECT_EQ(one.distresses[k].polygon, all.distresses[k].polygon);
+  }
+  // Given DBSCAN parameters are used as they are, without a search.
+  RutParams given;
+  given.dbscan = DbscanParams{0.01, 10};
+  const RutSegmentation fixed = segmentRuts(s.cloud, given);
+  EXPECT_EQ(fixed.dbscan.eps, 0.01);
+  EXPECT_EQ(fixed.dbscan.minPts, 10);
+  EXPECT_TRUE(fixed.dbscanChoice.table.empty());
+  EXPECT_TRUE(std::isnan(fixed.silhouette));
+  EXPECT_GE(score(s, fixed, PointClass::Rut, DistressClass::Rut).f1, 0.95);
+}
