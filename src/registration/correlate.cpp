@@ -130,7 +130,7 @@ std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const
 
   // Target spectra, once: G + i·G², and the mask mG.
   Eigen::FFT<double> fft;
-  Spectrum tz(R, C), tm(R, C), G(R, C), G2(R, C), unused(R, C);
+  Spectrum tz(R, C), tm(R, C), G(R, C), G2(R, C);
   for (int r = 0; r < b.rows; ++r)
     for (int c = 0; c < b.cols; ++c)
       if (b.filled(r, c)) {

@@ -118,6 +118,22 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
   return refineBest(out, hypotheses, source, target, p, times);
 }
 
+PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
+  PairRegistration out;
+  out.coarse = "fpfh";
+  auto t = Clock::now();
+  const RigidEstimate e = registerFpfh(source.fpfh, target.fpfh, p.fpfh);
+  times.ransac += since(t);
+  out.inliers = e.inliers.size();
+  out.coarseRms = e.rms;
+  if (!e.found) {
+    out.reason = "FPFH: " + std::to_string(e.inliers.size()) + " consistent feature matches (need " +
+                 std::to_string(p.fpfh.ransac.minInliers) + ")";
+    return out;
+  }
+  return refineBest(out, {e.transform}, source, target, p, times);
+}
+
 PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
                               StageTimes& times) {
   if (p.method == RegistrationMethod::Icp) {
@@ -127,21 +143,7 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
     times.icp += since(t);
     return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
   }
-  if (p.method == RegistrationMethod::Fpfh) {
-    PairRegistration out;
-    out.coarse = "fpfh";
-    auto t = Clock::now();
-    const RigidEstimate e = registerFpfh(source.fpfh, target.fpfh, p.fpfh);
-    times.ransac += since(t);
-    out.inliers = e.inliers.size();
-    out.coarseRms = e.rms;
-    if (!e.found) {
-      out.reason = "FPFH: " + std::to_string(e.inliers.size()) + " consistent feature matches (need " +
-                   std::to_string(p.fpfh.ransac.minInliers) + ")";
-      return out;
-    }
-    return refineBest(out, {e.transform}, source, target, p, times);
-  }
+  if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
   PairRegistration out = byFeatures(source, target, p, times);
   if (out.registered || !p.denseFallback) return out;
   PairRegistration dense = byCorrelation(source, target, p, times);
