@@ -1,12 +1,15 @@
 // pavecloud demo [-o DIR]: the embedded example survey, end to end — a synthetic structured-light
-// frame sweep with its truth, stitched into a section, and a synthetic UAV road cloud in UTM.
+// frame sweep with its truth, stitched into a section, its distresses detected and measured, and a
+// synthetic UAV road cloud in UTM.
 #include "commands.hpp"
 
 #include "pave/io.hpp"
+#include "pave/pipeline.hpp"
 #include "pave/report.hpp"
 #include "pave/stitch.hpp"
 #include "pave/synth.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -78,7 +81,19 @@ void addDemo(CLI::App& app, const Globals&) {
     line("stitched: %.0f of 7 adjacent pairs registered, worst ICP RMS %.3f mm (section.ply)",
          static_cast<double>(registered), worstRms * 1e3, since(t));
 
-    // 3. A UAV photogrammetry road segment in UTM zone 37N.
+    // 3. Ruts, potholes and cracks in the section: RANSAC–DBSCAN, rut depth by straightedge and wire.
+    t = Clock::now();
+    const PointCloud& section = stitched.sections[0].cloud;
+    const Detection detection = detectDistresses(section);
+    writeReport(out / "report.json", section, detection, sectionFiles[0], "ransac-dbscan");
+    writeLabels(out / "labels.ply", section, detection);
+    double deepest = 0;
+    for (const Distress& d : detection.segmentation.distresses)
+      if (d.cls == DistressClass::Rut) deepest = std::max(deepest, d.maxDepth);
+    line("detected: %.0f distresses, deepest rut %.1f mm (report.json, labels.ply)",
+         static_cast<double>(detection.segmentation.distresses.size()), deepest * 1e3, since(t));
+
+    // 4. A UAV photogrammetry road segment in UTM zone 37N.
     t = Clock::now();
     synth::RoadParams roadParams;
     roadParams.length = 10.0;
