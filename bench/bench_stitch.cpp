@@ -69,8 +69,9 @@ Run runPave(const std::vector<pave::PointCloud>& frames, const pave::StitchParam
   out.seconds = since(t);
   out.poses = {s.poses, s.sectionOf};
   const pave::StageTimes& st = s.times;
-  out.stages = {{"level", st.level},   {"raster", st.raster}, {"features", st.features}, {"match", st.match},
-                {"ransac", st.ransac}, {"correlation", st.correlation}, {"icp", st.icp},       {"merge", st.merge}};
+  out.stages = {{"level", st.level}, {"raster", st.raster}, {"features", st.features},
+                {"match", st.match}, {"ransac", st.ransac}, {"correlation", st.correlation},
+                {"icp", st.icp},     {"merge", st.merge}};
   return out;
 }
 
