@@ -58,10 +58,13 @@ add_library(pavecloud
   src/segment/silhouette.cpp
   src/segment/reference.cpp
   src/segment/ruts.cpp
+  src/segment/plane_deviation.cpp
+  src/segment/region_growing.cpp
   src/measure/profile.cpp
   src/measure/severity.cpp
   src/pipeline/detect.cpp
   src/eval/registration.cpp
+  src/eval/segmentation.cpp
   src/synth/texture.cpp
   src/synth/surface.cpp
   src/synth/distress.cpp

@@ -50,6 +50,7 @@ bench:
 	cmake --build $(BUILD)-bench -j $(JOBS)
 	./$(BUILD)-bench/bench/pavecloud-bench
 	./$(BUILD)-bench/bench/pavecloud-bench-stitch
+	./$(BUILD)-bench/bench/pavecloud-bench-segment
 
 # Builds the libFuzzer targets; run one with e.g. `build-fuzz/fuzz/fuzz_ply -max_total_time=600 corpus/`.
 fuzz:

@@ -20,3 +20,13 @@ if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
 else()
   message(STATUS "Open3D not found: pavecloud-bench-stitch runs without the Open3D baselines")
 endif()
+
+# Rut segmentation compared as in the structured-light paper's Table 3 (issue 5): its own main(),
+# prints a table. Open3D times its ClusterDBSCAN on the same candidates; without it that is left out.
+add_executable(pavecloud-bench-segment bench_segment.cpp)
+target_link_libraries(pavecloud-bench-segment PRIVATE pave::pavecloud)
+target_compile_options(pavecloud-bench-segment PRIVATE ${PAVE_WARNINGS})
+if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
+  target_link_libraries(pavecloud-bench-segment PRIVATE Open3D::Open3D)
+  target_compile_definitions(pavecloud-bench-segment PRIVATE PAVE_HAVE_OPEN3D=1)
+endif()

@@ -19,6 +19,7 @@
 // core; Open3D uses its own OpenMP threads), excluding making the sweep.
 //
 // Built as its own executable with a plain main(): the table is the result, not a counter.
+#include "bench_common.hpp"
 #include "pave/eval.hpp"
 #include "pave/level.hpp"
 #include "pave/stitch.hpp"
@@ -47,8 +48,8 @@ namespace {
 // The one place that names the synthetic-data namespace (it may move; change it here only).
 namespace synth = pave::synth;
 
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+using bench::Clock;
+using bench::since;
 
 // What a method returns for one sweep: the poses to score, its time and the time of its stages.
 struct Run {
@@ -235,26 +236,8 @@ std::string percent(std::size_t part, std::size_t whole) {
   return buf;
 }
 
-int seedsFromEnvironment() {
-  const char* s = std::getenv("PAVE_BENCH_SEEDS");
-  if (!s || !*s) return 10;
-  const int n = std::atoi(s);
-  return n >= 1 ? n : 10;
-}
-
-// PAVE_BENCH_SCENARIOS=smooth,marking runs only those (default: all three).
-std::vector<synth::Scenario> scenariosFromEnvironment() {
-  const char* s = std::getenv("PAVE_BENCH_SCENARIOS");
-  if (!s || !*s) return {synth::Scenario::Smooth, synth::Scenario::Manhole, synth::Scenario::Marking};
-  std::vector<synth::Scenario> out;
-  std::string list = s;
-  for (std::size_t start = 0; start <= list.size();) {
-    const std::size_t end = std::min(list.find(',', start), list.size());
-    if (end > start) out.push_back(synth::parseScenario(list.substr(start, end - start)));
-    start = end + 1;
-  }
-  return out;
-}
+using bench::scenariosFromEnvironment;
+using bench::seedsFromEnvironment;
 
 int run() {
   const int seeds = seedsFromEnvironment();

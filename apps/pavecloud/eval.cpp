@@ -1,15 +1,17 @@
-// pavecloud eval registration|...: scores against ground truth.
+// pavecloud eval registration|segmentation|...: scores against ground truth.
 //
 // `eval` is a parent command; each kind of score is one subcommand added by its own function below
-// (registration now; segmentation and measurements later), sharing the helpers at the top.
+// (registration, segmentation; measurements later), sharing the helpers at the top.
 #include "commands.hpp"
 
 #include "pave/eval.hpp"
 #include "pave/io.hpp"
 #include "pave/report.hpp"
+#include "pave/rut.hpp"
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -222,12 +224,138 @@ void addRegistration(CLI::App& eval, const Globals& globals) {
   });
 }
 
+// ---------------------------------------------------------------------------------------------
+// eval segmentation
+
+std::string className(int cls) {
+  if (cls >= -1 && cls <= 3) return std::string(distressClassName(static_cast<DistressClass>(cls)));
+  return "class " + std::to_string(cls);
+}
+
+nlohmann::ordered_json classJson(const ClassScore& c) {
+  return {{"class", c.cls},
+          {"name", className(c.cls)},
+          {"truth", c.truth},
+          {"predicted", c.predicted},
+          {"tp", c.truePositives},
+          {"fp", c.falsePositives},
+          {"fn", c.falseNegatives},
+          {"precision", number(c.precision)},
+          {"recall", number(c.recall)},
+          {"f1", number(c.f1)},
+          {"iou", number(c.iou)}};
+}
+
+nlohmann::ordered_json segmentationJson(const SegmentationScores& s, const std::string& labels,
+                                        const std::string& truth) {
+  nlohmann::ordered_json classes = nlohmann::ordered_json::array(), values = nlohmann::ordered_json::array();
+  for (const ClassScore& c : s.classes) {
+    classes.push_back(classJson(c));
+    values.push_back(c.cls);
+  }
+  return {{"schema", "pavecloud.eval.segmentation/1"},
+          {"labels", labels},
+          {"truth", truth},
+          {"points", s.points},
+          {"accuracy", number(s.accuracy)},
+          {"macro_f1", number(s.macroF1)},
+          {"positive", classJson(s.positive)},
+          {"classes", classes},
+          {"confusion", {{"classes", values}, {"truth_by_predicted", s.confusion}}}};
+}
+
+void printSegmentation(std::ostream& out, const SegmentationScores& s) {
+  const auto ratio = [](double v) { return field(v, 1.0, 9); };
+  out << "class          truth  predicted         TP         FP         FN precision    recall        F1     "
+         "  IoU\n";
+  for (const ClassScore& c : s.classes) {
+    char head[128];
+    std::snprintf(head, sizeof head, "%-9s %10zu %10zu %10zu %10zu %10zu ", className(c.cls).c_str(), c.truth,
+                  c.predicted, c.truePositives, c.falsePositives, c.falseNegatives);
+    out << head << ratio(c.precision) << ' ' << ratio(c.recall) << ' ' << ratio(c.f1) << ' ' << ratio(c.iou)
+        << '\n';
+  }
+  const ClassScore& p = s.positive;
+  out << className(p.cls) << " against the rest (§3.3.1): precision " << field(p.precision, 1.0, 0)
+      << ", recall " << field(p.recall, 1.0, 0) << ", F1 " << field(p.f1, 1.0, 0) << "; accuracy "
+      << field(s.accuracy, 1.0, 0) << ", macro F1 " << field(s.macroF1, 1.0, 0) << " over " << s.points
+      << " points\n";
+}
+
+void addSegmentation(CLI::App& eval, const Globals& globals) {
+  struct Options {
+    std::string labels, truth, attribute = "class", truthAttribute;
+    bool json = false, ignoreXyz = false;
+    double tolerance = 0.001;
+    SegmentationEvalParams params;
+  };
+  auto opt = std::make_shared<Options>();
+  CLI::App* cmd = eval.add_subcommand(
+      "segmentation",
+      "Score a LABELS.ply against true labels point by point: precision, recall and F1 of the rut class "
+      "against the rest and of every class (structured-light paper §3.3.1)");
+  cmd->add_option("LABELS", opt->labels, "LABELS.ply of `pavecloud detect` (int class per point)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--truth", opt->truth,
+                  "the true labels of the same points in the same order (e.g. frame_000_labels.ply of "
+                  "`pavecloud synth frames`)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  cmd->add_flag("--json", opt->json, "print JSON instead of a table");
+  cmd->add_option("--attribute", opt->attribute, "the class attribute of LABELS")->capture_default_str();
+  cmd->add_option("--truth-attribute", opt->truthAttribute,
+                  "the class attribute of the truth (default: --attribute)");
+  cmd->add_option("--positive", opt->params.positive, "the class scored against the rest (1: rut)")
+      ->capture_default_str();
+  cmd->add_option("--xyz-tolerance", opt->tolerance,
+                  "m, the two files' points must agree this closely (the same points in the same order)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_flag("--ignore-xyz", opt->ignoreXyz,
+                "do not compare the coordinates (only the point order counts)");
+  cmd->callback([opt, &globals] {
+    const PointCloud labels = readCloud(opt->labels);
+    const PointCloud truth = readCloud(opt->truth);
+    globals.log() << "eval: read " << opt->labels << " (" << labels.size() << " points) and " << opt->truth
+                  << " (" << truth.size() << " points)\n";
+    if (labels.size() != truth.size())
+      throw Error("eval", opt->truth, {},
+                  std::to_string(truth.size()) + " points for the " + std::to_string(labels.size()) + " of " +
+                      opt->labels + ": not the same points");
+    if (!opt->ignoreXyz)
+      for (std::size_t i = 0; i < labels.size(); ++i) {
+        const double d = (labels.world(i) - truth.world(i)).norm();
+        if (!(d <= opt->tolerance))
+          throw Error("eval", opt->truth, "point " + std::to_string(i),
+                      "is " + std::to_string(d) + " m from the same point of " + opt->labels +
+                          ": not the same points in the same order (--ignore-xyz to compare anyway)");
+      }
+    const auto read = [](const PointCloud& c, const std::string& file, const std::string& name) {
+      try {
+        return labelsOf(c, name);
+      } catch (const Error& e) {
+        throw Error(e.stage(), file, e.place(), e.message());
+      }
+    };
+    const std::vector<int> predicted = read(labels, opt->labels, opt->attribute);
+    const std::vector<int> trueLabels =
+        read(truth, opt->truth, opt->truthAttribute.empty() ? opt->attribute : opt->truthAttribute);
+    const SegmentationScores s = segmentationScores(predicted, trueLabels, opt->params);
+    if (opt->json)
+      std::cout << segmentationJson(s, opt->labels, opt->truth).dump(2) << '\n';
+    else
+      printSegmentation(std::cout, s);
+  });
+}
+
 } // namespace
 
 void addEval(CLI::App& app, const Globals& globals) {
   CLI::App* eval = app.add_subcommand("eval", "Scores against ground truth (see the subcommands)");
   eval->require_subcommand(1);
   addRegistration(*eval, globals);
+  addSegmentation(*eval, globals);
 }
 
 } // namespace pave::cli

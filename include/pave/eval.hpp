@@ -107,3 +107,57 @@ std::vector<double> localPlaneDistances(const PointCloud& reference, std::span<c
                                         int neighbours = 12);
 
 } // namespace pave
+
+// =============================================================================================
+// Segmentation (structured-light paper §3.3.1, Table 3; issue 5 item 6) — appended block.
+//
+// Per-point precision, recall and F1 of a labelling against the truth, point by point (the same
+// points in the same order, e.g. a LABELS.ply of `pavecloud detect` and the truth labels of the
+// same cloud): "precision reflects the proportion of correctly segmented rutting points among all
+// the points predicted as rutting, … recall … among all the ground-truth rutting points", F1 their
+// harmonic mean. Classes are the integer values of CONTRACT.md (−1 not road, 0 intact road, 1 rut,
+// 2 pothole, 3 crack; any other integer is scored as a class of its own). Thread-safety: pure
+// functions.
+
+#include <string_view>
+
+namespace pave {
+
+// One class scored against the rest.
+struct ClassScore {
+  int cls = 0;                    // the class value
+  std::size_t truePositives = 0;  // points of the class in both
+  std::size_t falsePositives = 0; // given the class, another in the truth
+  std::size_t falseNegatives = 0; // of the class in the truth, given another
+  std::size_t truth = 0;          // points of the class in the truth (TP + FN)
+  std::size_t predicted = 0;      // points given the class (TP + FP)
+  double precision = NAN;         // TP / (TP + FP); NaN when nothing was given the class
+  double recall = NAN;            // TP / (TP + FN); NaN when the truth has none
+  double f1 = NAN;                // 2 TP / (2 TP + FP + FN); NaN when neither has any
+  double iou = NAN;               // TP / (TP + FP + FN), the Jaccard index; NaN when neither has any
+};
+
+struct SegmentationEvalParams {
+  int positive = 1; // the class of interest, scored against all the others (1: rut)
+};
+
+struct SegmentationScores {
+  std::size_t points = 0;          // compared
+  std::size_t correct = 0;         // points given their true class
+  double accuracy = NAN;           // correct / points
+  ClassScore positive;             // SegmentationEvalParams::positive against the rest (§3.3.1)
+  std::vector<ClassScore> classes; // every class in the truth or the labelling, ascending by value
+  // confusion[t][p]: points of true class classes[t].cls given class classes[p].cls.
+  std::vector<std::vector<std::size_t>> confusion;
+  double macroF1 = NAN; // mean F1 over the classes present in the truth
+};
+
+// Throws pave::Error when the two have different lengths.
+SegmentationScores segmentationScores(std::span<const int> predicted, std::span<const int> truth,
+                                      const SegmentationEvalParams& params = {});
+
+// The integer labels of a labels cloud (LABELS.ply): its attribute `name` rounded to int. Throws
+// pave::Error when the cloud has no such attribute or a value is not an integer.
+std::vector<int> labelsOf(const PointCloud& labels, std::string_view name = "class");
+
+} // namespace pave

@@ -115,9 +115,9 @@ struct RutFilter {
   // stitched section's frames overhang one another along the lane (each placed with its own
   // jitter), so that a rut running the section's length where it lies is shorter than the section.
   double minSpan = 0.9;
-  double minWidth = 0.2;      // m, across the axis (2nd–98th percentile extent)
-  double maxWidth = 1.5;      // m
-  double minDepth = 0.003;    // m, max depth
+  double minWidth = 0.2;   // m, across the axis (2nd–98th percentile extent)
+  double maxWidth = 1.5;   // m
+  double minDepth = 0.003; // m, max depth
   // Continuity: the mean width in bins along the axis may fall below minWidth over at most maxGap
   // between the first and the last bin that reaches it (a DBSCAN cluster has no empty gap wider than
   // Eps, but two blobs joined by a thin tail are not one rut).
@@ -126,6 +126,13 @@ struct RutFilter {
   // A rut's transverse profile is a smooth bowl, mean / max depth ≈ 0.5 (0.53 for synth's
   // (1 − (2u/w)²)²); a sunk manhole cover with its deep ring gap is ≈ 0.1–0.2.
   double minFill = 0.3; // mean depth / max depth
+  // A cluster long only by minSpan (not by minLength and minElongation) must also be deepest in the
+  // middle, as a rut's cross-section: the mean depth over the middle third of its width over that
+  // of the outer thirds (of the 2nd–98th percentile width of the candidates, deeper than
+  // candidateDepth) ≈ 1.5 for the shallowest (3 mm) to 2.3 for the deepest (40 mm) of synth's
+  // bowls. A manhole (a flat sunk cover, the deep ring gap at its rim) as long as a 0.6 m section
+  // is 0.65–1.2; a flat-bottomed trench 1.0 (a rut when elongated).
+  double minBowl = 1.3;
 };
 
 // A cluster that is not a rut is a pothole when compact, deep and round (UAV paper §3.3; potholes
@@ -145,6 +152,10 @@ struct CrackFilter {
   double minLength = 0.1;     // m, perimeter / 2
   double minElongation = 5.0; // length / width
   double maxHoles = 1.0;      // holes / area (a manhole's ring gap is a closed ring, not a crack)
+  // mean depth / the deepest cell mean (a crack's max depth, unfiltered): a crack's V or U section
+  // fills 0.5–0.9; a manhole's sunk cover with the part of its deep ring gap the camera sees, whose
+  // outline the ribs make long (and whose ring, not closed, leaves no hole), 0.1–0.2.
+  double minFill = 0.25;
 };
 
 struct RutParams {
@@ -222,11 +233,12 @@ struct Distress {
   Eigen::Vector2d principalAxis{0.0, 1.0}; // unit xy major axis of the points (PCA)
   double extentAlong = 0;                  // m, extent of the points along `axis`
   double extentAcross = 0;                 // m, 2nd–98th percentile extent across `axis`
-  double sectionSpan = 0; // m, the section's extent along `axis` over that strip (0: not needed, elongated)
-  double maxGap = 0;                       // m, longest stretch narrower than the rut filter's minWidth
-  double maxCellDepth = 0;                 // m, the deepest cell mean (unfiltered)
-  double caliperWidth = 0;                 // m, least width of the outline's convex hull
-  double elongation = 0;                   // diameter / caliperWidth
+  double sectionSpan = 0;  // m, the section's extent along `axis` over that strip (0: not needed, elongated)
+  double bowl = 0;         // mean depth over the middle third of the width / over the outer thirds
+  double maxGap = 0;       // m, longest stretch narrower than the rut filter's minWidth
+  double maxCellDepth = 0; // m, the deepest cell mean (unfiltered)
+  double caliperWidth = 0; // m, least width of the outline's convex hull
+  double elongation = 0;   // diameter / caliperWidth
 };
 
 struct RutTimings {

@@ -1,9 +1,9 @@
 // Registration errors against ground truth (structured-light paper §3.2): P-P, P-Pl, section error.
+#include "../core/cloud_tree.hpp"
 #include "pave/eval.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
-#include <nanoflann.hpp>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -15,18 +15,8 @@ namespace pave {
 
 namespace {
 
-// nanoflann's dataset concept over a cloud's local coordinates (structure of arrays).
-struct CloudSet {
-  const PointCloud* cloud;
-  std::size_t kdtree_get_point_count() const { return cloud->size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const {
-    return d == 0 ? cloud->x[i] : d == 1 ? cloud->y[i] : cloud->z[i];
-  }
-  template <class B> bool kdtree_get_bbox(B&) const { return false; }
-};
-
-using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudSet, double>,
-                                                 CloudSet, 3, std::uint32_t>;
+using detail::CloudSet;
+using Tree = detail::CloudTree;
 
 // A k-d tree over one frame's points; queries in world coordinates. Queries are thread-safe.
 class FrameIndex {

@@ -1,8 +1,8 @@
 // FPFH registration baseline (Rusu et al. 2009) as Open3D 0.16 computes it.
 #include "pave/fpfh.hpp"
+#include "../core/cloud_tree.hpp"
 
 #include <Eigen/Eigenvalues>
-#include <nanoflann.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/parallel_sort.h>
@@ -21,15 +21,8 @@ namespace {
 
 [[noreturn]] void fail(const std::string& message) { throw Error("fpfh", {}, {}, message); }
 
-// nanoflann's dataset concept over a cloud's local coordinates (structure of arrays).
-struct CloudSet {
-  const PointCloud* cloud;
-  std::size_t kdtree_get_point_count() const { return cloud->size(); }
-  double kdtree_get_pt(std::size_t i, std::size_t d) const {
-    return d == 0 ? cloud->x[i] : d == 1 ? cloud->y[i] : cloud->z[i];
-  }
-  template <class B> bool kdtree_get_bbox(B&) const { return false; }
-};
+using detail::CloudSet;
+using Tree = detail::CloudTree;
 
 // Open3D's KDTreeFlann builds its nanoflann tree with leaves of 15 points; the same here keeps the
 // order of equidistant neighbours as close to Open3D's as the tree allows.
@@ -58,8 +51,6 @@ public:
   }
 
 private:
-  using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudSet, double>,
-                                                   CloudSet, 3, std::uint32_t>;
   CloudSet set_;
   Tree tree_;
 };

@@ -382,6 +382,11 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
   std::vector<double> binArea(bins, 0.0);
   double volume = 0, maxDepth = 0, maxCellDepth = 0;
   std::size_t cells = 0;
+  // The transverse shape: depth summed over the middle and the outer thirds of the width.
+  const double centreAcross = across.dot(d.centroid.head<2>());
+  const double third = (sHi - sLo) / 3;
+  double middleDepth = 0, outerDepth = 0;
+  std::size_t middleCells = 0, outerCells = 0;
   for (int y = 0; y < f.h; ++y)
     for (int x = 0; x < f.w; ++x) {
       if (!f.at(x, y)) continue;
@@ -391,10 +396,20 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
       volume += cellArea * std::max(0.0, depth);
       maxDepth = std::max(maxDepth, double(g.filtered[k]));
       maxCellDepth = std::max(maxCellDepth, depth);
-      const double t = d.axis.dot(g.corner(double(f.ix0 + x) + 0.5, double(f.iy0 + y) + 0.5));
+      const Eigen::Vector2d c = g.corner(double(f.ix0 + x) + 0.5, double(f.iy0 + y) + 0.5);
+      const double t = d.axis.dot(c);
       const auto b = static_cast<std::size_t>(std::clamp((t - tLo) / bin, 0.0, double(bins - 1)));
       binArea[b] += cellArea;
+      const double a = across.dot(c) - centreAcross;
+      if (a >= sLo + third && a <= sHi - third) {
+        middleDepth += std::max(0.0, depth), ++middleCells;
+      } else {
+        outerDepth += std::max(0.0, depth), ++outerCells;
+      }
     }
+  d.bowl = middleCells && outerDepth > 0
+               ? (middleDepth / double(middleCells)) / (outerDepth / double(outerCells))
+               : std::numeric_limits<double>::infinity();
   d.area = static_cast<double>(cells) * cellArea;
   d.volume = volume;
   d.maxDepth = maxDepth;
@@ -449,6 +464,7 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
   const double fill = d.maxDepth > 0 ? d.meanDepth / d.maxDepth : 0.0;
   const double crackWidth = d.perimeter > 0 ? 2 * d.area / d.perimeter : 0.0;
   const double crackLength = d.perimeter / 2;
+  const double crackFill = d.maxCellDepth > 0 ? d.meanDepth / d.maxCellDepth : 0.0; // of its own max depth
   const bool rutShaped = d.extentAcross >= R.minWidth && d.extentAcross <= R.maxWidth &&
                          d.maxDepth >= R.minDepth && d.maxGap <= R.maxGap && fill >= R.minFill;
   const bool elongated = d.extentAlong >= R.minLength && d.extentAlong >= R.minElongation * d.extentAcross;
@@ -456,7 +472,9 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
     const double centre = across.dot(d.centroid.head<2>());
     d.sectionSpan = spanAt(g, d.axis, across, centre + sLo, centre + sHi);
   }
-  if (rutShaped && (elongated || d.extentAlong >= R.minSpan * d.sectionSpan)) {
+  // Long only because the section is short, a cluster must also look like a rut across: a bowl.
+  const bool spans = d.extentAlong >= R.minSpan * d.sectionSpan && d.bowl >= R.minBowl;
+  if (rutShaped && (elongated || spans)) {
     d.cls = DistressClass::Rut;
     d.length = d.extentAlong;
     d.width = d.length > 0 ? d.area / d.length : 0.0;
@@ -466,7 +484,8 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
     d.length = d.diameter;
     d.width = d.caliperWidth;
   } else if (crackWidth <= C.maxWidth && crackLength >= C.minLength &&
-             crackLength >= C.minElongation * crackWidth && d.holes <= C.maxHoles * d.area) {
+             crackLength >= C.minElongation * crackWidth && d.holes <= C.maxHoles * d.area &&
+             crackFill >= C.minFill) {
     d.cls = DistressClass::Crack;
     d.length = crackLength;
     d.width = crackWidth;

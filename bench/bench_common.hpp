@@ -1,0 +1,41 @@
+// What the table-printing benchmarks (bench_stitch.cpp, bench_segment.cpp) share: the wall clock and
+// the environment variables that pick the seeds and scenarios of a run.
+//   PAVE_BENCH_SEEDS=N               seeds 1..N (default 10)
+//   PAVE_BENCH_SCENARIOS=smooth,...  only those scenarios (default: smooth, manhole, marking)
+#pragma once
+
+#include "pave/synth.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+namespace bench {
+
+using Clock = std::chrono::steady_clock;
+inline double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+inline int seedsFromEnvironment() {
+  const char* s = std::getenv("PAVE_BENCH_SEEDS");
+  if (!s || !*s) return 10;
+  const int n = std::atoi(s);
+  return n >= 1 ? n : 10;
+}
+
+inline std::vector<pave::synth::Scenario> scenariosFromEnvironment() {
+  using pave::synth::Scenario;
+  const char* s = std::getenv("PAVE_BENCH_SCENARIOS");
+  if (!s || !*s) return {Scenario::Smooth, Scenario::Manhole, Scenario::Marking};
+  std::vector<Scenario> out;
+  const std::string list = s;
+  for (std::size_t start = 0; start <= list.size();) {
+    const std::size_t end = std::min(list.find(',', start), list.size());
+    if (end > start) out.push_back(pave::synth::parseScenario(list.substr(start, end - start)));
+    start = end + 1;
+  }
+  return out;
+}
+
+} // namespace bench
