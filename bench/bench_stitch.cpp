@@ -8,6 +8,8 @@
 //   features only      the same without the dense band-image correlation where matching fails
 //   paper per-cell     features only with MatchParams::descriptor = Descriptor::Cell: the paper's
 //                      literal matching of each cell's own 1 × 9 wavelet level vector
+//   pavecloud FPFH     RegistrationMethod::Fpfh: pavecloud's own FPFH (descriptors as Open3D 0.16's,
+//                      its tutorial's parameters: pave/fpfh.hpp) + RANSAC + ICP on the height grids
 //   pavecloud ICP      RegistrationMethod::Icp: point-to-plane ICP on the height grids from the identity
 //   Open3D FPFH        Open3D 0.16 FPFH + RANSAC (registration_ransac_based_on_feature_matching) +
 //                      point-to-plane ICP, on the levelled frames (pave::levelPlane), voxel-downsampled
@@ -252,6 +254,11 @@ int run() {
                        pave::StitchParams p;
                        p.match.descriptor = pave::Descriptor::Cell;
                        p.denseFallback = false;
+                       return runPave(f, p);
+                     }});
+  methods.push_back({"pavecloud FPFH+RANSAC+ICP", [](const auto& f) {
+                       pave::StitchParams p;
+                       p.method = pave::RegistrationMethod::Fpfh;
                        return runPave(f, p);
                      }});
   methods.push_back({"pavecloud ICP (identity)", [](const auto& f) {

@@ -19,6 +19,7 @@ add_executable(pavecloud-tests
   test_rut.cpp
   test_fpfh.cpp
   test_segmentation_eval.cpp
+  test_stitch.cpp
   test_detect.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)

@@ -110,7 +110,7 @@ struct IcpParams {
   std::vector<int> pyramid = {4, 2, 1}; // coarsening factors, coarse to fine
   int stride = 2;                       // use every stride-th source cell along rows and columns
   double maxDistance = 0.004;           // m, point-to-plane residuals beyond this are ignored (trimmed)
-  double convergence = 1e-7;            // m or rad, stop when the update is smaller
+  double convergence = 1e-6;            // m or rad, stop when the update is smaller (1 µm: a tenth of the noise)
   double maxSlope = 0.5;                // target cells steeper than this (|∇z|) are edges, not planes
 };
 
@@ -141,7 +141,7 @@ struct CorrelationParams {
   double maxYaw = 0.15;    // rad, turns searched: ±8.6°, 3σ of the relative yaw of hand-held frames
   double yawStep = 0.0175; // rad, 1°: a turn error of half a step moves a 0.3 m overlap's edge 1.3 mm
   double minOverlap = 0.1; // fraction of the source cells over target cells, at least
-  int hypotheses = 3;      // best distinct peaks returned
+  int hypotheses = 12;     // best distinct peaks returned
 };
 
 struct CorrelationPeak {

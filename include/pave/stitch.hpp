@@ -44,8 +44,16 @@ struct StitchParams {
   // 0.14 mm (0.2–0.27 mm over a manhole's edges); a smooth surface laid flat on another at a wrong
   // place 0.3 mm and more, a wrong alignment on repetitive texture 0.4–1.7 mm.
   double maxIcpRms = 0.0003;
-  double acceptIcpRms = 0.0002;  // m, a hypothesis refined to this RMS is taken without trying the next
-  double maxCoarseToFine = 0.02; // m, ICP may move a frame corner this far from the coarse estimate
+  double acceptIcpRms = 0.0002; // m, a hypothesis refined to this RMS is taken without trying the next
+  // A fit up to maxDistinctIcpRms is also accepted when it is a distinct optimum: at most
+  // distinctRatio of the RMS of the best other fit, one that ends more than distinctDistance away
+  // (a frame corner). Over a manhole cover's rib lattice the right fit gives 0.32–0.37 mm (the ring
+  // gap is seen differently from each side) and the lattice's other periods 0.34–1.7 mm: where the
+  // runner-up is as good, the pair is ambiguous and refused rather than guessed.
+  double maxDistinctIcpRms = 0.0004; // m
+  double distinctRatio = 0.8;
+  double distinctDistance = 0.005; // m
+  double maxCoarseToFine = 0.02;   // m, ICP may move a frame corner this far from the coarse estimate
 };
 
 struct PairRegistration {

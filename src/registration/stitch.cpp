@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 namespace pave {
 
@@ -36,24 +37,46 @@ double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, cons
 PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
                        const Frame& source, const StitchParams& p);
 
-// ICP from each coarse hypothesis; the best usable fit is judged.
+// ICP from each coarse hypothesis; the best usable fit is judged, against the best fit that ends
+// elsewhere when there is one (StitchParams::distinctRatio).
 PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransform>& hypotheses,
                             const Frame& source, const Frame& target, const StitchParams& p,
                             StageTimes& times) {
   const auto t = Clock::now();
-  IcpResult best;
-  RigidTransform coarse = RigidTransform::Identity();
-  for (std::size_t h = 0; h < hypotheses.size(); ++h) {
-    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, hypotheses[h], p.icp);
-    const bool usable = icp.overlap >= p.minOverlap;
-    if (h == 0 || (usable && (best.overlap < p.minOverlap || icp.rms < best.rms))) {
-      best = icp;
-      coarse = hypotheses[h];
-    }
-    if (usable && icp.rms <= p.acceptIcpRms && judge(out, icp, hypotheses[h], source, p).registered) break;
+  struct Fit {
+    IcpResult icp;
+    RigidTransform coarse;
+  };
+  std::vector<Fit> usable;
+  std::optional<Fit> first; // judged when no fit is usable, for its reason
+  for (const RigidTransform& h : hypotheses) {
+    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, h, p.icp);
+    if (!first) first = Fit{icp, h};
+    if (icp.overlap < p.minOverlap) continue;
+    usable.push_back({icp, h});
+    if (icp.rms <= p.acceptIcpRms && judge(out, icp, h, source, p).registered) break;
   }
   times.icp += since(t);
-  return judge(out, best, coarse, source, p);
+  if (usable.empty()) return first ? judge(out, first->icp, first->coarse, source, p) : out;
+  const auto best = std::min_element(usable.begin(), usable.end(),
+                                     [](const Fit& a, const Fit& b) { return a.icp.rms < b.icp.rms; });
+  double runnerUp = std::numeric_limits<double>::infinity();
+  for (const Fit& f : usable)
+    if (cornerDisplacement(f.icp.transform, best->icp.transform, source.raster.grid) > p.distinctDistance)
+      runnerUp = std::min(runnerUp, f.icp.rms);
+  PairRegistration judged = judge(out, best->icp, best->coarse, source, p);
+  const bool distinct = best->icp.rms <= p.maxDistinctIcpRms && best->icp.rms <= p.distinctRatio * runnerUp;
+  if (judged.registered || !distinct) {
+    if (!judged.registered && std::isfinite(runnerUp) && best->icp.rms <= p.maxDistinctIcpRms) {
+      char buf[120];
+      std::snprintf(buf, sizeof buf, "; ambiguous: a fit elsewhere gives %.2f mm", 1e3 * runnerUp);
+      judged.reason += buf;
+    }
+    return judged;
+  }
+  StitchParams relaxed = p;
+  relaxed.maxIcpRms = p.maxDistinctIcpRms;
+  return judge(out, best->icp, best->coarse, source, relaxed);
 }
 
 PairRegistration byFeatures(const Frame& source, const Frame& target, const StitchParams& p,

@@ -1,0 +1,111 @@
+// Stitching end to end (issue 4): a synthetic sweep registered and scored against its true poses by
+// pave::registrationErrors, a frame from elsewhere refused and split off with its reason, and
+// `pavecloud stitch` with each --method as users script it.
+#include "pave/eval.hpp"
+#include "pave/stitch.hpp"
+#include "pave/synth.hpp"
+
+#include "cli_run.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+using pave::test::pavecloud;
+
+pave::synth::FrameSweep sweep(std::uint64_t seed, int frames) {
+  pave::synth::FrameSweepParams p;
+  p.seed = seed;
+  p.sweep.frames = frames;
+  return pave::synth::makeFrameSweep(p);
+}
+
+std::vector<pave::PointCloud> cloudsOf(const pave::synth::FrameSweep& s) {
+  std::vector<pave::PointCloud> out;
+  for (const auto& f : s.frames) out.push_back(f.cloud);
+  return out;
+}
+
+std::vector<pave::RigidTransform> truthOf(const pave::synth::FrameSweep& s) {
+  std::vector<pave::RigidTransform> out;
+  for (const auto& f : s.frames) out.push_back(f.cameraToLane);
+  return out;
+}
+
+TEST(Stitch, ThreeFrameSweepIsOneSectionWithinTheSensorsRepeatability) {
+  const auto s = sweep(3, 3);
+  const std::vector<pave::PointCloud> frames = cloudsOf(s);
+  const pave::Stitched st = pave::stitchFrames(frames);
+  ASSERT_EQ(st.sections.size(), 1u);
+  for (std::size_t i = 1; i < frames.size(); ++i) EXPECT_TRUE(st.pairs[i].registered) << st.pairs[i].reason;
+  const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truthOf(s));
+  EXPECT_EQ(e.summary.succeeded, 2u);
+  EXPECT_LT(e.summary.meanPointToPoint, 0.0003); // the issue's limit: the sensor's 0.25 mm repeatability
+  EXPECT_LT(e.summary.maxPointToPoint, 0.002);
+  // Every point of the section comes from one frame, and knows which.
+  const pave::Section& section = st.sections[0];
+  ASSERT_EQ(section.frameOfPoint.values.size(), section.cloud.size());
+  std::size_t total = 0;
+  for (const auto& f : frames) total += f.size();
+  EXPECT_LT(section.cloud.size(), total); // overlaps merged, not double-counted
+  EXPECT_GT(section.cloud.size(), total / 2);
+}
+
+TEST(Stitch, AFrameFromElsewhereIsRefusedWithItsReasonAndStartsANewSection) {
+  const auto s = sweep(3, 3);
+  std::vector<pave::PointCloud> frames = cloudsOf(s);
+  frames[2] = sweep(8, 8).frames[7].cloud; // another lane: nothing in common with frame 1
+  const pave::Stitched st = pave::stitchFrames(frames);
+  EXPECT_TRUE(st.pairs[1].registered) << st.pairs[1].reason;
+  EXPECT_FALSE(st.pairs[2].registered);
+  EXPECT_FALSE(st.pairs[2].reason.empty());
+  ASSERT_EQ(st.sections.size(), 2u);
+  EXPECT_EQ(st.sectionOf, (std::vector<int>{0, 0, 1}));
+}
+
+TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
+  pave::test::Scratch dir;
+  const std::string sw = (dir / "sweep").string();
+  ASSERT_EQ(pavecloud("synth frames -q -o " + sw + " --frames 3 --seed 3", dir).status, 0);
+  std::string frames;
+  for (int i = 0; i < 3; ++i) frames += " " + sw + "/frame_00" + std::to_string(i) + ".ply";
+  for (const std::string method : {"wavelet", "fpfh", "icp"}) {
+    const std::string out = (dir / (method + ".ply")).string(), poses = (dir / (method + ".json")).string();
+    const pave::test::CliRun r =
+        pavecloud("stitch -q" + frames + " -o " + out + " --poses " + poses + " --method " + method +
+                      (method == "fpfh" ? " --fpfh-iterations 20000" : ""),
+                  dir);
+    ASSERT_EQ(r.status, 0) << method << ": " << r.err;
+    EXPECT_TRUE(std::filesystem::exists(out)) << method;
+    std::ifstream in(poses);
+    const nlohmann::json j = nlohmann::json::parse(in);
+    ASSERT_EQ(j["frames"].size(), 3u) << method;
+    if (method == "wavelet") {
+      EXPECT_TRUE(r.err.empty()) << r.err; // every pair registered: one section, no warning
+      const pave::test::CliRun e =
+          pavecloud("eval registration -q --json --poses " + poses + " --truth " + sw, dir);
+      ASSERT_EQ(e.status, 0) << e.err;
+      EXPECT_EQ(nlohmann::json::parse(e.out)["summary"]["succeeded"], 2);
+    } else {
+      // A baseline that fails says so per pair, one line each, and the sections are split there.
+      std::istringstream lines(r.err);
+      for (std::string line; std::getline(lines, line);)
+        EXPECT_EQ(line.rfind("pavecloud: stitch: ", 0), 0u) << line;
+    }
+  }
+  // A missing frame: one line naming it, a non-zero exit, and no section written.
+  const std::string out = (dir / "bad.ply").string();
+  const pave::test::CliRun r = pavecloud("stitch" + frames + " " + sw + "/missing.ply -o " + out, dir);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("missing.ply"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
+} // namespace
