@@ -18,6 +18,7 @@ find_package(nanoflann REQUIRED)
 find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(GDAL 3 REQUIRED) # GeoTIFF, GeoJSON, GeoPackage and PNG of the report set
 
 if(PAVE_BUILD_FUZZ)
   # Everything instrumented for coverage and checked by ASan and UBSan; fuzz/ adds the driver.
@@ -62,9 +63,17 @@ add_library(pavecloud
   src/segment/region_growing.cpp
   src/measure/profile.cpp
   src/measure/severity.cpp
+  src/measure/geometry.cpp
+  src/surface/normals.cpp
+  src/surface/hull.cpp
+  src/surface/road.cpp
   src/pipeline/detect.cpp
+  src/pipeline/uav.cpp
+  src/pipeline/uav_raster.cpp
+  src/pipeline/uav_measure.cpp
   src/eval/registration.cpp
   src/eval/segmentation.cpp
+  src/eval/measurements.cpp
   src/synth/texture.cpp
   src/synth/surface.cpp
   src/synth/distress.cpp
@@ -73,12 +82,24 @@ add_library(pavecloud
   src/synth/uav.cpp
   src/report/poses.cpp
   src/report/report.cpp
+  src/report/summary.cpp
+  src/report/csv.cpp
+  src/report/grids.cpp
+  src/report/gdal.cpp
+  src/report/image.cpp
+  src/report/font.cpp
+  src/report/colour.cpp
+  src/report/map_view.cpp
+  src/report/maps.cpp
+  src/report/plot.cpp
+  src/report/html.cpp
+  src/report/set.cpp
 )
 add_library(pave::pavecloud ALIAS pavecloud)
 target_include_directories(pavecloud
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(pavecloud PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann TBB::tbb nlohmann_json::nlohmann_json)
+target_link_libraries(pavecloud PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann TBB::tbb nlohmann_json::nlohmann_json GDAL::GDAL)
 target_compile_options(pavecloud PRIVATE ${PAVE_WARNINGS})
 set_target_properties(pavecloud PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
@@ -87,9 +108,11 @@ add_executable(pavecloud-cli
   apps/pavecloud/info.cpp
   apps/pavecloud/stitch.cpp
   apps/pavecloud/detect.cpp
+  apps/pavecloud/survey.cpp
   apps/pavecloud/synth.cpp
   apps/pavecloud/demo.cpp
   apps/pavecloud/eval.cpp
+  apps/pavecloud/eval_measurements.cpp
 )
 set_target_properties(pavecloud-cli PROPERTIES OUTPUT_NAME pavecloud)
 target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pavecloud)

@@ -5,7 +5,10 @@ CMAKE_ARGS ?=
 
 # Debian packages the library, the command and the tests need.
 DEPS       := cmake g++ make libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
-              libgtest-dev libbenchmark-dev
+              libgtest-dev libbenchmark-dev libgdal-dev
+# For `make test` only: headless Chromium loads the HTML report (that test skips, saying why, when the
+# package cannot be installed).
+TEST_DEPS  := chromium
 # Extra packages for `make bench` (baselines) and `make fuzz` (libFuzzer).
 BENCH_DEPS := $(DEPS) libopen3d-dev
 FUZZ_DEPS  := $(DEPS) clang libclang-rt-14-dev
@@ -42,6 +45,7 @@ demo: build
 	./$(BUILD)/pavecloud demo -o pavecloud-demo
 
 test: build
+	$(call install_missing,$(TEST_DEPS)) || echo "chromium could not be installed: the HTML report test will skip"
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 600
 
 bench:
@@ -51,6 +55,7 @@ bench:
 	./$(BUILD)-bench/bench/pavecloud-bench
 	./$(BUILD)-bench/bench/pavecloud-bench-stitch
 	./$(BUILD)-bench/bench/pavecloud-bench-segment
+	./$(BUILD)-bench/bench/pavecloud-bench-uav
 
 # Builds the libFuzzer targets; run one with e.g. `build-fuzz/fuzz/fuzz_ply -max_total_time=600 corpus/`.
 fuzz:

@@ -30,3 +30,13 @@ if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
   target_link_libraries(pavecloud-bench-segment PRIVATE Open3D::Open3D)
   target_compile_definitions(pavecloud-bench-segment PRIVATE PAVE_HAVE_OPEN3D=1)
 endif()
+
+# The UAV method against synthetic road truth (issue 6): its own main(), prints a table and the
+# acceptance. Open3D times its ClusterDBSCAN on the same candidates; without it that is left out.
+add_executable(pavecloud-bench-uav bench_uav.cpp)
+target_link_libraries(pavecloud-bench-uav PRIVATE pave::pavecloud)
+target_compile_options(pavecloud-bench-uav PRIVATE ${PAVE_WARNINGS})
+if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
+  target_link_libraries(pavecloud-bench-uav PRIVATE Open3D::Open3D)
+  target_compile_definitions(pavecloud-bench-uav PRIVATE PAVE_HAVE_OPEN3D=1)
+endif()

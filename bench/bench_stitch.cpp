@@ -1,7 +1,8 @@
 // Full-section stitching compared as in Table 2 of the structured-light paper (§3.2), on synthetic
 // sweeps with exact truth (issue 4): 8 frames of 640 × 512 with about 40 % overlap, the paper's three
 // scenarios (smooth, manhole, marking) × seeds 1..N (N = 10, or PAVE_BENCH_SEEDS; PAVE_BENCH_SCENARIOS
-// =smooth,manhole runs only those).
+// =smooth,manhole runs only those; PAVE_BENCH_METHODS=pavecloud,Open3D ICP only the rows whose
+// name contains one of those words).
 //
 // Methods:
 //   pavecloud          stitchFrames with the default StitchParams (what `pavecloud stitch` ships)
@@ -36,6 +37,7 @@
 #include <open3d/pipelines/registration/TransformationEstimation.h>
 #endif
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -270,6 +272,19 @@ int run() {
   methods.push_back({"Open3D FPFH+RANSAC+ICP", [](const auto& f) { return runOpen3d(f, true); }});
   methods.push_back({"Open3D ICP (identity)", [](const auto& f) { return runOpen3d(f, false); }});
 #endif
+  // PAVE_BENCH_METHODS=pavecloud,Open3D ICP keeps the rows whose name contains one of the words.
+  if (const char* only = std::getenv("PAVE_BENCH_METHODS"); only && *only) {
+    std::vector<std::string> words;
+    for (std::string list = only; !list.empty();) {
+      const std::size_t end = std::min(list.find(','), list.size());
+      if (end > 0) words.push_back(list.substr(0, end));
+      list.erase(0, std::min(end + 1, list.size()));
+    }
+    std::erase_if(methods, [&](const Method& m) {
+      return std::none_of(words.begin(), words.end(),
+                          [&](const std::string& w) { return m.name.find(w) != std::string::npos; });
+    });
+  }
   const std::vector<synth::Scenario> scenarios = scenariosFromEnvironment();
   std::map<std::pair<int, std::size_t>, Tally> tallies; // (scenario, method)
   for (std::size_t si = 0; si < scenarios.size(); ++si) {

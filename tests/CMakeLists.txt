@@ -21,6 +21,11 @@ add_executable(pavecloud-tests
   test_segmentation_eval.cpp
   test_stitch.cpp
   test_detect.cpp
+  test_surface.cpp
+  test_uav.cpp
+  test_report.cpp
+  test_report_gis.cpp
+  test_report_html.cpp
 )
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
@@ -30,6 +35,9 @@ add_dependencies(pavecloud-tests pavecloud-cli)
 # committed reference outputs (tests/data), and tbb::global_control for the thread-count tests
 target_compile_definitions(pavecloud-tests PRIVATE PAVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 target_link_libraries(pavecloud-tests PRIVATE TBB::tbb)
+# the report set's tests open its GIS files with GDAL and its schema from docs/
+target_link_libraries(pavecloud-tests PRIVATE GDAL::GDAL)
+target_compile_definitions(pavecloud-tests PRIVATE PAVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(pavecloud-tests DISCOVERY_TIMEOUT 60)
 
 # The packaging itself: a consumer project finds the installed library.

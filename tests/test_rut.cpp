@@ -343,6 +343,35 @@ TEST(RutMeasure, BoxTrenchCylinderAndStraightCrackMeasureAsDrawn) {
   }
 }
 
+// Points as far apart as the depth cells (a UAV cloud at 5 mm): rows of cells fall between the
+// points, and the footprint is bridged over them rather than broken into cell-sized rings.
+TEST(RutMeasure, PotholeSampledAtTheCellSpacingHasOneOutlineAroundIt) {
+  const Eigen::Vector2d centre(0.5, 0.5);
+  const double radius = 0.15, depth = 0.025;
+  const PointCloud cloud = gridCloud(
+      1.0, 1.0, RutParams{}.cell,
+      [&](double x, double y) { return (Eigen::Vector2d(x, y) - centre).norm() <= radius ? -depth : 0.0; },
+      4);
+  const RutSegmentation r = segmentRuts(cloud);
+  ASSERT_EQ(r.distresses.size(), 1u);
+  const Distress& hole = r.distresses[0];
+  EXPECT_EQ(hole.cls, DistressClass::Pothole);
+  const double disc = std::numbers::pi * radius * radius, rim = 2 * std::numbers::pi * radius;
+  EXPECT_NEAR(hole.area, disc, 0.1 * disc);
+  EXPECT_NEAR(hole.perimeter, rim, 0.08 * rim);
+  EXPECT_NEAR(hole.volume, disc * depth, 0.1 * disc * depth);
+  EXPECT_NEAR(hole.meanDepth, depth, 0.1 * depth);
+  // The polygon winds once around the centre (point in polygon by crossings).
+  bool inside = false;
+  for (std::size_t i = 0, j = hole.polygon.size() - 1; i < hole.polygon.size(); j = i++) {
+    const Eigen::Vector2d &a = hole.polygon[i], &b = hole.polygon[j];
+    if ((a.y() > centre.y()) != (b.y() > centre.y()) &&
+        centre.x() < (b.x() - a.x()) * (centre.y() - a.y()) / (b.y() - a.y()) + a.x())
+      inside = !inside;
+  }
+  EXPECT_TRUE(inside);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Synthetic lanes
 

@@ -3,9 +3,13 @@
 // one-line reason on stderr and exits non-zero.
 #pragma once
 
+#include "pave/stitch.hpp"
+
 #include <CLI/CLI.hpp>
 
 #include <iosfwd>
+#include <map>
+#include <string>
 
 namespace pave::cli {
 
@@ -15,11 +19,19 @@ struct Globals {
   std::ostream& log() const; // std::cerr when verbosity > 0, else a sink
 };
 
+// The names of --method of `stitch` and `survey`.
+inline const std::map<std::string, RegistrationMethod> kRegistrationMethods{
+    {"wavelet", RegistrationMethod::Wavelet},
+    {"icp", RegistrationMethod::Icp},
+    {"fpfh", RegistrationMethod::Fpfh}};
+
 void addInfo(CLI::App& app, const Globals& globals);
 void addSynth(CLI::App& app, const Globals& globals);
 void addStitch(CLI::App& app, const Globals& globals);
 void addDetect(CLI::App& app, const Globals& globals);
+void addSurvey(CLI::App& app, const Globals& globals);
 void addDemo(CLI::App& app, const Globals& globals);
 void addEval(CLI::App& app, const Globals& globals);
+void addEvalMeasurements(CLI::App& eval, const Globals& globals); // `eval measurements`, under addEval
 
 } // namespace pave::cli

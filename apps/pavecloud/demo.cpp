@@ -6,6 +6,7 @@
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"
+#include "pave/report_set.hpp"
 #include "pave/stitch.hpp"
 #include "pave/synth.hpp"
 
@@ -85,12 +86,11 @@ void addDemo(CLI::App& app, const Globals&) {
     t = Clock::now();
     const PointCloud& section = stitched.sections[0].cloud;
     const Detection detection = detectDistresses(section);
-    writeReport(out / "report.json", section, detection, sectionFiles[0], "ransac-dbscan");
-    writeLabels(out / "labels.ply", section, detection);
+    writeReportSet(out, section, detection, sectionFiles[0], "ransac-dbscan");
     double deepest = 0;
     for (const Distress& d : detection.segmentation.distresses)
       if (d.cls == DistressClass::Rut) deepest = std::max(deepest, d.maxDepth);
-    line("detected: %.0f distresses, deepest rut %.1f mm (report.json, labels.ply)",
+    line("detected: %.0f distresses, deepest rut %.1f mm (report.html, report.json, maps: report set)",
          static_cast<double>(detection.segmentation.distresses.size()), deepest * 1e3, since(t));
 
     // 4. A UAV photogrammetry road segment in UTM zone 37N.

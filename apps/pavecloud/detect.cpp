@@ -1,9 +1,11 @@
-// pavecloud detect CLOUD -o REPORT.json [--labels LABELS.ply] [--method auto|ransac-dbscan]
+// pavecloud detect CLOUD -o REPORT.json [--labels LABELS.ply] [--method auto|ransac-dbscan|verticality]
 #include "commands.hpp"
 
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"
+#include "pave/report_set.hpp"
+#include "pave/uav.hpp"
 
 #include <iostream>
 #include <map>
@@ -13,8 +15,9 @@ namespace pave::cli {
 
 void addDetect(CLI::App& app, const Globals& globals) {
   struct Options {
-    std::string cloud, output, labels, method = "auto";
+    std::string cloud, output, labels, reportDir, method = "auto";
     DetectParams params;
+    VerticalityParams uav; // --method verticality
     std::optional<double> eps;
     int minPts = 0;
   };
@@ -22,11 +25,16 @@ void addDetect(CLI::App& app, const Globals& globals) {
   CLI::App* cmd = app.add_subcommand("detect", "Find and measure ruts, potholes and cracks in a road cloud");
   cmd->add_option("CLOUD", opt->cloud, "PLY, LAS or XYZ: a z-up section, or a camera frame (levelled first)")
       ->required();
-  cmd->add_option("-o,--output", opt->output, "REPORT.json: distresses, rut depths, timings")->required();
+  cmd->add_option("-o,--output", opt->output, "REPORT.json: distresses, rut depths, timings (or --report-dir)");
+  cmd->add_option("--report-dir", opt->reportDir,
+                  "write the whole report set into DIR: report.json, labels.ply, CSV tables, GeoJSON, GeoPackage, "
+                  "GeoTIFF grids, PNG pictures, report.html");
   cmd->add_option("--labels", opt->labels, "LABELS.ply: every input point with int class and int distress");
   cmd->add_option("--method", opt->method,
-                  "auto or ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter)")
-      ->check(CLI::IsMember({"auto", "ransac-dbscan"}))
+                  "ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter), verticality "
+                  "(UAV/SfM clouds: normals, road extraction, distress points, DBSCAN, bisquare depth) or auto "
+                  "(verticality for a projected CRS or a spacing of 3 mm or more)")
+      ->check(CLI::IsMember({"auto", "ransac-dbscan", "verticality"}))
       ->capture_default_str();
   const std::map<std::string, SurfaceModel> models{{"plane", SurfaceModel::Plane},
                                                    {"crowned", SurfaceModel::Crowned},
@@ -40,27 +48,49 @@ void addDetect(CLI::App& app, const Globals& globals) {
       ->capture_default_str();
   cmd->add_option("--eps", opt->eps, "m, DBSCAN Eps (default: chosen by the silhouette)");
   cmd->add_option("--min-pts", opt->minPts, "DBSCAN MinPts, with --eps");
+  const std::map<std::string, CandidateRule> rules{{"depth", CandidateRule::Depth},
+                                                   {"verticality-cdf", CandidateRule::VerticalityCdf}};
+  cmd->add_option("--candidates", opt->uav.rule,
+                  "verticality: distress points by depth below the robust local surface, or by the CDF of verticality")
+      ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case))
+      ->default_str("depth");
+  cmd->add_option("--cdf-probability", opt->uav.cdfProbability,
+                  "verticality-cdf: the cumulative probability of the threshold (the intact share of the road)")
+      ->capture_default_str();
+  cmd->add_option("--normal-radius", opt->uav.normalRadius, "m, verticality: normal radius (default 15 spacings)");
   cmd->add_option("--straightedge", opt->params.rutDepth.straightedge, "m, straightedge length")
       ->capture_default_str();
   cmd->add_option("--interval", opt->params.summary.interval, "m, length of the rut-depth summaries")
       ->capture_default_str();
   cmd->callback([opt, &globals] {
+    if (opt->output.empty() && opt->reportDir.empty())
+      throw Error("detect", {}, {}, "give -o REPORT.json or --report-dir DIR");
     const PointCloud cloud = readCloud(opt->cloud);
     if (opt->eps) opt->params.ruts.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 10};
+    if (opt->eps) opt->uav.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 50};
+    const std::string method =
+        opt->method == "auto" ? (looksLikeUavCloud(cloud) ? "verticality" : "ransac-dbscan") : opt->method;
     Detection d;
     try {
-      d = detectDistresses(cloud, opt->params);
+      d = method == "verticality" ? detectByVerticality(cloud, opt->uav).detection
+                                  : detectDistresses(cloud, opt->params);
     } catch (const Error& e) {
       throw Error(e.stage(), opt->cloud, e.place(), e.message());
     }
-    writeReport(opt->output, cloud, d, opt->cloud, "ransac-dbscan");
+    if (!opt->output.empty()) writeReport(opt->output, cloud, d, opt->cloud, method);
+    if (!opt->reportDir.empty()) {
+      ReportSetParams set;
+      set.interval = opt->params.summary.interval;
+      writeReportSet(opt->reportDir, cloud, d, opt->cloud, method, set);
+    }
     if (!opt->labels.empty()) writeLabels(opt->labels, cloud, d);
     std::map<DistressClass, int> count;
     for (const Distress& x : d.segmentation.distresses) ++count[x.cls];
     globals.log() << "detect: " << d.orientationNote << "\n"
                   << "detect: " << count[DistressClass::Rut] << " rut(s), " << count[DistressClass::Pothole]
                   << " pothole(s), " << count[DistressClass::Crack] << " crack(s) in " << cloud.size()
-                  << " points (" << d.timings.total() << " s) → " << opt->output << '\n';
+                  << " points (" << d.timings.total() << " s) → "
+                  << (opt->output.empty() ? opt->reportDir : opt->output) << '\n';
   });
 }
 

@@ -356,6 +356,7 @@ void addEval(CLI::App& app, const Globals& globals) {
   eval->require_subcommand(1);
   addRegistration(*eval, globals);
   addSegmentation(*eval, globals);
+  addEvalMeasurements(*eval, globals); // eval_measurements.cpp
 }
 
 } // namespace pave::cli

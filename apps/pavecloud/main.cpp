@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   pave::cli::addInfo(app, globals);
   pave::cli::addStitch(app, globals);
   pave::cli::addDetect(app, globals);
+  pave::cli::addSurvey(app, globals);
   pave::cli::addSynth(app, globals);
   pave::cli::addDemo(app, globals);
   pave::cli::addEval(app, globals);

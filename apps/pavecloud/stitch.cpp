@@ -39,14 +39,11 @@ void addStitch(CLI::App& app, const Globals& globals) {
   cmd->add_option("-o,--output", opt->output, "the stitched, levelled section (PLY, z up, metres)")
       ->required();
   cmd->add_option("--poses", opt->poses, "write POSES.json: each frame's raw → section transform");
-  const std::map<std::string, RegistrationMethod> methods{{"wavelet", RegistrationMethod::Wavelet},
-                                                          {"icp", RegistrationMethod::Icp},
-                                                          {"fpfh", RegistrationMethod::Fpfh}};
   cmd->add_option(
          "--method", opt->method,
          "registration: wavelet (texture features + SVD + ICP; pavecloud), fpfh (FPFH + RANSAC + ICP, as "
          "Open3D) or icp (ICP from the identity)")
-      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
+      ->transform(CLI::CheckedTransformer(kRegistrationMethods, CLI::ignore_case))
       ->capture_default_str();
   cmd->add_option("--cell", opt->params.raster.cell, "raster cell, m")->capture_default_str();
   cmd->add_option(

@@ -161,3 +161,54 @@ SegmentationScores segmentationScores(std::span<const int> predicted, std::span<
 std::vector<int> labelsOf(const PointCloud& labels, std::string_view name = "class");
 
 } // namespace pave
+
+// =============================================================================================
+// Measurement accuracy (UAV paper §4, eqs. 3–4, Tables 6–9; issue 6 item 7) — appended block.
+//
+// Measurements of the method (perimeter, diameter or length, depth, …) against field measurements
+// of the same distresses: RMSE (eq. 4) and the paired t-test of H0 "the mean difference is zero"
+// at a significance level α (two-sided, Tables 7–9). Student's t distribution is computed here
+// (regularised incomplete beta function by its continued fraction), not taken from a library.
+// Units: those of the values. Thread-safety: pure functions.
+
+#include <string>
+
+namespace pave {
+
+double studentTCdf(double t, double dof);      // P(T ≤ t) for dof > 0 degrees of freedom
+double studentTQuantile(double p, double dof); // the t with P(T ≤ t) = p, for 0 < p < 1
+
+struct PairedTTest {
+  std::size_t n = 0;            // pairs
+  double meanDifference = NAN;  // mean of model − field
+  double sdDifference = NAN;    // sample standard deviation of the differences (n − 1)
+  double t = NAN;               // meanDifference / (sdDifference / √n)
+  double dof = NAN;             // n − 1
+  double pValue = NAN;          // two-sided
+  double critical = NAN;        // t_{α/2, dof}
+  bool reject = false;          // |t| ≥ critical: H0 rejected (the paper's "1")
+};
+// NaN fields and no rejection for fewer than 2 pairs. Throws pave::Error on a size mismatch or α ∉ (0, 1).
+PairedTTest pairedTTest(std::span<const double> model, std::span<const double> field, double alpha = 0.05);
+
+// eq. (4): √(Σ (model − field)² / N); NaN for no pairs. Throws pave::Error on a size mismatch.
+double rmse(std::span<const double> model, std::span<const double> field);
+
+// One measured quantity of one distress, by the method and in the field.
+struct MeasurementPair {
+  std::string quantity; // "perimeter", "diameter", "length", "depth", …
+  int id = 0;           // the distress (report id)
+  double model = NAN, field = NAN;
+};
+
+struct MeasurementAccuracy {
+  std::string quantity;
+  std::size_t n = 0;
+  double rmse = NAN;         // eq. (4)
+  double meanAbsolute = NAN; // mean of eq. (3), |model − field|
+  PairedTTest test;
+};
+// Per quantity, in the order each first appears.
+std::vector<MeasurementAccuracy> measurementAccuracy(std::span<const MeasurementPair> pairs, double alpha = 0.05);
+
+} // namespace pave

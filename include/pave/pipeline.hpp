@@ -53,8 +53,18 @@ struct Detection {
   std::vector<Severity> severity;                         // per segmentation.distresses entry
   std::vector<ProfileRuts> profiles;                      // straightedge and wire per profile
   std::vector<RutInterval> intervals;
+  // What the profiles were taken from, for maps and plots: the height raster of the results' frame
+  // (x0, y0 in its world xy; heights local, world z = origin.z + z), the profiles themselves, and
+  // the lane frame they were taken in (origin resolved, `along` a unit vector).
+  HeightGrid grid;
+  std::vector<TransverseProfile> transverse;
+  ProfileParams lane;
   DetectTimings timings;
 };
+
+// The height raster transverse profiles are taken from (Detection::grid): median heights in cells of
+// `cell`, or 1.5 point spacings where the points are sparser; the cloud z up, the grid in its world xy.
+HeightGrid profileGrid(const PointCloud& cloud, double cell = 0.002);
 
 // Throws pave::Error for an empty cloud, non-finite coordinates, or a cloud without a dominant road
 // surface (the message says what was found instead).

@@ -42,6 +42,14 @@ Severity severityOf(const Distress& d) {
 
 } // namespace
 
+HeightGrid profileGrid(const PointCloud& cloud, double cell) {
+  RasterParams raster;
+  // A cell finer than the points leaves whole rows and columns empty, which no fill along rows or
+  // columns reaches: at least 1.5 point spacings.
+  raster.cell = std::max(cell, 1.5 * cloudStats(cloud).spacing);
+  return rasterize(cloud, raster).grid;
+}
+
 Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   if (input.size() == 0) throw Error("detect", {}, {}, "the cloud has no points");
   input.validate();
@@ -91,15 +99,16 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   out.timings.segment = since(t);
 
   t = Clock::now();
-  RasterParams raster;
-  // A cell finer than the points leaves whole rows and columns empty, which no fill along rows or
-  // columns reaches: at least 1.5 point spacings.
-  raster.cell = std::max(p.profileCell, 1.5 * cloudStats(*cloud).spacing);
-  const Raster grid = rasterize(*cloud, raster);
+  const HeightGrid grid = profileGrid(*cloud, p.profileCell);
   ProfileParams profiles = p.profiles;
   if (p.ruts.laneAxis) profiles.along = *p.ruts.laneAxis;
-  const std::vector<TransverseProfile> lines = transverseProfiles(grid.grid, profiles);
+  if (!profiles.origin) profiles.origin = Eigen::Vector2d(grid.x0, grid.y0);
+  const std::vector<TransverseProfile> lines = transverseProfiles(grid, profiles);
   out.profiles = profileRuts(lines, p.rutDepth);
+  profiles.along.normalize();
+  out.lane = profiles;
+  out.grid = grid;
+  out.transverse = lines;
   out.intervals = rutSummaries(out.profiles, p.summary);
   out.timings.profiles = since(t);
   return out;

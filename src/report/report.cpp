@@ -1,5 +1,6 @@
 // REPORT.json and LABELS.ply (CONTRACT.md).
 #include "pave/report.hpp"
+#include "frame.hpp"
 #include "pave/io.hpp"
 
 #include <nlohmann/json.hpp>
@@ -30,12 +31,7 @@ nlohmann::json rutDepth(const RutDepth& r) {
 
 std::string reportJson(const PointCloud& input, const Detection& d, const std::string& inputName,
                        const std::string& method) {
-  const RigidTransform back = d.toLevelled.inverse();
   const RutSegmentation& s = d.segmentation;
-  // Results' local coordinates → the input's world coordinates.
-  const auto toInput = [&](const Eigen::Vector3d& local) {
-    return Eigen::Vector3d(back * (d.origin + local));
-  };
   nlohmann::json j;
   j["schema"] = "pavecloud.report/1";
   j["input"] = inputName;
@@ -57,12 +53,9 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
   nlohmann::json list = nlohmann::json::array();
   for (std::size_t k = 0; k < s.distresses.size(); ++k) {
     const Distress& x = s.distresses[k];
-    const Eigen::Vector3d c = toInput(x.centroid);
+    const Eigen::Vector3d c = report::toInput(d, x.centroid);
     nlohmann::json polygon = nlohmann::json::array();
-    for (const Eigen::Vector2d& q : x.polygon) {
-      const Eigen::Vector3d w = toInput({q.x(), q.y(), s.reference.height(q.x(), q.y())});
-      polygon.push_back({w.x(), w.y()});
-    }
+    for (const Eigen::Vector3d& w : report::outlineInInput(d, x)) polygon.push_back({w.x(), w.y()});
     list.push_back({{"id", x.id},
                     {"class", distressClassName(x.cls)},
                     {"centroid", {c.x(), c.y(), c.z()}},

@@ -376,12 +376,25 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
     const auto k = static_cast<std::int64_t>(g.cellOf(p.x[members[j]], p.y[members[j]]));
     f.occupied[std::size_t(k / g.nx - iyLo) * f.w + std::size_t(k % g.nx - ixLo)] = 1;
   }
+  // Cells with no point at all between two of the footprint's (left and right, or below and
+  // above) are the footprint's too: where the point spacing is near the cell, whole rows of cells
+  // fall between the points, and the outline would break up into cell-sized rings.
+  const auto emptyCell = [&](int x, int y) {
+    return std::isnan(g.mean[std::size_t((f.iy0 + y) * g.nx + f.ix0 + x)]);
+  };
+  std::vector<std::uint8_t> bridged(f.occupied.size(), 0);
+  for (int y = 0; y < f.h; ++y)
+    for (int x = 0; x < f.w; ++x)
+      bridged[std::size_t(y) * f.w + x] =
+          !f.at(x, y) && emptyCell(x, y) &&
+          ((f.at(x - 1, y) && f.at(x + 1, y)) || (f.at(x, y - 1) && f.at(x, y + 1)));
+  for (std::size_t k = 0; k < bridged.size(); ++k) f.occupied[k] |= bridged[k];
   const double cellArea = g.cell * g.cell;
   const double bin = P.rut.continuityBin;
   const auto bins = static_cast<std::size_t>(std::floor(d.extentAlong / bin)) + 1;
   std::vector<double> binArea(bins, 0.0);
   double volume = 0, maxDepth = 0, maxCellDepth = 0;
-  std::size_t cells = 0;
+  std::size_t cells = 0, measured = 0; // footprint cells; those with points
   // The transverse shape: depth summed over the middle and the outer thirds of the width.
   const double centreAcross = across.dot(d.centroid.head<2>());
   const double third = (sHi - sLo) / 3;
@@ -391,11 +404,14 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
     for (int x = 0; x < f.w; ++x) {
       if (!f.at(x, y)) continue;
       const std::size_t k = std::size_t((f.iy0 + y) * g.nx + f.ix0 + x);
-      const double depth = g.mean[k];
       ++cells;
-      volume += cellArea * std::max(0.0, depth);
-      maxDepth = std::max(maxDepth, double(g.filtered[k]));
-      maxCellDepth = std::max(maxCellDepth, depth);
+      const double depth = g.mean[k];
+      if (!std::isnan(depth)) { // a bridged empty cell counts for the area only
+        ++measured;
+        volume += cellArea * std::max(0.0, depth);
+        maxDepth = std::max(maxDepth, double(g.filtered[k]));
+        maxCellDepth = std::max(maxCellDepth, depth);
+      }
       const Eigen::Vector2d c = g.corner(double(f.ix0 + x) + 0.5, double(f.iy0 + y) + 0.5);
       const double t = d.axis.dot(c);
       const auto b = static_cast<std::size_t>(std::clamp((t - tLo) / bin, 0.0, double(bins - 1)));
@@ -411,10 +427,11 @@ Distress measure(const ClusterInput& in, const std::uint32_t* members, std::size
                ? (middleDepth / double(middleCells)) / (outerDepth / double(outerCells))
                : std::numeric_limits<double>::infinity();
   d.area = static_cast<double>(cells) * cellArea;
-  d.volume = volume;
+  // Bridged cells take the mean depth of the measured ones.
+  d.volume = measured ? volume * static_cast<double>(cells) / static_cast<double>(measured) : 0.0;
   d.maxDepth = maxDepth;
   d.maxCellDepth = maxCellDepth;
-  d.meanDepth = d.area > 0 ? volume / d.area : 0.0;
+  d.meanDepth = d.area > 0 ? d.volume / d.area : 0.0;
 
   // Continuity: the longest run of bins narrower than the rut width, between wide-enough bins.
   {

@@ -1,0 +1,104 @@
+// The UAV photogrammetry method end to end (Biçici & Zeybek 2021, §3.2–3.3, Fig. 7; issue 6), what
+// `pavecloud detect --method verticality` runs: normals and verticality, road extraction, distress
+// points, DBSCAN, measurement, classes and severity. Part of the pipeline module (pipeline.hpp).
+//
+// Units: metres; depths vertical, positive downward. Frame: the cloud's local coordinates, z up, a
+// projected CRS (never degrees). Results: `detection` is in the cloud's own frame (toLevelled is the
+// identity), ready for writeReport / writeLabels. Thread-safety: a pure function (TBB inside);
+// results do not depend on the thread count.
+#pragma once
+
+#include "pave/pipeline.hpp"
+#include "pave/surface.hpp"
+
+#include <cstdint>
+#include <optional>
+#include <string_view>
+#include <vector>
+
+namespace pave {
+
+// How distress points are picked from the road.
+enum class CandidateRule : std::uint8_t {
+  // The automatic threshold (the default): depth below the robust local surface, per cell of a
+  // raster (median of 3 × 3 cell means), deeper than depthSigmas robust σ of those depths over the
+  // road. Measured on synth roads: it finds every distress the acceptance asks for and outlines it
+  // where it is, whereas verticality marks the walls of a distress and also every steep grain.
+  Depth,
+  // The paper's (§3.3, Fig. 8): points whose verticality (against the local surface) exceeds the
+  // value the CDF of the road's verticality reaches at cdfProbability.
+  VerticalityCdf,
+};
+std::string_view candidateRuleName(CandidateRule r); // "depth", "verticality-cdf"
+
+// Shape rules for the classes (paper §4: ruts long and slim, potholes compact, cracks narrow).
+struct UavClassParams {
+  double crackMaxWidth = 0.06;   // m, area / length; narrower and elongated: a crack
+  double crackMinElongation = 4; // length / width
+  double rutMinLength = 1.0;     // m, along the principal axis
+  double rutMinElongation = 2.5; // length / least caliper width
+  double minDepth = 0.004;       // m, shallower clusters are noise (texture, a marking's edge)
+  double minArea = 0.002;        // m², smaller clusters are noise
+  // A pothole's outline: the contour at this fraction of its max depth (Depth rule), where its steep
+  // walls are, rather than at the candidate threshold, which a cell straddling the rim passes outside it.
+  double potholeOutlineLevel = 0.2;
+  // A rut's ends: where the mean depth of its middle falls below this (Depth rule), searched beyond
+  // the footprint, which the candidate threshold cuts short where the rut tapers out (synth's footprint
+  // depth, SurfaceParams::footprintDepth).
+  double rutEndDepth = 0.001; // m
+};
+
+struct VerticalityParams {
+  double normalRadius = 0;   // m; 0: 15 point spacings (paper Table 5: 75 mm at 5 mm … 300 mm at 20 mm)
+  int normalReach = 8;       // cells, gridNormals' reach
+  double minNeighbours = 20; // expected points within the radius, at least (else too sparse)
+  double maxSpacing = 0.05;  // m, a sparser cloud cannot show a 0.1 m wide distress
+  RoadExtractionParams road; // road.grow is replaced by the normal radius
+  CandidateRule rule = CandidateRule::Depth;
+  double cdfProbability = 0.90;     // paper §3.3: 90 % of the road intact
+  double depthSigmas = 3.0;         // robust σ
+  double minCandidateDepth = 0.002; // m, never a shallower threshold
+  double cell = 0;                  // m, depth raster; 0: 2 point spacings, at least 5 mm
+  // DBSCAN on the candidates' x, y; default: Eps = 5 point spacings (0.1 m at the paper's 20 mm),
+  // clamped to 2.5–10 cm, and MinPts for coreFraction of the points expected within it (the
+  // automatic choice the paper proposes, §6). Given: the paper's 0.1 m and 50.
+  std::optional<DbscanParams> dbscan;
+  double coreFraction = 0.5;
+  double buffer = 0.5;         // m, around a cluster: its intact points fit the bisquare plane (Fig. 12)
+  int maxBufferPoints = 20000; // points of the plane fit, an evenly strided subsample of the buffer
+  double alpha = 0;            // m, alpha shape radius; 0: 1.5 raster cells
+  double outlineTolerance = 0; // m, Douglas–Peucker; 0: half a raster cell
+  UavClassParams classes;
+};
+
+struct UavTimings {
+  double normals = 0, road = 0, candidates = 0, dbscan = 0, measure = 0; // s
+  double total() const { return normals + road + candidates + dbscan + measure; }
+};
+
+struct UavDetection {
+  Detection detection;        // REPORT.json / LABELS.ply ready: distresses, classes, severity (LTPP)
+  std::vector<Severity> astm; // per detection.segmentation.distresses entry: ASTM D6433 (potholes)
+  RoadExtraction road;
+  double spacing = 0;      // m, mean point spacing (pave::cloudStats)
+  double density = 0;      // points per m²
+  double normalRadius = 0; // m
+  double cell = 0;         // m, the depth raster's
+  CandidateRule rule = CandidateRule::Depth;
+  double threshold = 0;                  // the candidate threshold: verticality, or m of depth
+  double noise = 0;                      // m, robust σ of the cell depths (Depth rule)
+  std::vector<std::uint32_t> candidates; // point indices, ascending
+  DbscanParams dbscan;
+  UavTimings timings;
+};
+
+// Throws pave::Error for an empty cloud, coordinates in degrees (a geographic CRS, or no CRS and a
+// footprint of a few thousandths of a degree), a cloud too sparse for the normal radius or for
+// distress, and a cloud without a road (see extractRoad).
+UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParams& params = {});
+
+// Whether `detect --method auto` should run the verticality method: a projected CRS, or a mean
+// spacing of at least 3 mm (SfM clouds are 5–20 mm; structured-light sections 1–2 mm).
+bool looksLikeUavCloud(const PointCloud& cloud);
+
+} // namespace pave

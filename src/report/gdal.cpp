@@ -1,0 +1,203 @@
+// GIS files and PNG encoding through GDAL: every file is made in GDAL's in-memory file system
+// (/vsimem, a unique name per call) and returned as bytes, so that the caller writes it atomically.
+#include "frame.hpp"
+#include "image.hpp"
+#include "pave/report_set.hpp"
+
+#include <cpl_conv.h>
+#include <cpl_error.h>
+#include <cpl_vsi.h>
+#include <gdal_priv.h>
+#include <ogr_spatialref.h>
+#include <ogrsf_frmts.h>
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+
+namespace pave {
+
+namespace {
+
+constexpr double kNoData = -9999.0;
+
+// GDAL's errors are collected here (not printed) for the duration of one call, on this thread.
+class QuietErrors {
+public:
+  QuietErrors() {
+    static std::once_flag once;
+    std::call_once(once, [] { GDALAllRegister(); });
+    CPLPushErrorHandler(CPLQuietErrorHandler);
+    CPLErrorReset();
+  }
+  ~QuietErrors() { CPLPopErrorHandler(); }
+  QuietErrors(const QuietErrors&) = delete;
+  QuietErrors& operator=(const QuietErrors&) = delete;
+
+  [[noreturn]] static void fail(const std::string& what) {
+    const std::string why = CPLGetLastErrorMsg();
+    throw Error("report", {}, {}, what + (why.empty() ? std::string() : ": " + why));
+  }
+};
+
+// A unique /vsimem name; its contents are taken (and the file removed) by take().
+class MemoryFile {
+public:
+  explicit MemoryFile(const std::string& extension) {
+    static std::atomic<unsigned long long> counter{0};
+    name_ = "/vsimem/pavecloud-" + std::to_string(counter++) + "." + extension;
+  }
+  ~MemoryFile() {
+    VSIUnlink(name_.c_str());
+    VSIUnlink((name_ + ".aux.xml").c_str());
+  }
+  MemoryFile(const MemoryFile&) = delete;
+  MemoryFile& operator=(const MemoryFile&) = delete;
+
+  const char* name() const { return name_.c_str(); }
+  std::string take() const {
+    vsi_l_offset size = 0;
+    GByte* data = VSIGetMemFileBuffer(name_.c_str(), &size, FALSE);
+    if (!data) QuietErrors::fail("no file was made");
+    return std::string(reinterpret_cast<const char*>(data), static_cast<std::size_t>(size));
+  }
+
+private:
+  std::string name_;
+};
+
+struct DatasetClose {
+  void operator()(GDALDataset* d) const { GDALClose(d); }
+};
+using Dataset = std::unique_ptr<GDALDataset, DatasetClose>;
+
+Dataset create(const char* driverName, const char* file, int cols, int rows, int bands, GDALDataType type,
+               const std::vector<std::string>& options = {}) {
+  GDALDriver* driver = GetGDALDriverManager()->GetDriverByName(driverName);
+  if (!driver) QuietErrors::fail(std::string("GDAL has no ") + driverName + " driver");
+  CPLStringList list;
+  for (const std::string& o : options) list.AddString(o.c_str());
+  Dataset d(driver->Create(file, cols, rows, bands, type, list.List()));
+  if (!d) QuietErrors::fail(std::string("cannot create a ") + driverName + " file");
+  return d;
+}
+
+// The input's CRS, when GDAL knows it: by EPSG code, else by its WKT; nullptr when none.
+std::unique_ptr<OGRSpatialReference> spatialReference(const Crs& crs) {
+  auto srs = std::make_unique<OGRSpatialReference>();
+  srs->SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER); // x = easting, y = northing
+  if (crs.epsg != 0 && srs->importFromEPSG(crs.epsg) == OGRERR_NONE) return srs;
+  if (!crs.wkt.empty() && srs->importFromWkt(crs.wkt.c_str()) == OGRERR_NONE) return srs;
+  return nullptr;
+}
+
+std::string vectorFile(const char* driverName, const char* extension, const PointCloud& input,
+                       const Detection& d) {
+  QuietErrors quiet;
+  const MemoryFile file(extension);
+  {
+    Dataset ds = create(driverName, file.name(), 0, 0, 0, GDT_Unknown);
+    const auto srs = spatialReference(input.crs);
+    // GeoJSON: 0.1 mm in a projected CRS or local metres, 1e-9° (0.1 mm) in a geographic one.
+    CPLStringList options;
+    if (std::string_view(driverName) == "GeoJSON")
+      options.SetNameValue("COORDINATE_PRECISION", srs && srs->IsGeographic() ? "9" : "4");
+    OGRLayer* layer = ds->CreateLayer("distresses", srs.get(), wkbPolygon, options.List());
+    if (!layer) QuietErrors::fail("cannot create the distresses layer");
+    const auto field = [&](const char* name, OGRFieldType type) {
+      OGRFieldDefn f(name, type);
+      if (layer->CreateField(&f) != OGRERR_NONE) QuietErrors::fail(std::string("cannot add field ") + name);
+    };
+    field("id", OFTInteger);
+    field("class", OFTString);
+    field("severity", OFTString);
+    const char* reals[] = {"max_depth_m", "mean_depth_m", "area_m2",    "perimeter_m",
+                           "length_m",    "width_m",      "diameter_m", "volume_m3",
+                           "centroid_x",  "centroid_y",   "centroid_z", "position_m"};
+    for (const char* name : reals) field(name, OFTReal);
+    field("points", OFTInteger64);
+    const std::vector<Distress>& list = d.segmentation.distresses;
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const Distress& x = list[k];
+      const Eigen::Vector3d c = report::toInput(d, x.centroid);
+      OGRFeature feature(layer->GetLayerDefn());
+      feature.SetField("id", x.id);
+      feature.SetField("class", std::string(distressClassName(x.cls)).c_str());
+      feature.SetField("severity", std::string(severityName(report::severityOf(d, k))).c_str());
+      const double values[] = {x.maxDepth, x.meanDepth, x.area, x.perimeter, x.length, x.width,
+                               x.diameter, x.volume,    c.x(),  c.y(),       c.z(),    lanePosition(d, x)};
+      for (std::size_t f = 0; f < std::size(values); ++f) feature.SetField(reals[f], values[f]);
+      feature.SetField("points", static_cast<GIntBig>(x.points));
+      OGRLinearRing ring;
+      for (const Eigen::Vector3d& q : report::outlineInInput(d, x)) ring.addPoint(q.x(), q.y());
+      ring.closeRings();
+      OGRPolygon polygon;
+      polygon.addRing(&ring);
+      feature.SetGeometry(&polygon);
+      if (layer->CreateFeature(&feature) != OGRERR_NONE)
+        QuietErrors::fail("cannot write distress " + std::to_string(x.id));
+    }
+  }
+  return file.take();
+}
+
+} // namespace
+
+std::string distressesGeoJson(const PointCloud& input, const Detection& d) {
+  return vectorFile("GeoJSON", "geojson", input, d);
+}
+
+std::string distressesGeoPackage(const PointCloud& input, const Detection& d) {
+  return vectorFile("GPKG", "gpkg", input, d);
+}
+
+std::string gridGeoTiff(const HeightGrid& g, const Crs& crs, const std::string& description) {
+  if (g.empty()) throw Error("report", {}, {}, "the grid is empty");
+  QuietErrors quiet;
+  const MemoryFile file("tif");
+  {
+    Dataset ds = create("GTiff", file.name(), g.cols, g.rows, 1, GDT_Float32,
+                        {"COMPRESS=DEFLATE", "PREDICTOR=3", "TILED=YES"});
+    // North up: the image's first row is the grid's last (largest y).
+    double transform[6] = {g.x0, g.cell, 0.0, g.y0 + g.rows * g.cell, 0.0, -g.cell};
+    ds->SetGeoTransform(transform);
+    if (const auto srs = spatialReference(crs)) ds->SetSpatialRef(srs.get());
+    ds->SetMetadataItem("TIFFTAG_IMAGEDESCRIPTION", description.c_str());
+    GDALRasterBand* band = ds->GetRasterBand(1);
+    band->SetNoDataValue(kNoData);
+    band->SetUnitType("m");
+    band->SetDescription(description.c_str());
+    std::vector<float> line(static_cast<std::size_t>(g.cols));
+    for (int r = 0; r < g.rows; ++r) {
+      const int row = g.rows - 1 - r;
+      for (int c = 0; c < g.cols; ++c)
+        line[c] = g.filled(row, c) ? g.at(row, c) : static_cast<float>(kNoData);
+      if (band->RasterIO(GF_Write, 0, r, g.cols, 1, line.data(), g.cols, 1, GDT_Float32, 0, 0) != CE_None)
+        QuietErrors::fail("cannot write the GeoTIFF");
+    }
+  }
+  return file.take();
+}
+
+namespace report {
+
+std::string encodePng(const Image& im) {
+  QuietErrors quiet;
+  const MemoryFile file("png");
+  Dataset mem = create("MEM", "", im.width, im.height, 3, GDT_Byte);
+  int bands[] = {1, 2, 3};
+  auto* data = const_cast<Rgb*>(im.pixels.data());
+  if (mem->RasterIO(GF_Write, 0, 0, im.width, im.height, data, im.width, im.height, GDT_Byte, 3, bands, 3,
+                    3 * static_cast<GSpacing>(im.width), 1) != CE_None)
+    QuietErrors::fail("cannot fill the picture");
+  GDALDriver* png = GetGDALDriverManager()->GetDriverByName("PNG");
+  if (!png) QuietErrors::fail("GDAL has no PNG driver");
+  Dataset out(png->CreateCopy(file.name(), mem.get(), FALSE, nullptr, nullptr, nullptr));
+  if (!out) QuietErrors::fail("cannot encode the PNG");
+  out.reset();
+  return file.take();
+}
+
+} // namespace report
+
+} // namespace pave

@@ -1,0 +1,155 @@
+// The transverse-profile picture: a few profiles across the lane (the one with the deepest rut among
+// them), each with its wire line and, per wheel path, the straightedge resting on the profile and the
+// rut depth it measures.
+#include "image.hpp"
+#include "pave/report_set.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace pave {
+
+namespace {
+
+using namespace report;
+
+constexpr int kWidth = 1200, kPanel = 270, kLeft = 80, kRight = 20, kTop = 44, kBottom = 40;
+const Rgb kProfile{60, 60, 60}, kWire{30, 110, 230}, kStraightedge{220, 40, 40};
+
+std::string format(const char* fmt, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, fmt, v);
+  return buf;
+}
+
+std::string depthValue(const RutDepth& r) { return r.measured() ? format("%.1f", r.depth * 1e3) : "-"; }
+std::string depthText(const RutDepth& r) { return r.measured() ? depthValue(r) + " mm" : "-"; }
+
+double deepest(const ProfileRuts& p) {
+  double d = -INFINITY;
+  for (const RutDepth* r : {&p.straightedge.left, &p.straightedge.right})
+    if (r->measured()) d = std::max(d, r->depth);
+  return d;
+}
+
+// Up to three profiles by position: the deepest and two spread over the section.
+std::vector<std::size_t> chosen(const Detection& d) {
+  const std::size_t n = std::min(d.transverse.size(), d.profiles.size());
+  if (n == 0) return {};
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < n; ++i)
+    if (deepest(d.profiles[i]) > deepest(d.profiles[best])) best = i;
+  std::vector<std::size_t> out{n / 4, best, (3 * n) / 4};
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+// The height of the profile at one of its stations (a straightedge rests on samples).
+double heightAt(const TransverseProfile& p, double u) {
+  const auto it = std::lower_bound(p.u.begin(), p.u.end(), u - 1e-9);
+  return it == p.u.end() ? NAN : p.z[static_cast<std::size_t>(it - p.u.begin())];
+}
+
+void panel(Image& im, int top, const TransverseProfile& p, const ProfileRuts& ruts) {
+  const Wire wire = wireRuts(p);
+  double zlo = INFINITY, zhi = -INFINITY;
+  for (double z : p.z)
+    if (std::isfinite(z)) {
+      zlo = std::min(zlo, z);
+      zhi = std::max(zhi, z);
+    }
+  if (!std::isfinite(zlo)) return;
+  const double ztop = zhi, pad = std::max(0.002, 0.1 * (zhi - zlo));
+  zlo -= pad;
+  // Above the highest sample: the padding and a line of text (depth labels over the straightedge).
+  constexpr double kPlotHeight = kPanel - kTop - kBottom, kLabelRoom = 2 * 8 + 10; // pixels
+  zhi += pad + (zhi + pad - zlo) * kLabelRoom / (kPlotHeight - kLabelRoom);
+  const double ulo = p.u.front(), uhi = p.u.back();
+  const int x0 = kLeft, x1 = kWidth - kRight, y0 = top + kTop, y1 = top + kPanel - kBottom;
+  const auto px = [&](double u, double z) {
+    return Eigen::Vector2d(x0 + (u - ulo) / (uhi - ulo) * (x1 - x0),
+                           y1 - (z - zlo) / (zhi - zlo) * (y1 - y0));
+  };
+  // Axes: stations in m, heights in mm from the profile's highest sample.
+  drawRect(im, x0, y0, x1 + 1, y1 + 1, kBlack);
+  const double us = niceStep(uhi - ulo, 8);
+  for (double u = std::ceil(ulo / us) * us; u <= uhi; u += us) {
+    const int x = static_cast<int>(std::lround(px(u, zlo).x()));
+    fillRect(im, x, y1, x + 1, y1 + 5, kBlack);
+    const std::string label = format(us < 0.1 ? "%.2f" : "%.1f", u);
+    drawText(im, x - textWidth(label) / 2, y1 + 8, label, kBlack);
+  }
+  drawText(im, x1 - textWidth("across the lane, m"), y1 + 24, "across the lane, m", kBlack);
+  const double zs = niceStep((zhi - zlo) * 1e3, 4) * 1e-3;
+  for (double z = ztop; z >= zlo; z -= zs) {
+    const int y = static_cast<int>(std::lround(px(ulo, z).y()));
+    fillRect(im, x0 - 5, y, x0, y + 1, kBlack);
+    for (int x = x0 + 2; x < x1; x += 8) im.blend(x, y, kGrey, 0.5); // grid line
+    const std::string label = format("%.0f", (z - ztop) * 1e3);
+    drawText(im, x0 - 8 - textWidth(label), y - textHeight() / 2, label, kBlack);
+  }
+  drawText(im, 8, y0 - 14, "mm", kBlack);
+  // The profile, broken where it has no sample.
+  std::vector<Eigen::Vector2d> run;
+  for (std::size_t i = 0; i <= p.u.size(); ++i) {
+    if (i < p.u.size() && std::isfinite(p.z[i])) {
+      run.push_back(px(p.u[i], p.z[i]));
+      continue;
+    }
+    drawPolyline(im, run, kProfile, 2);
+    run.clear();
+  }
+  std::vector<Eigen::Vector2d> line;
+  for (std::size_t i = 0; i < wire.u.size(); ++i) line.push_back(px(wire.u[i], wire.z[i]));
+  drawPolyline(im, line, kWire, 2);
+  for (const RutDepth* r : {&ruts.straightedge.left, &ruts.straightedge.right}) {
+    if (!r->measured()) continue;
+    const double za = heightAt(p, r->supportLeft), zb = heightAt(p, r->supportRight);
+    const double zs0 = heightAt(p, r->station);
+    if (!std::isfinite(za) || !std::isfinite(zb) || !std::isfinite(zs0)) continue;
+    drawLine(im, px(r->supportLeft, za), px(r->supportRight, zb), kStraightedge, 3);
+    const double t = r->supportRight > r->supportLeft
+                         ? (r->station - r->supportLeft) / (r->supportRight - r->supportLeft)
+                         : 0;
+    const Eigen::Vector2d from = px(r->station, za + t * (zb - za)), to = px(r->station, zs0);
+    for (double y = from.y(); y < to.y(); y += 6)
+      drawLine(im, {from.x(), y}, {from.x(), std::min(y + 3, to.y())}, kStraightedge, 1);
+    // The depth beside the middle of its dashed line, on the side with more room.
+    const std::string label = depthText(*r);
+    const int lx = to.x() + 8 + textWidth(label) < x1 ? static_cast<int>(to.x()) + 8
+                                                      : static_cast<int>(to.x()) - 8 - textWidth(label);
+    // A short line leaves no room beside it: the depth goes above the straightedge, where the profile,
+    // lower than the straightedge, leaves the panel clear.
+    const int ly = to.y() - from.y() > 2 * textHeight() + 8
+                       ? static_cast<int>(0.5 * (from.y() + to.y())) - textHeight() / 2
+                       : static_cast<int>(from.y()) - textHeight() - 5;
+    drawLabel(im, lx, ly, label, kStraightedge, kWhite);
+  }
+  const std::string title = format("Profile at %.2f m:", ruts.position) + " straightedge " +
+                            depthValue(ruts.straightedge.left) + " / " + depthValue(ruts.straightedge.right) +
+                            " mm, wire " + depthValue(ruts.wire.left) + " / " + depthValue(ruts.wire.right) +
+                            " mm (left / right)";
+  drawText(im, 8, top + 6, title, kBlack);
+}
+
+} // namespace
+
+std::string profilesPng(const Detection& d) {
+  const std::vector<std::size_t> pick = chosen(d);
+  const int legend = 34;
+  Image im(kWidth, legend + kPanel * std::max<int>(1, static_cast<int>(pick.size())));
+  int x = kLeft;
+  for (const auto& [colour, name] : {std::pair{kProfile, "profile"}, std::pair{kWire, "wire line"},
+                                     std::pair{kStraightedge, "straightedge and its rut depth"}}) {
+    fillRect(im, x, 14, x + 28, 17, colour);
+    x += 36 + drawText(im, x + 36, 9, name, kBlack) + 24;
+  }
+  if (pick.empty()) drawText(im, kLeft, legend + 40, "no transverse profile", kBlack);
+  for (std::size_t k = 0; k < pick.size(); ++k)
+    panel(im, legend + static_cast<int>(k) * kPanel, d.transverse[pick[k]], d.profiles[pick[k]]);
+  return encodePng(im);
+}
+
+} // namespace pave

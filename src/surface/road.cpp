@@ -1,0 +1,224 @@
+// The robust local surface (height normalisation) and the road extraction of UAV paper §3.2.
+#include "pave/measure.hpp"
+#include "pave/surface.hpp"
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <queue>
+#include <string>
+
+namespace pave {
+
+namespace {
+
+[[noreturn]] void fail(const std::string& message) { throw Error("road", {}, {}, message); }
+
+// Bilinear weights of the four tile centres around (x, y), clamped to the grid.
+struct Blend {
+  int c[4];
+  double w[4];
+};
+Blend blendAt(const LocalSurface& s, double x, double y) {
+  const double u = std::clamp((x - s.x0) / s.tile, 0.0, static_cast<double>(s.cols - 1));
+  const double v = std::clamp((y - s.y0) / s.tile, 0.0, static_cast<double>(s.rows - 1));
+  const int i = std::min(static_cast<int>(u), std::max(s.cols - 2, 0));
+  const int j = std::min(static_cast<int>(v), std::max(s.rows - 2, 0));
+  const int i1 = std::min(i + 1, s.cols - 1), j1 = std::min(j + 1, s.rows - 1);
+  const double fu = u - i, fv = v - j;
+  return {{j * s.cols + i, j * s.cols + i1, j1 * s.cols + i, j1 * s.cols + i1},
+          {(1 - fu) * (1 - fv), fu * (1 - fv), (1 - fu) * fv, fu * fv}};
+}
+
+} // namespace
+
+double LocalSurface::height(double x, double y) const {
+  const Blend b = blendAt(*this, x, y);
+  double z = 0;
+  for (int k = 0; k < 4; ++k) {
+    const int t = b.c[k];
+    const double cx = x0 + (t % cols) * tile, cy = y0 + (t / cols) * tile;
+    const Eigen::Vector3d& p = planes[static_cast<std::size_t>(t)];
+    z += b.w[k] * (p[0] + p[1] * (x - cx) + p[2] * (y - cy));
+  }
+  return z;
+}
+
+Eigen::Vector3d LocalSurface::normal(double x, double y) const {
+  const Blend b = blendAt(*this, x, y);
+  double gx = 0, gy = 0;
+  for (int k = 0; k < 4; ++k) {
+    const Eigen::Vector3d& p = planes[static_cast<std::size_t>(b.c[k])];
+    gx += b.w[k] * p[1];
+    gy += b.w[k] * p[2];
+  }
+  return Eigen::Vector3d(-gx, -gy, 1).normalized();
+}
+
+LocalSurface fitLocalSurface(const PointCloud& cloud, std::span<const std::uint8_t> use,
+                             const LocalSurfaceParams& p) {
+  if (!(p.tile > 0) || !(p.window >= p.tile) || !(p.cell > 0))
+    fail("local surface: tile, window and cell must be positive");
+  Eigen::AlignedBox2d box;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (use.empty() || use[i]) box.extend(Eigen::Vector2d(cloud.x[i], cloud.y[i]));
+  if (box.isEmpty()) fail("no road points to fit the local surface to");
+  // Mean height per cell (a dense raster of the box; coarser when it would be huge).
+  double cell = p.cell;
+  while ((box.sizes().x() / cell + 1) * (box.sizes().y() / cell + 1) > 4e7) cell *= 2;
+  const auto W = static_cast<std::int64_t>(box.sizes().x() / cell) + 1;
+  const auto H = static_cast<std::int64_t>(box.sizes().y() / cell) + 1;
+  std::vector<double> sum(static_cast<std::size_t>(W * H), 0.0);
+  std::vector<float> count(sum.size(), 0.0f);
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!use.empty() && !use[i]) continue;
+    const auto ci =
+        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.x[i] - box.min().x()) / cell), W - 1);
+    const auto cj =
+        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.y[i] - box.min().y()) / cell), H - 1);
+    const auto k = static_cast<std::size_t>(cj * W + ci);
+    sum[k] += cloud.z[i];
+    count[k] += 1;
+  }
+  LocalSurface s;
+  s.tile = p.tile;
+  s.x0 = box.min().x() + p.tile / 2;
+  s.y0 = box.min().y() + p.tile / 2;
+  s.cols = std::max(1, static_cast<int>(std::ceil(box.sizes().x() / p.tile)));
+  s.rows = std::max(1, static_cast<int>(std::ceil(box.sizes().y() / p.tile)));
+  const auto tiles = static_cast<std::size_t>(s.cols) * static_cast<std::size_t>(s.rows);
+  s.planes.assign(tiles, Eigen::Vector3d::Zero());
+  std::vector<std::uint8_t> have(tiles, 0);
+  const auto half = static_cast<std::int64_t>(std::ceil(p.window / 2 / cell));
+  tbb::parallel_for(std::size_t{0}, tiles, [&](std::size_t t) {
+    const double cx = s.x0 + static_cast<double>(t % static_cast<std::size_t>(s.cols)) * s.tile;
+    const double cy = s.y0 + static_cast<double>(t / static_cast<std::size_t>(s.cols)) * s.tile;
+    const auto ci = static_cast<std::int64_t>((cx - box.min().x()) / cell);
+    const auto cj = static_cast<std::int64_t>((cy - box.min().y()) / cell);
+    std::vector<double> xs, ys, zs, ws;
+    for (std::int64_t j = std::max<std::int64_t>(cj - half, 0); j <= std::min(cj + half, H - 1); ++j)
+      for (std::int64_t i = std::max<std::int64_t>(ci - half, 0); i <= std::min(ci + half, W - 1); ++i) {
+        const auto k = static_cast<std::size_t>(j * W + i);
+        if (count[k] == 0) continue;
+        xs.push_back(box.min().x() + (static_cast<double>(i) + 0.5) * cell);
+        ys.push_back(box.min().y() + (static_cast<double>(j) + 0.5) * cell);
+        zs.push_back(sum[k] / count[k]);
+        ws.push_back(count[k]);
+      }
+    if (xs.size() < static_cast<std::size_t>(std::max(p.minCells, 3))) return;
+    const RobustPlane rp = fitBisquarePlane(xs, ys, zs, {}, ws);
+    if (!rp.valid) return;
+    // Re-expressed about the tile centre.
+    s.planes[t] = {rp.height(cx, cy), rp.coefficients[1], rp.coefficients[2]};
+    have[t] = 1;
+  });
+  // Tiles without a plane take the nearest fitted one's (breadth-first), extrapolated to their centre.
+  std::queue<std::size_t> q;
+  for (std::size_t t = 0; t < tiles; ++t)
+    if (have[t]) q.push(t);
+  if (q.empty()) fail("no tile of the road holds enough points for a local surface");
+  while (!q.empty()) {
+    const std::size_t t = q.front();
+    q.pop();
+    const int i = static_cast<int>(t % static_cast<std::size_t>(s.cols)),
+              j = static_cast<int>(t / static_cast<std::size_t>(s.cols));
+    const int di[4] = {1, -1, 0, 0}, dj[4] = {0, 0, 1, -1};
+    for (int k = 0; k < 4; ++k) {
+      const int a = i + di[k], b = j + dj[k];
+      if (a < 0 || b < 0 || a >= s.cols || b >= s.rows) continue;
+      const auto u =
+          static_cast<std::size_t>(b) * static_cast<std::size_t>(s.cols) + static_cast<std::size_t>(a);
+      if (have[u]) continue;
+      const Eigen::Vector3d& pl = s.planes[t];
+      s.planes[u] = {pl[0] + pl[1] * di[k] * s.tile + pl[2] * dj[k] * s.tile, pl[1], pl[2]};
+      have[u] = 1;
+      q.push(u);
+    }
+  }
+  return s;
+}
+
+RoadExtraction extractRoad(const PointCloud& cloud, std::span<const float> V, const NormalField& normals,
+                           const RoadExtractionParams& p) {
+  const std::size_t n = cloud.size();
+  if (V.size() != n || normals.normal.size() != n)
+    fail("verticality and normals must have one value per point");
+  RoadExtraction out;
+  std::vector<std::uint8_t> low(n);
+  for (std::size_t i = 0; i < n; ++i) low[i] = V[i] < p.maxVerticality ? 1 : 0;
+  const Voxels vox = voxelGrid(cloud, p.voxel, low);
+  out.voxels = vox.count.size();
+  if (vox.count.empty())
+    fail("no road: no point has verticality below " + std::to_string(p.maxVerticality) +
+         " (no horizontal surface in the cloud)");
+  // Euclidean clustering (PCL's, refs. [62, 63]) is DBSCAN with MinPts = 1.
+  const Clusters cl = dbscan(PointsView{vox.x, vox.y, vox.z}, {.eps = p.tolerance, .minPts = 1});
+  out.clusters = cl.count;
+  std::vector<std::size_t> pointsOf(static_cast<std::size_t>(cl.count), 0), voxelsOf(pointsOf.size(), 0);
+  for (std::size_t v = 0; v < vox.count.size(); ++v)
+    pointsOf[cl.labels[v]] += vox.count[v], ++voxelsOf[cl.labels[v]];
+  const int best = static_cast<int>(std::max_element(pointsOf.begin(), pointsOf.end()) - pointsOf.begin());
+  out.largest = voxelsOf[best];
+  // The hull of the largest cluster's points: of each voxel's extreme points in x and y.
+  std::vector<std::array<std::uint32_t, 4>> extreme(vox.count.size(),
+                                                    {UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX});
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::uint32_t v = vox.voxelOf[i];
+    if (v == UINT32_MAX || cl.labels[v] != best) continue;
+    auto& e = extreme[v];
+    const auto u = static_cast<std::uint32_t>(i);
+    if (e[0] == UINT32_MAX) e = {u, u, u, u};
+    if (cloud.x[i] < cloud.x[e[0]]) e[0] = u;
+    if (cloud.x[i] > cloud.x[e[1]]) e[1] = u;
+    if (cloud.y[i] < cloud.y[e[2]]) e[2] = u;
+    if (cloud.y[i] > cloud.y[e[3]]) e[3] = u;
+  }
+  std::vector<Eigen::Vector2d> candidates;
+  for (const auto& e : extreme)
+    if (e[0] != UINT32_MAX)
+      for (std::uint32_t i : e) candidates.emplace_back(cloud.x[i], cloud.y[i]);
+  out.hull = convexHull(std::move(candidates));
+  if (out.hull.size() < 3 || polygonArea(out.hull) < 1.0)
+    fail("no road: the largest horizontal surface covers less than 1 m²");
+
+  out.road.assign(n, 0);
+  out.verticality.assign(V.begin(), V.end());
+  if (!p.normalise) {
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i)
+                          out.road[i] = insideConvex(out.hull, {cloud.x[i], cloud.y[i]}) ? 1 : 0;
+                      });
+  } else {
+    std::vector<std::uint8_t> use(n, 0);
+    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192),
+                      [&](const tbb::blocked_range<std::size_t>& r) {
+                        for (std::size_t i = r.begin(); i != r.end(); ++i)
+                          use[i] = low[i] && insideConvex(out.hull, {cloud.x[i], cloud.y[i]}) ? 1 : 0;
+                      });
+    out.surface = fitLocalSurface(cloud, use, p.surface);
+    const std::vector<Eigen::Vector2d> grown = offsetConvex(out.hull, p.grow);
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
+          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const Eigen::Vector3f& nrm = normals.normal[i];
+            const Eigen::Vector3d up = out.surface.normal(cloud.x[i], cloud.y[i]);
+            const float v = std::isnan(nrm.x()) ? 1.0f : 1.0f - std::abs(nrm.dot(up.cast<float>()));
+            out.verticality[i] = v;
+            if (!insideConvex(grown, {cloud.x[i], cloud.y[i]})) continue;
+            const double h = cloud.z[i] - out.surface.height(cloud.x[i], cloud.y[i]);
+            const bool steepAbove = v >= p.maxVerticality && h > p.steepAbove;
+            out.road[i] = h <= p.maxAbove && h >= -p.maxBelow && !steepAbove ? 1 : 0;
+          }
+        });
+  }
+  for (std::uint8_t r : out.road) out.roadPoints += r;
+  return out;
+}
+
+} // namespace pave
