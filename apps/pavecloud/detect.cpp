@@ -25,15 +25,18 @@ void addDetect(CLI::App& app, const Globals& globals) {
   CLI::App* cmd = app.add_subcommand("detect", "Find and measure ruts, potholes and cracks in a road cloud");
   cmd->add_option("CLOUD", opt->cloud, "PLY, LAS or XYZ: a z-up section, or a camera frame (levelled first)")
       ->required();
-  cmd->add_option("-o,--output", opt->output, "REPORT.json: distresses, rut depths, timings (or --report-dir)");
-  cmd->add_option("--report-dir", opt->reportDir,
-                  "write the whole report set into DIR: report.json, labels.ply, CSV tables, GeoJSON, GeoPackage, "
-                  "GeoTIFF grids, PNG pictures, report.html");
+  cmd->add_option("-o,--output", opt->output,
+                  "REPORT.json: distresses, rut depths, timings (or --report-dir)");
+  cmd->add_option(
+      "--report-dir", opt->reportDir,
+      "write the whole report set into DIR: report.json, labels.ply, CSV tables, GeoJSON, GeoPackage, "
+      "GeoTIFF grids, PNG pictures, report.html");
   cmd->add_option("--labels", opt->labels, "LABELS.ply: every input point with int class and int distress");
-  cmd->add_option("--method", opt->method,
-                  "ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter), verticality "
-                  "(UAV/SfM clouds: normals, road extraction, distress points, DBSCAN, bisquare depth) or auto "
-                  "(verticality for a projected CRS or a spacing of 3 mm or more)")
+  cmd->add_option(
+         "--method", opt->method,
+         "ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter), verticality "
+         "(UAV/SfM clouds: normals, road extraction, distress points, DBSCAN, bisquare depth) or auto "
+         "(verticality for a projected CRS or a spacing of 3 mm or more)")
       ->check(CLI::IsMember({"auto", "ransac-dbscan", "verticality"}))
       ->capture_default_str();
   const std::map<std::string, SurfaceModel> models{{"plane", SurfaceModel::Plane},
@@ -50,14 +53,17 @@ void addDetect(CLI::App& app, const Globals& globals) {
   cmd->add_option("--min-pts", opt->minPts, "DBSCAN MinPts, with --eps");
   const std::map<std::string, CandidateRule> rules{{"depth", CandidateRule::Depth},
                                                    {"verticality-cdf", CandidateRule::VerticalityCdf}};
-  cmd->add_option("--candidates", opt->uav.rule,
-                  "verticality: distress points by depth below the robust local surface, or by the CDF of verticality")
+  cmd->add_option(
+         "--candidates", opt->uav.rule,
+         "verticality: distress points by depth below the robust local surface, or by the CDF of verticality")
       ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case))
       ->default_str("depth");
-  cmd->add_option("--cdf-probability", opt->uav.cdfProbability,
-                  "verticality-cdf: the cumulative probability of the threshold (the intact share of the road)")
+  cmd->add_option(
+         "--cdf-probability", opt->uav.cdfProbability,
+         "verticality-cdf: the cumulative probability of the threshold (the intact share of the road)")
       ->capture_default_str();
-  cmd->add_option("--normal-radius", opt->uav.normalRadius, "m, verticality: normal radius (default 15 spacings)");
+  cmd->add_option("--normal-radius", opt->uav.normalRadius,
+                  "m, verticality: normal radius (default 15 spacings)");
   cmd->add_option("--straightedge", opt->params.rutDepth.straightedge, "m, straightedge length")
       ->capture_default_str();
   cmd->add_option("--interval", opt->params.summary.interval, "m, length of the rut-depth summaries")

@@ -179,14 +179,14 @@ double studentTCdf(double t, double dof);      // P(T ≤ t) for dof > 0 degrees
 double studentTQuantile(double p, double dof); // the t with P(T ≤ t) = p, for 0 < p < 1
 
 struct PairedTTest {
-  std::size_t n = 0;            // pairs
-  double meanDifference = NAN;  // mean of model − field
-  double sdDifference = NAN;    // sample standard deviation of the differences (n − 1)
-  double t = NAN;               // meanDifference / (sdDifference / √n)
-  double dof = NAN;             // n − 1
-  double pValue = NAN;          // two-sided
-  double critical = NAN;        // t_{α/2, dof}
-  bool reject = false;          // |t| ≥ critical: H0 rejected (the paper's "1")
+  std::size_t n = 0;           // pairs
+  double meanDifference = NAN; // mean of model − field
+  double sdDifference = NAN;   // sample standard deviation of the differences (n − 1)
+  double t = NAN;              // meanDifference / (sdDifference / √n)
+  double dof = NAN;            // n − 1
+  double pValue = NAN;         // two-sided
+  double critical = NAN;       // t_{α/2, dof}
+  bool reject = false;         // |t| ≥ critical: H0 rejected (the paper's "1")
 };
 // NaN fields and no rejection for fewer than 2 pairs. Throws pave::Error on a size mismatch or α ∉ (0, 1).
 PairedTTest pairedTTest(std::span<const double> model, std::span<const double> field, double alpha = 0.05);
@@ -209,6 +209,7 @@ struct MeasurementAccuracy {
   PairedTTest test;
 };
 // Per quantity, in the order each first appears.
-std::vector<MeasurementAccuracy> measurementAccuracy(std::span<const MeasurementPair> pairs, double alpha = 0.05);
+std::vector<MeasurementAccuracy> measurementAccuracy(std::span<const MeasurementPair> pairs,
+                                                     double alpha = 0.05);
 
 } // namespace pave

@@ -110,8 +110,8 @@ struct IcpParams {
   std::vector<int> pyramid = {4, 2, 1}; // coarsening factors, coarse to fine
   int stride = 2;                       // use every stride-th source cell along rows and columns
   double maxDistance = 0.004;           // m, point-to-plane residuals beyond this are ignored (trimmed)
-  double convergence = 1e-6;            // m or rad, stop when the update is smaller (1 µm: a tenth of the noise)
-  double maxSlope = 0.5;                // target cells steeper than this (|∇z|) are edges, not planes
+  double convergence = 1e-6; // m or rad, stop when the update is smaller (1 µm: a tenth of the noise)
+  double maxSlope = 0.5;     // target cells steeper than this (|∇z|) are edges, not planes
 };
 
 struct IcpResult {
