@@ -45,6 +45,15 @@ struct MapPicture {
     image = Image(std::max(view.width + 2 * kMargin + extraRight, 720), legendTop + 50);
   }
 
+  // Every pixel of the map from its cell of `g`: colourOf(row, col), light grey where `g` is empty.
+  template <class ColourOf> void paint(const HeightGrid& g, ColourOf colourOf) {
+    for (int y = view.top; y < view.top + view.height; ++y)
+      for (int x = view.left; x < view.left + view.width; ++x) {
+        int r, c;
+        image.at(x, y) = view.cell(x, y, r, c) && g.filled(r, c) ? colourOf(r, c) : Rgb{235, 235, 235};
+      }
+  }
+
   void furniture(const std::string& title, const Detection& d) {
     drawRect(image, view.left - 1, view.top - 1, view.left + view.width + 1, view.top + view.height + 1,
              kBlack);
@@ -67,16 +76,10 @@ std::string heightMapPng(const ReportGrids& grids, const Detection& d) {
   // The tint spans the 2nd–98th percentile of the heights, 1 cm at least (texture alone stays one colour).
   const double q2 = quantile(g.z, 0.02), q98 = quantile(g.z, 0.98);
   const double lo = std::min(q2, 0.5 * (q2 + q98) - 0.005), hi = std::max(q98, 0.5 * (q2 + q98) + 0.005);
-  for (int y = pic.view.top; y < pic.view.top + pic.view.height; ++y)
-    for (int x = pic.view.left; x < pic.view.left + pic.view.width; ++x) {
-      int r, c;
-      if (!pic.view.cell(x, y, r, c) || !g.filled(r, c)) {
-        pic.image.at(x, y) = {235, 235, 235};
-        continue;
-      }
-      const double t = hi > lo ? (g.at(r, c) - lo) / (hi - lo) : 0.5;
-      pic.image.at(x, y) = shade(terrain(t), 0.35 + 0.8 * light[static_cast<std::size_t>(r) * g.cols + c]);
-    }
+  pic.paint(g, [&](int r, int c) {
+    const double t = hi > lo ? (g.at(r, c) - lo) / (hi - lo) : 0.5;
+    return shade(terrain(t), 0.35 + 0.8 * light[static_cast<std::size_t>(r) * g.cols + c]);
+  });
   pic.furniture(format("Height, hill shaded: %.3f to %.3f m", q2, q98) +
                     (grids.levelled ? " (levelled frame)" : ""),
                 d);
@@ -94,18 +97,12 @@ std::string depthMapPng(const ReportGrids& grids, const Detection& d) {
   const double step = niceStep(deepest, 5);
   const double top = std::ceil(deepest / step) * step; // m, the colour bar's end
   const double shallow = kShallow;
-  for (int y = pic.view.top; y < pic.view.top + pic.view.height; ++y)
-    for (int x = pic.view.left; x < pic.view.left + pic.view.width; ++x) {
-      int r, c;
-      if (!pic.view.cell(x, y, r, c) || !g.filled(r, c)) {
-        pic.image.at(x, y) = {235, 235, 235};
-        continue;
-      }
-      const double depth = g.at(r, c);
-      const float l = light[static_cast<std::size_t>(r) * g.cols + c];
-      pic.image.at(x, y) = depth > shallow ? heat(depth / top)
-                                           : shade({205, 205, 205}, 0.8 + 0.25 * (std::isnan(l) ? 0.7f : l));
-    }
+  pic.paint(g, [&](int r, int c) {
+    const double depth = g.at(r, c);
+    const float l = light[static_cast<std::size_t>(r) * g.cols + c];
+    return depth > shallow ? heat(depth / top)
+                           : shade({205, 205, 205}, 0.8 + 0.25 * (std::isnan(l) ? 0.7f : l));
+  });
   // The colour bar, deepest at the top, with a tick every `step`.
   const int bx = pic.view.left + pic.view.width + 30, by = pic.view.top + 10;
   const int bh = std::max(160, pic.view.height - 20);
