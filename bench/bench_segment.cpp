@@ -26,12 +26,13 @@
 //
 // Also: the other classes of pavecloud; each true rut's max depth against the truth (the found
 // distress most of its points fall in); straightedge rut depth per profile and wheel path against the
-// same straightedge on the noise-free Surface::height sampled at the same stations, mapped into the
-// lane frame (section → lane: the Kabsch fit of every section point to its lane position through the
-// true camera → lane pose of its frame), where the true deepest point is on a rut (elsewhere — a
-// pothole, a crack, a manhole's ring gap the camera does not see to the bottom — apart); DBSCAN on
-// the same candidates by pavecloud and by Open3D 0.16 (open3d::geometry::PointCloud::ClusterDBSCAN,
-// same Eps and MinPts on (x, y, 0)); and the segmentation of a 2 M point section.
+// same straightedge on the noise-free Surface::height at the same stations (its mean over each
+// station's raster cell, the profile's resolution), mapped into the lane frame (section → lane: the Kabsch
+// fit of every section point to its lane position through the true camera → lane pose of its frame), where
+// the true deepest point is on a rut (elsewhere — a pothole, a crack, a manhole's ring gap the camera does
+// not see to the bottom — apart); DBSCAN on the same candidates by pavecloud and by Open3D 0.16
+// (open3d::geometry::PointCloud::ClusterDBSCAN, same Eps and MinPts on (x, y, 0)); and the segmentation of a
+// 2 M point section.
 //
 // PAVE_BENCH_SECTIONS=truth scores sections merged by the true poses instead (segmentation without
 // registration errors); PAVE_BENCH_VERBOSE=1 prints what the rut filter saw of every large cluster.
@@ -355,11 +356,24 @@ void straightedgeErrors(const Case& c, const pave::Detection& d, const pave::Det
     pave::TransverseProfile truth = line;
     for (std::size_t i = 0; i < line.u.size(); ++i) {
       if (std::isnan(line.z[i])) continue;
-      const Eigen::Vector2d xy = origin + line.position * along + line.u[i] * across;
-      const Eigen::Vector3d q =
-          c.toLane * (c.section.cloud.origin + Eigen::Vector3d(xy.x(), xy.y(), line.z[i]));
-      truth.z[i] = domain.contains(q.head<2>()) ? c.sweep.surface.height(q.x(), q.y())
-                                                : std::numeric_limits<double>::quiet_NaN();
+      // The surface seen at the profile's resolution: its mean over the station's raster cell
+      // (kSub × kSub samples). A profile cannot resolve texture finer than its cell, and a point
+      // sample of it would put a stone's tip or a pit between stones into the true depth.
+      constexpr int kSub = 4;
+      double sum = 0;
+      int inside = 0;
+      for (int a = 0; a < kSub; ++a)
+        for (int b = 0; b < kSub; ++b) {
+          const double da = ((a + 0.5) / kSub - 0.5) * raster.cell,
+                       db = ((b + 0.5) / kSub - 0.5) * raster.cell;
+          const Eigen::Vector2d xy = origin + (line.position + da) * along + (line.u[i] + db) * across;
+          const Eigen::Vector3d q =
+              c.toLane * (c.section.cloud.origin + Eigen::Vector3d(xy.x(), xy.y(), line.z[i]));
+          if (!domain.contains(q.head<2>())) continue;
+          sum += c.sweep.surface.height(q.x(), q.y());
+          ++inside;
+        }
+      truth.z[i] = inside == kSub * kSub ? sum / inside : std::numeric_limits<double>::quiet_NaN();
     }
     const pave::WheelPathRuts measured = pave::straightedgeRuts(line, p.rutDepth);
     const pave::WheelPathRuts expected = pave::straightedgeRuts(truth, p.rutDepth);
