@@ -57,6 +57,23 @@ TEST(Stitch, ThreeFrameSweepIsOneSectionWithinTheSensorsRepeatability) {
   EXPECT_GT(section.cloud.size(), total / 2);
 }
 
+TEST(Stitch, DenseCorrelationAloneRegistersThePairsFromTheScreenedHypotheses) {
+  // Feature matching made to fail: every pair falls back to the 24 correlation peaks, which are
+  // screened by coarse ICP and the best refined.
+  const auto s = sweep(3, 3);
+  const std::vector<pave::PointCloud> frames = cloudsOf(s);
+  pave::StitchParams p;
+  p.ransac.minInliers = 1000000;
+  const pave::Stitched st = pave::stitchFrames(frames, p);
+  for (std::size_t i = 1; i < frames.size(); ++i) {
+    EXPECT_TRUE(st.pairs[i].registered) << st.pairs[i].reason;
+    EXPECT_EQ(st.pairs[i].coarse, "correlation");
+  }
+  const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truthOf(s));
+  EXPECT_EQ(e.summary.succeeded, 2u);
+  EXPECT_LT(e.summary.meanPointToPoint, 0.0003);
+}
+
 TEST(Stitch, AFrameFromElsewhereIsRefusedWithItsReasonAndStartsANewSection) {
   const auto s = sweep(3, 3);
   std::vector<pave::PointCloud> frames = cloudsOf(s);

@@ -141,7 +141,7 @@ struct CorrelationParams {
   double maxYaw = 0.15;    // rad, turns searched: ±8.6°, 3σ of the relative yaw of hand-held frames
   double yawStep = 0.0175; // rad, 1°: a turn error of half a step moves a 0.3 m overlap's edge 1.3 mm
   double minOverlap = 0.1; // fraction of the source cells over target cells, at least
-  int hypotheses = 12;     // best distinct peaks returned
+  int hypotheses = 24;     // best distinct peaks returned
 };
 
 struct CorrelationPeak {

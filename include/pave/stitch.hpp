@@ -45,6 +45,13 @@ struct StitchParams {
   // place 0.3 mm and more, a wrong alignment on repetitive texture 0.4–1.7 mm.
   double maxIcpRms = 0.0003;
   double acceptIcpRms = 0.0002; // m, a hypothesis refined to this RMS is taken without trying the next
+  // More coarse hypotheses than this (dense correlation gives 24) are screened by ICP at the
+  // pyramid's coarsest level alone, at most screenIterations; the best refineHypotheses distinct
+  // fits of the screen, best first, are refined through the finer levels. The right fit settles
+  // in 5–15 iterations of the screen and screens best or nearly, and the finer levels cost about
+  // 10 times the coarsest.
+  int refineHypotheses = 4;
+  int screenIterations = 15;
   // A fit up to maxDistinctIcpRms is also accepted when it is a distinct optimum: at most
   // distinctRatio of the RMS of the best other fit, one that ends more than distinctDistance away
   // (a frame corner). Over a manhole cover's rib lattice the right fit gives 0.32–0.37 mm (the ring

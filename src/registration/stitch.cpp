@@ -37,20 +37,66 @@ double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, cons
 PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
                        const Frame& source, const StitchParams& p);
 
-// ICP from each coarse hypothesis; the best usable fit is judged, against the best fit that ends
-// elsewhere when there is one (StitchParams::distinctRatio).
+struct IcpStart {
+  RigidTransform coarse, start; // the coarse estimate ICP is judged against, and where it starts
+};
+
+// Every hypothesis; or, when they are more than refineHypotheses, the best distinct fits of a screen
+// by ICP at the pyramid's coarsest level, with `fine` left holding the finer levels.
+std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, const Frame& source,
+                                const Frame& target, const StitchParams& p, IcpParams& fine) {
+  std::vector<IcpStart> starts;
+  if (static_cast<int>(hypotheses.size()) <= p.refineHypotheses || p.icp.pyramid.size() < 2) {
+    for (const RigidTransform& h : hypotheses) starts.push_back({h, h});
+    return starts;
+  }
+  IcpParams screen = p.icp;
+  screen.pyramid = {p.icp.pyramid.front()};
+  screen.iterations = std::min(p.icp.iterations, p.screenIterations);
+  fine.pyramid.erase(fine.pyramid.begin());
+  std::vector<std::pair<IcpResult, RigidTransform>> screened;
+  for (const RigidTransform& h : hypotheses)
+    screened.emplace_back(icpPointToPlane(source.raster.grid, target.raster.grid, h, screen), h);
+  std::stable_sort(screened.begin(), screened.end(),
+                   [](const auto& a, const auto& b) { return a.first.rms < b.first.rms; });
+  // Screened fits within a cell of a better one have found the same optimum; its coarse estimate
+  // is the hypothesis nearest to it (ICP may not wander far from its estimate).
+  const HeightGrid& g = source.raster.grid;
+  const double same = screen.pyramid.front() * g.cell;
+  for (const auto& [icp, h] : screened) {
+    if (icp.overlap < p.minOverlap) continue;
+    const auto found = std::find_if(starts.begin(), starts.end(), [&](const IcpStart& s) {
+      return cornerDisplacement(s.start, icp.transform, g) <= same;
+    });
+    if (found == starts.end() && static_cast<int>(starts.size()) < p.refineHypotheses)
+      starts.push_back({h, icp.transform});
+    else if (found != starts.end() &&
+             cornerDisplacement(h, found->start, g) < cornerDisplacement(found->coarse, found->start, g))
+      found->coarse = h;
+  }
+  if (starts.empty()) starts.push_back({screened.front().second, screened.front().first.transform});
+  return starts;
+}
+
+// ICP from each coarse hypothesis (or from the best of a screen, StitchParams::refineHypotheses);
+// the best usable fit is judged, against the best fit that ends elsewhere when there is one
+// (StitchParams::distinctRatio). alwaysDistinct: a fit above acceptIcpRms must be distinct too,
+// where the hypotheses are many (dense correlation's peaks) and so are the chances of a smooth
+// surface laid flat on another at a wrong place (0.28 mm over a 14 % overlap).
 PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransform>& hypotheses,
                             const Frame& source, const Frame& target, const StitchParams& p,
-                            StageTimes& times) {
+                            StageTimes& times, bool alwaysDistinct = false) {
   const auto t = Clock::now();
   struct Fit {
     IcpResult icp;
     RigidTransform coarse;
   };
+  IcpParams fine = p.icp;
+  const std::vector<IcpStart> starts = icpStarts(hypotheses, source, target, p, fine);
   std::vector<Fit> usable;
   std::optional<Fit> first; // judged when no fit is usable, for its reason
-  for (const RigidTransform& h : hypotheses) {
-    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, h, p.icp);
+  for (const auto& [h, start] : starts) {
+    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, start, fine);
     if (!first) first = Fit{icp, h};
     if (icp.overlap < p.minOverlap) continue;
     usable.push_back({icp, h});
@@ -65,18 +111,21 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     if (cornerDisplacement(f.icp.transform, best->icp.transform, source.raster.grid) > p.distinctDistance)
       runnerUp = std::min(runnerUp, f.icp.rms);
   PairRegistration judged = judge(out, best->icp, best->coarse, source, p);
-  const bool distinct = best->icp.rms <= p.maxDistinctIcpRms && best->icp.rms <= p.distinctRatio * runnerUp;
-  if (judged.registered || !distinct) {
-    if (!judged.registered && std::isfinite(runnerUp) && best->icp.rms <= p.maxDistinctIcpRms) {
-      char buf[120];
-      std::snprintf(buf, sizeof buf, "; ambiguous: a fit elsewhere gives %.2f mm", 1e3 * runnerUp);
-      judged.reason += buf;
-    }
-    return judged;
+  const bool distinct = best->icp.rms <= p.distinctRatio * runnerUp;
+  if (judged.registered && (distinct || !alwaysDistinct || best->icp.rms <= p.acceptIcpRms)) return judged;
+  if (distinct && best->icp.rms <= p.maxDistinctIcpRms) {
+    StitchParams relaxed = p;
+    relaxed.maxIcpRms = p.maxDistinctIcpRms;
+    return judge(out, best->icp, best->coarse, source, relaxed);
   }
-  StitchParams relaxed = p;
-  relaxed.maxIcpRms = p.maxDistinctIcpRms;
-  return judge(out, best->icp, best->coarse, source, relaxed);
+  if (std::isfinite(runnerUp) && best->icp.rms <= p.maxDistinctIcpRms) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%sambiguous: %.2f mm RMS here, %.2f mm at a fit elsewhere",
+                  judged.registered ? "" : "; ", 1e3 * best->icp.rms, 1e3 * runnerUp);
+    judged.reason = judged.registered ? buf : judged.reason + buf;
+    judged.registered = false;
+  }
+  return judged;
 }
 
 PairRegistration byFeatures(const Frame& source, const Frame& target, const StitchParams& p,
@@ -138,7 +187,7 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
   out.correlation = peaks[0].score;
   std::vector<RigidTransform> hypotheses;
   for (const CorrelationPeak& q : peaks) hypotheses.push_back(q.transform);
-  return refineBest(out, hypotheses, source, target, p, times);
+  return refineBest(out, hypotheses, source, target, p, times, true);
 }
 
 PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
