@@ -7,36 +7,31 @@ add_executable(pavecloud-bench
 target_link_libraries(pavecloud-bench PRIVATE pave::pavecloud benchmark::benchmark_main)
 target_compile_options(pavecloud-bench PRIVATE ${PAVE_WARNINGS})
 
-# Stitching compared as in the structured-light paper's Table 2 (issue 4): its own main(), prints a
-# table. Open3D (Debian libopen3d-dev) gives the FPFH and ICP baselines; without it they are left out.
-add_executable(pavecloud-bench-stitch bench_stitch.cpp)
-target_link_libraries(pavecloud-bench-stitch PRIVATE pave::pavecloud)
-target_compile_options(pavecloud-bench-stitch PRIVATE ${PAVE_WARNINGS})
-# Open3D's version file accepts only an exact version request, so the version is checked here.
+# Open3D (Debian libopen3d-dev) gives the baselines the benchmarks time beside pavecloud; without it
+# they are left out. Its version file accepts only an exact version request, so the version is
+# checked here.
 find_package(Open3D QUIET)
+set(PAVE_BENCH_OPEN3D OFF)
 if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
-  target_link_libraries(pavecloud-bench-stitch PRIVATE Open3D::Open3D)
-  target_compile_definitions(pavecloud-bench-stitch PRIVATE PAVE_HAVE_OPEN3D=1)
+  set(PAVE_BENCH_OPEN3D ON)
 else()
-  message(STATUS "Open3D not found: pavecloud-bench-stitch runs without the Open3D baselines")
+  message(STATUS "Open3D not found: the benchmarks run without the Open3D baselines")
 endif()
 
-# Rut segmentation compared as in the structured-light paper's Table 3 (issue 5): its own main(),
-# prints a table. Open3D times its ClusterDBSCAN on the same candidates; without it that is left out.
-add_executable(pavecloud-bench-segment bench_segment.cpp)
-target_link_libraries(pavecloud-bench-segment PRIVATE pave::pavecloud)
-target_compile_options(pavecloud-bench-segment PRIVATE ${PAVE_WARNINGS})
-if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
-  target_link_libraries(pavecloud-bench-segment PRIVATE Open3D::Open3D)
-  target_compile_definitions(pavecloud-bench-segment PRIVATE PAVE_HAVE_OPEN3D=1)
-endif()
+# A benchmark with its own main() that prints a table and the issue's acceptance.
+function(pave_table_bench name source)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE pave::pavecloud)
+  target_compile_options(${name} PRIVATE ${PAVE_WARNINGS})
+  if(PAVE_BENCH_OPEN3D)
+    target_link_libraries(${name} PRIVATE Open3D::Open3D)
+    target_compile_definitions(${name} PRIVATE PAVE_HAVE_OPEN3D=1)
+  endif()
+endfunction()
 
-# The UAV method against synthetic road truth (issue 6): its own main(), prints a table and the
-# acceptance. Open3D times its ClusterDBSCAN on the same candidates; without it that is left out.
-add_executable(pavecloud-bench-uav bench_uav.cpp)
-target_link_libraries(pavecloud-bench-uav PRIVATE pave::pavecloud)
-target_compile_options(pavecloud-bench-uav PRIVATE ${PAVE_WARNINGS})
-if(Open3D_FOUND AND Open3D_VERSION VERSION_GREATER_EQUAL 0.16)
-  target_link_libraries(pavecloud-bench-uav PRIVATE Open3D::Open3D)
-  target_compile_definitions(pavecloud-bench-uav PRIVATE PAVE_HAVE_OPEN3D=1)
-endif()
+# Stitching as in the structured-light paper's Table 2 (issue 4), beside Open3D's FPFH and ICP.
+pave_table_bench(pavecloud-bench-stitch bench_stitch.cpp)
+# Rut segmentation as in the paper's Table 3 (issue 5), beside Open3D's ClusterDBSCAN.
+pave_table_bench(pavecloud-bench-segment bench_segment.cpp)
+# The UAV method against synthetic road truth (issue 6), beside Open3D's ClusterDBSCAN.
+pave_table_bench(pavecloud-bench-uav bench_uav.cpp)

@@ -72,8 +72,19 @@ Eigen::Vector3d pcaNormal(std::span<const Eigen::Vector3d> points) {
   return n.z() < 0 ? Eigen::Vector3d(-n) : n;
 }
 
-NormalField knnNormals(const PointCloud& cloud, const KnnNormalParams& p) {
-  if (p.k < 3) fail("k must be at least 3, got " + std::to_string(p.k));
+namespace {
+
+// A search's neighbours of one point, in buffers a task reuses.
+struct Neighbours {
+  std::vector<std::uint32_t> index;
+  std::vector<double> d2;
+  std::vector<std::pair<std::uint32_t, double>> hits;
+};
+
+// The PCA normal of every point from the neighbours search(tree, query, neighbours) finds in a k-d
+// tree of the cloud: it fills neighbours.index and returns how many it found.
+template <class Search>
+NormalField normalsBy(const PointCloud& cloud, std::size_t grain, const Search& search) {
   NormalField f;
   const std::size_t n = cloud.size();
   f.normal.assign(n, Eigen::Vector3f::Constant(kNaN));
@@ -82,51 +93,45 @@ NormalField knnNormals(const PointCloud& cloud, const KnnNormalParams& p) {
   detail::CloudSet set{&cloud};
   detail::CloudTree tree(3, set, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   tree.buildIndex();
-  const auto k = static_cast<std::size_t>(p.k);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 1024),
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, grain),
                     [&](const tbb::blocked_range<std::size_t>& r) {
-                      std::vector<std::uint32_t> idx(k);
-                      std::vector<double> d2(k);
+                      Neighbours nb;
                       for (std::size_t i = r.begin(); i != r.end(); ++i) {
                         const double q[3] = {cloud.x[i], cloud.y[i], cloud.z[i]};
-                        const std::size_t found = tree.knnSearch(q, k, idx.data(), d2.data());
+                        const std::size_t found = search(tree, q, nb);
                         f.neighbours[i] = static_cast<std::uint32_t>(found);
                         if (found >= 3)
                           f.normal[i] = leastEigenvector(covarianceOf(
-                              cloud, [&](std::size_t j) { return idx[j]; }, found));
+                              cloud, [&](std::size_t j) { return nb.index[j]; }, found));
                       }
                     });
   summarise(f);
   return f;
 }
 
+} // namespace
+
+NormalField knnNormals(const PointCloud& cloud, const KnnNormalParams& p) {
+  if (p.k < 3) fail("k must be at least 3, got " + std::to_string(p.k));
+  const auto k = static_cast<std::size_t>(p.k);
+  return normalsBy(cloud, 1024, [k](const detail::CloudTree& tree, const double* q, Neighbours& nb) {
+    nb.index.resize(k);
+    nb.d2.resize(k);
+    return tree.knnSearch(q, k, nb.index.data(), nb.d2.data());
+  });
+}
+
 NormalField radiusNormals(const PointCloud& cloud, const RadiusNormalParams& p) {
   if (!(p.radius > 0) || !std::isfinite(p.radius))
     fail("radius must be positive, got " + std::to_string(p.radius));
-  NormalField f;
-  const std::size_t n = cloud.size();
-  f.normal.assign(n, Eigen::Vector3f::Constant(kNaN));
-  f.neighbours.assign(n, 0);
-  if (n == 0) return f;
-  detail::CloudSet set{&cloud};
-  detail::CloudTree tree(3, set, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  tree.buildIndex();
   const double r2 = p.radius * p.radius; // nanoflann's L2 adaptor compares squared distances
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, n, 512), [&](const tbb::blocked_range<std::size_t>& r) {
-        std::vector<std::pair<std::uint32_t, double>> hits;
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const double q[3] = {cloud.x[i], cloud.y[i], cloud.z[i]};
-          hits.clear();
-          const std::size_t found = tree.radiusSearch(q, r2, hits, nanoflann::SearchParams(32, 0, false));
-          f.neighbours[i] = static_cast<std::uint32_t>(found);
-          if (found >= 3)
-            f.normal[i] = leastEigenvector(covarianceOf(
-                cloud, [&](std::size_t j) { return hits[j].first; }, found));
-        }
-      });
-  summarise(f);
-  return f;
+  return normalsBy(cloud, 512, [r2](const detail::CloudTree& tree, const double* q, Neighbours& nb) {
+    nb.hits.clear();
+    const std::size_t found = tree.radiusSearch(q, r2, nb.hits, nanoflann::SearchParams(32, 0, false));
+    nb.index.resize(found);
+    for (std::size_t j = 0; j < found; ++j) nb.index[j] = nb.hits[j].first;
+    return found;
+  });
 }
 
 namespace {
