@@ -35,6 +35,7 @@ add_library(pavecloud
   src/core/core.cpp
   src/core/stats.cpp
   src/core/memory.cpp
+  src/core/outline.cpp
   src/io/detail.cpp
   src/io/io.cpp
   src/io/ply.cpp

@@ -3,6 +3,8 @@
 // depth, width and continuity, the rest kept as potholes, cracks or noise, every point labelled.
 #include "pave/rut.hpp"
 
+#include "core/outline.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -146,57 +148,16 @@ struct Footprint {
   }
 };
 
-struct Ring {
-  std::vector<Eigen::Vector2d> points; // m
-  double area = 0;                     // m², signed: positive counter-clockwise (an outer ring)
-};
+using Ring = detail::CellRing;
 
-// The boundary of the footprint's cells traced into rings with the footprint on their left (outer
-// rings counter-clockwise, holes clockwise), turning right where two cells meet at a corner only
-// (their union is one region, as DBSCAN joined them). The ring's points are the midpoints of its
-// cell edges: marching squares of the occupancy sampled at the cell centres.
+// The footprint's outline (detail::traceCellBoundary) in metres.
 std::vector<Ring> traceOutline(const Footprint& f, const DepthGrid& g) {
-  const int W = f.w + 1, H = f.h + 1;
-  std::vector<std::uint8_t> exists(std::size_t(W) * H, 0), used(std::size_t(W) * H, 0);
-  const auto vid = [W](int x, int y) { return std::size_t(y) * W + x; };
-  for (int y = 0; y < f.h; ++y)
-    for (int x = 0; x < f.w; ++x) {
-      if (!f.at(x, y)) continue;
-      if (!f.at(x, y - 1)) exists[vid(x, y)] |= 1;         // bottom edge, +x
-      if (!f.at(x + 1, y)) exists[vid(x + 1, y)] |= 2;     // right edge, +y
-      if (!f.at(x, y + 1)) exists[vid(x + 1, y + 1)] |= 4; // top edge, −x
-      if (!f.at(x - 1, y)) exists[vid(x, y + 1)] |= 8;     // left edge, −y
-    }
-  constexpr int dx[4] = {1, 0, -1, 0}, dy[4] = {0, 1, 0, -1};
-  std::vector<Ring> rings;
-  for (int vy = 0; vy < H; ++vy)
-    for (int vx = 0; vx < W; ++vx)
-      for (int d = 0; d < 4; ++d) {
-        if (!(exists[vid(vx, vy)] & (1 << d)) || (used[vid(vx, vy)] & (1 << d))) continue;
-        Ring ring;
-        int cx = vx, cy = vy, cd = d;
-        do {
-          used[vid(cx, cy)] |= static_cast<std::uint8_t>(1 << cd);
-          ring.points.push_back(g.corner(static_cast<double>(f.ix0) + cx + 0.5 * dx[cd],
-                                         static_cast<double>(f.iy0) + cy + 0.5 * dy[cd]));
-          cx += dx[cd], cy += dy[cd];
-          const std::uint8_t out = exists[vid(cx, cy)];
-          const int right = (cd + 3) % 4;
-          if (out & (1 << right)) {
-            cd = right; // a saddle (two ways out) or a right turn
-          } else {
-            int next = 0;
-            while (!(out & (1 << next))) ++next;
-            cd = next;
-          }
-        } while (!(cx == vx && cy == vy && cd == d));
-        const std::size_t m = ring.points.size();
-        for (std::size_t i = 0; i < m; ++i) {
-          const Eigen::Vector2d &a = ring.points[i], &b = ring.points[(i + 1) % m];
-          ring.area += (a.x() * b.y() - b.x() * a.y()) / 2;
-        }
-        rings.push_back(std::move(ring));
-      }
+  std::vector<Ring> rings = detail::traceCellBoundary(f.occupied, f.w, f.h);
+  for (Ring& r : rings) {
+    for (Eigen::Vector2d& q : r.points)
+      q = g.corner(static_cast<double>(f.ix0) + q.x(), static_cast<double>(f.iy0) + q.y());
+    r.area *= g.cell * g.cell;
+  }
   return rings;
 }
 

@@ -1,12 +1,13 @@
 // Voxel grid, convex hull and the alpha-shape (concave) hull.
 #include "pave/surface.hpp"
 
+#include "core/outline.hpp"
+
 #include <tbb/parallel_sort.h>
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <unordered_map>
 
 namespace pave {
 
@@ -187,52 +188,11 @@ std::vector<std::vector<Eigen::Vector2d>> alphaShape(std::span<const Eigen::Vect
         }
       closed[at(i, j)] = all ? 1 : 0;
     }
-  // Marching squares on the cell centres, inside on the left: within a square (corners c00, c10,
-  // c11, c01 counter-clockwise), a segment runs from each edge that leaves the region to the next
-  // edge (counter-clockwise) that enters it. Edge points: horizontal edge (i, j)–(i+1, j) is
-  // 2·(j·W + i), vertical edge (i, j)–(i, j+1) is 2·(j·W + i) + 1.
-  std::unordered_map<std::int64_t, std::int64_t> next;
-  const auto hEdge = [W](std::int64_t i, std::int64_t j) { return 2 * (j * W + i); };
-  const auto vEdge = [W](std::int64_t i, std::int64_t j) { return 2 * (j * W + i) + 1; };
-  for (std::int64_t j = 0; j + 1 < H; ++j)
-    for (std::int64_t i = 0; i + 1 < W; ++i) {
-      const bool c[4] = {closed[at(i, j)] != 0, closed[at(i + 1, j)] != 0, closed[at(i + 1, j + 1)] != 0,
-                         closed[at(i, j + 1)] != 0};
-      if (c[0] == c[1] && c[1] == c[2] && c[2] == c[3]) continue;
-      const std::int64_t edge[4] = {hEdge(i, j), vEdge(i + 1, j), hEdge(i, j + 1), vEdge(i, j)};
-      for (int e = 0; e < 4; ++e) {
-        if (!(c[e] && !c[(e + 1) % 4])) continue; // not an exit
-        for (int k = 1; k < 4; ++k) {
-          const int f = (e + k) % 4;
-          if (!c[f] && c[(f + 1) % 4]) {
-            next[edge[e]] = edge[f];
-            break;
-          }
-        }
-      }
-    }
-  const auto position = [&](std::int64_t id) {
-    const std::int64_t base = id / 2, i = base % W, j = base / W;
-    const double x = x0 + (static_cast<double>(i) + 0.5) * cell,
-                 y = y0 + (static_cast<double>(j) + 0.5) * cell;
-    return id % 2 == 0 ? Eigen::Vector2d(x + cell / 2, y) : Eigen::Vector2d(x, y + cell / 2);
-  };
-  std::vector<std::int64_t> starts;
-  starts.reserve(next.size());
-  for (const auto& kv : next) starts.push_back(kv.first);
-  std::sort(starts.begin(), starts.end()); // deterministic ring order
-  std::unordered_map<std::int64_t, std::uint8_t> used;
-  for (std::int64_t s : starts) {
-    if (used.count(s)) continue;
-    std::vector<Eigen::Vector2d> ring;
-    for (std::int64_t e = s; !used.count(e);) {
-      used[e] = 1;
-      ring.push_back(position(e));
-      const auto it = next.find(e);
-      if (it == next.end()) break;
-      e = it->second;
-    }
-    if (ring.size() >= 3 && ringArea(ring) > 0) rings.push_back(std::move(ring));
+  // The outer rings of the closed region (holes left out), in metres.
+  for (detail::CellRing& ring : detail::traceCellBoundary(closed, W, H)) {
+    if (!(ring.area > 0)) continue;
+    for (Eigen::Vector2d& q : ring.points) q = Eigen::Vector2d(x0 + q.x() * cell, y0 + q.y() * cell);
+    rings.push_back(std::move(ring.points));
   }
   std::stable_sort(rings.begin(), rings.end(), [](const auto& a, const auto& b) {
     return std::abs(ringArea(a)) > std::abs(ringArea(b));
