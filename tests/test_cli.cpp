@@ -58,4 +58,33 @@ TEST(Cli, BadInputGivesOneLineOnStderrAndNonZeroExit) {
   EXPECT_NE(pavecloud("no-such-command", dir).status, 0);
 }
 
+TEST(Cli, AnInterruptedCommandLeavesNoPartialFile) {
+  // `synth road` writes a 3.7 M point road.las: it is sent SIGTERM as soon as a temporary file
+  // of its outputs appears, and must leave none behind.
+  pave::test::Scratch dir;
+  const std::string out = (dir / "road").string(), script = (dir / "interrupt.sh").string();
+  {
+    std::FILE* f = std::fopen(script.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fprintf(f,
+                 "%s synth road -q -o %s & pid=$!\n"
+                 "for i in $(seq 1 6000); do\n"
+                 "  ls -a %s 2>/dev/null | grep -q '\\.tmp' && break\n"
+                 "  kill -0 $pid 2>/dev/null || break\n"
+                 "  sleep 0.005\n"
+                 "done\n"
+                 "kill -TERM $pid; wait $pid; echo $?\n",
+                 PAVE_CLI, out.c_str(), out.c_str());
+    std::fclose(f);
+  }
+  std::FILE* p = popen(("sh " + script).c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::array<char, 64> buf{};
+  const std::string status = std::fgets(buf.data(), buf.size(), p) ? buf.data() : "";
+  pclose(p);
+  EXPECT_EQ(status, "143\n") << "not killed by SIGTERM while writing";
+  for (const auto& e : std::filesystem::directory_iterator(out))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
+
 } // namespace

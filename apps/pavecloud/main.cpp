@@ -2,7 +2,9 @@
 #include "commands.hpp"
 
 #include "pave/core.hpp"
+#include "pave/io.hpp"
 
+#include <csignal>
 #include <iostream>
 #include <new>
 #include <ostream>
@@ -24,8 +26,19 @@ std::ostream& Globals::log() const {
 
 } // namespace pave::cli
 
+// Interrupted: the temporary files of the outputs being written go, then the signal does its default.
+extern "C" {
+static void onInterrupt(int sig) {
+  pave::removeTemporaryFiles();
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+}
+
 int main(int argc, char** argv) {
   pave::retainFreedMemory();
+  for (int sig : {SIGINT, SIGTERM})
+    if (std::signal(sig, onInterrupt) == SIG_IGN) std::signal(sig, SIG_IGN); // as nohup and `&` left it
   CLI::App app{"pavecloud: find and measure ruts, potholes and cracks in 3D point clouds of roads"};
   app.set_version_flag("--version", "pavecloud " PAVE_VERSION);
   app.require_subcommand(1);

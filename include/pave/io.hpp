@@ -65,6 +65,10 @@ void writeCloud(const PointCloud& cloud, const std::filesystem::path& file);
 // exception the temporary file is removed and the exception rethrown; `file` is untouched.
 void writeAtomically(const std::filesystem::path& file, const std::function<void(std::ostream&)>& write);
 
+// Removes the temporary files of the writeAtomically calls in flight. Async-signal-safe: for a
+// SIGINT or SIGTERM handler, so that an interrupted command leaves no partial file either.
+void removeTemporaryFiles() noexcept;
+
 // Bytes of physical memory on this machine (used to refuse absurd point counts early).
 std::uint64_t physicalMemoryBytes();
 

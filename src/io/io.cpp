@@ -5,8 +5,11 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
+#include <atomic>
 #include <cctype>
 #include <fstream>
+#include <mutex>
 #include <random>
 #include <system_error>
 
@@ -73,6 +76,50 @@ PointCloud readCloud(const fs::path& file) {
   return cloud;
 }
 
+namespace {
+
+// The temporary files being written, in fixed slots that a signal handler can read: a slot's path
+// is written before it is marked in use, and it is marked free before it is reused.
+struct TemporaryFile {
+  std::atomic<bool> used{false};
+  std::array<char, 4096> path{};
+};
+std::array<TemporaryFile, 32> temporaryFiles;
+
+// Claims a slot for `path` while alive; none when all are taken or the path is too long (the
+// file is then only removed on an exception).
+class TemporaryFileSlot {
+public:
+  explicit TemporaryFileSlot(const std::string& path) {
+    static std::mutex claiming;
+    const std::lock_guard lock(claiming);
+    if (path.size() >= TemporaryFile{}.path.size()) return;
+    for (TemporaryFile& t : temporaryFiles)
+      if (!t.used.load(std::memory_order_acquire)) {
+        std::copy(path.begin(), path.end(), t.path.begin());
+        t.path[path.size()] = '\0';
+        t.used.store(true, std::memory_order_release);
+        slot_ = &t;
+        return;
+      }
+  }
+  ~TemporaryFileSlot() {
+    if (slot_) slot_->used.store(false, std::memory_order_release);
+  }
+  TemporaryFileSlot(const TemporaryFileSlot&) = delete;
+  TemporaryFileSlot& operator=(const TemporaryFileSlot&) = delete;
+
+private:
+  TemporaryFile* slot_ = nullptr;
+};
+
+} // namespace
+
+void removeTemporaryFiles() noexcept {
+  for (TemporaryFile& t : temporaryFiles)
+    if (t.used.load(std::memory_order_acquire)) ::unlink(t.path.data());
+}
+
 void writeAtomically(const fs::path& file, const std::function<void(std::ostream&)>& write) {
   const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
   std::random_device rd;
@@ -80,6 +127,7 @@ void writeAtomically(const fs::path& file, const std::function<void(std::ostream
   tmpName.insert(0, 1, '.');
   tmpName.append(".tmp").append(std::to_string(rd() % 1000000));
   const fs::path tmp = dir / tmpName;
+  const TemporaryFileSlot slot(tmp.string());
   try {
     {
       std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
