@@ -4,6 +4,7 @@
 #include "pave/rut.hpp"
 
 #include "core/outline.hpp"
+#include "pave/surface.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>
@@ -206,29 +207,6 @@ std::vector<Eigen::Vector2d> simplifyRing(const std::vector<Eigen::Vector2d>& ri
   for (std::size_t k = 0; k < m; ++k)
     if (keep[k]) out.push_back(ring[k]);
   return out;
-}
-
-// Andrew's monotone chain, counter-clockwise, without collinear points.
-std::vector<Eigen::Vector2d> convexHull(std::vector<Eigen::Vector2d> p) {
-  std::sort(p.begin(), p.end(),
-            [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
-  p.erase(std::unique(p.begin(), p.end()), p.end());
-  if (p.size() < 3) return p;
-  const auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
-  };
-  std::vector<Eigen::Vector2d> h(2 * p.size());
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  for (std::size_t i = p.size() - 1, lower = k + 1; i-- > 0;) {
-    while (k >= lower && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  h.resize(k - 1);
-  return h;
 }
 
 // The largest distance between two hull points, and the least width between parallel support lines.
