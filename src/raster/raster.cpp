@@ -97,11 +97,31 @@ Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
   if (p.rejectSpikes) {
     std::vector<float> base = r.grid.z;
     const int w = p.spikeWindow;
+    // The window's least and greatest height, the cell itself included, by rows then columns: a
+    // cell within spikeMinDeviation of both cannot be a spike, nor of the neighbours' alone (they
+    // lie between), which is nearly every cell of real pavement.
+    std::vector<float> rowLo(cells), rowHi(cells);
+    tbb::parallel_for(0, nr, [&](int row) {
+      const float* z = &base[static_cast<std::size_t>(row) * nc];
+      for (int c = 0; c < nc; ++c) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (int cc = std::max(0, c - w); cc <= std::min(nc - 1, c + w); ++cc)
+          if (!std::isnan(z[cc])) lo = std::min(lo, z[cc]), hi = std::max(hi, z[cc]);
+        rowLo[static_cast<std::size_t>(row) * nc + c] = lo;
+        rowHi[static_cast<std::size_t>(row) * nc + c] = hi;
+      }
+    });
     tbb::parallel_for(0, nr, [&](int row) {
       std::vector<float> nb, dev;
       for (int c = 0; c < nc; ++c) {
         const std::size_t k = static_cast<std::size_t>(row) * nc + c;
         if (std::isnan(base[k])) continue;
+        float windowLo = INFINITY, windowHi = -INFINITY;
+        for (int rr = std::max(0, row - w); rr <= std::min(nr - 1, row + w); ++rr) {
+          windowLo = std::min(windowLo, rowLo[static_cast<std::size_t>(rr) * nc + c]);
+          windowHi = std::max(windowHi, rowHi[static_cast<std::size_t>(rr) * nc + c]);
+        }
+        if (!(base[k] > windowLo + p.spikeMinDeviation || base[k] < windowHi - p.spikeMinDeviation)) continue;
         nb.clear();
         float lo = INFINITY, hi = -INFINITY;
         for (int dr = -w; dr <= w; ++dr)
