@@ -80,9 +80,10 @@ namespace {
 
 // The temporary files being written, in fixed slots that a signal handler can read: a slot's path
 // is written before it is marked in use, and it is marked free before it is reused.
+constexpr std::size_t kPathBytes = 4096;
 struct TemporaryFile {
   std::atomic<bool> used{false};
-  std::array<char, 4096> path{};
+  std::array<char, kPathBytes> path{};
 };
 std::array<TemporaryFile, 32> temporaryFiles;
 
@@ -93,7 +94,7 @@ public:
   explicit TemporaryFileSlot(const std::string& path) {
     static std::mutex claiming;
     const std::lock_guard lock(claiming);
-    if (path.size() >= TemporaryFile{}.path.size()) return;
+    if (path.size() >= kPathBytes) return;
     for (TemporaryFile& t : temporaryFiles)
       if (!t.used.load(std::memory_order_acquire)) {
         std::copy(path.begin(), path.end(), t.path.begin());
