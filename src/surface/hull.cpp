@@ -17,16 +17,6 @@ double cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Ve
   return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
 }
 
-double ringArea(const std::vector<Eigen::Vector2d>& ring) {
-  double a = 0;
-  for (std::size_t k = 0; k < ring.size(); ++k) {
-    const auto& u = ring[k];
-    const auto& v = ring[(k + 1) % ring.size()];
-    a += u.x() * v.y() - v.x() * u.y();
-  }
-  return a / 2;
-}
-
 struct Keyed {
   std::uint64_t key;
   std::uint32_t index;
@@ -188,15 +178,15 @@ std::vector<std::vector<Eigen::Vector2d>> alphaShape(std::span<const Eigen::Vect
         }
       closed[at(i, j)] = all ? 1 : 0;
     }
-  // The outer rings of the closed region (holes left out), in metres.
-  for (detail::CellRing& ring : detail::traceCellBoundary(closed, W, H)) {
-    if (!(ring.area > 0)) continue;
+  // The outer rings of the closed region (holes left out), largest first, in metres.
+  std::vector<detail::CellRing> traced = detail::traceCellBoundary(closed, W, H);
+  std::erase_if(traced, [](const detail::CellRing& ring) { return !(ring.area > 0); });
+  std::stable_sort(traced.begin(), traced.end(),
+                   [](const auto& a, const auto& b) { return a.area > b.area; });
+  for (detail::CellRing& ring : traced) {
     for (Eigen::Vector2d& q : ring.points) q = Eigen::Vector2d(x0 + q.x() * cell, y0 + q.y() * cell);
     rings.push_back(std::move(ring.points));
   }
-  std::stable_sort(rings.begin(), rings.end(), [](const auto& a, const auto& b) {
-    return std::abs(ringArea(a)) > std::abs(ringArea(b));
-  });
   return rings;
 }
 
