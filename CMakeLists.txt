@@ -53,6 +53,7 @@ add_library(pavecloud
   src/registration/match.cpp
   src/registration/stitch.cpp
   src/registration/correlate.cpp
+  src/registration/rim.cpp
   src/registration/fpfh.cpp
   src/segment/cell_grid.cpp
   src/segment/dbscan.cpp

@@ -6,7 +6,8 @@
 //
 // Methods:
 //   pavecloud          stitchFrames with the default StitchParams (what `pavecloud stitch` ships)
-//   features only      the same without the dense band-image correlation where matching fails
+//   features only      the same without the fall-backs where matching fails (the cover rims, the
+//                      dense band-image correlation)
 //   paper per-cell     features only with MatchParams::descriptor = Descriptor::Cell: the paper's
 //                      literal matching of each cell's own 1 × 9 wavelet level vector
 //   pavecloud FPFH     RegistrationMethod::Fpfh: pavecloud's own FPFH (descriptors as Open3D 0.16's,
@@ -250,12 +251,14 @@ int run() {
   methods.push_back({"pavecloud features only", [](const auto& f) {
                        pave::StitchParams p;
                        p.denseFallback = false;
+                       p.coverRims = false;
                        return runPave(f, p);
                      }});
   methods.push_back({"paper per-cell match", [](const auto& f) {
                        pave::StitchParams p;
                        p.match.descriptor = pave::Descriptor::Cell;
                        p.denseFallback = false;
+                       p.coverRims = false;
                        return runPave(f, p);
                      }});
   methods.push_back({"pavecloud FPFH+RANSAC+ICP", [](const auto& f) {

@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <numbers>
+#include <optional>
 #include <random>
 
 namespace {
@@ -118,6 +121,42 @@ TEST(Registration, BandCorrelationFindsTurnAndShiftOfHalfOverlappingFrames) {
   // ICP from there reaches the truth.
   const pave::IcpResult r = pave::icpPointToPlane(source, target, peaks[0].transform);
   EXPECT_LT(maxPointError(r.transform, truth, 0.15), 1e-4);
+}
+
+// Oracle: the circle the gap was drawn on. A cover of radius 0.3 m with a rib lattice, seen over
+// about 110° of its rim from a frame of textured asphalt, with two thirds of the gap's cells hidden.
+TEST(Registration, CoverRimIsFoundFromAPartialArcOfItsGap) {
+  const Texture surface(7);
+  const Eigen::Vector2d centre(0.62, 0.21);
+  const double R = 0.3, gap = 0.005;
+  pave::HeightGrid g(0, 0, 0.001, 450, 500);
+  std::mt19937_64 rng(3);
+  std::bernoulli_distribution hidden(2.0 / 3);
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c) {
+      const Eigen::Vector2d xy = g.cellCentre(r, c);
+      const double d = (xy - centre).norm();
+      const bool rib =
+          std::fmod(xy.x() + xy.y() + 10, 0.04) < 0.008 || std::fmod(xy.x() - xy.y() + 10, 0.04) < 0.008;
+      double z = d < R ? -0.004 + (rib ? 0.003 : 0.0) : surface(xy.x(), xy.y());
+      if (d >= R && d < R + gap) z = hidden(rng) ? std::numeric_limits<double>::quiet_NaN() : -0.03;
+      g.at(r, c) = static_cast<float>(z);
+    }
+  const std::optional<pave::CoverRim> rim = pave::findCoverRim(g);
+  ASSERT_TRUE(rim);
+  EXPECT_LT((rim->centre - centre).norm(), 0.001);
+  EXPECT_NEAR(rim->radius, R + gap / 2, 0.001);
+  EXPECT_GT(rim->arc, 1.6);
+  EXPECT_LT(rim->arc, 2.4);
+
+  // The same asphalt with a straight crack, 4 mm wide and 20 mm deep, and no cover: no rim.
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c) {
+      const Eigen::Vector2d xy = g.cellCentre(r, c);
+      g.at(r, c) = static_cast<float>(surface(xy.x(), xy.y()) -
+                                      (std::abs(xy.y() - 0.3 - 0.2 * xy.x()) < 0.002 ? 0.02 : 0.0));
+    }
+  EXPECT_FALSE(pave::findCoverRim(g));
 }
 
 TEST(Registration, CoarsenAveragesFullBlocks) {

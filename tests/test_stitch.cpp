@@ -86,6 +86,28 @@ TEST(Stitch, AFrameFromElsewhereIsRefusedWithItsReasonAndStartsANewSection) {
   EXPECT_EQ(st.sectionOf, (std::vector<int>{0, 0, 1}));
 }
 
+TEST(Stitch, ACoversRimRegistersAPairOverARibLatticeWhoseFitsAPeriodApartAreAsGood) {
+  // Manhole sweep 3: the overlap of frames 3 and 4 is all rib lattice (40 mm period), and fits a
+  // period apart leave the same residuals; each frame sees a different arc of the cover's rim.
+  pave::synth::FrameSweepParams sp;
+  sp.seed = 3;
+  sp.lane.scenario = pave::synth::Scenario::Manhole;
+  const pave::synth::FrameSweep s = pave::synth::makeFrameSweep(sp);
+  const std::vector<pave::PointCloud> frames{s.frames[3].cloud, s.frames[4].cloud};
+  const std::vector<pave::RigidTransform> truth{s.frames[3].cameraToLane, s.frames[4].cameraToLane};
+  pave::StitchParams p;
+  p.coverRims = false;
+  const pave::Stitched blind = pave::stitchFrames(frames, p);
+  EXPECT_FALSE(blind.pairs[1].registered);
+  EXPECT_NE(blind.pairs[1].reason.find("ambiguous"), std::string::npos) << blind.pairs[1].reason;
+  const pave::Stitched st = pave::stitchFrames(frames);
+  ASSERT_TRUE(st.pairs[1].registered) << st.pairs[1].reason;
+  EXPECT_EQ(st.pairs[1].coarse, "cover rim");
+  const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truth);
+  EXPECT_EQ(e.summary.succeeded, 1u);
+  EXPECT_LT(e.summary.maxPointToPoint, 0.002);
+}
+
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
   pave::test::Scratch dir;
   const std::string sw = (dir / "sweep").string();

@@ -11,6 +11,7 @@
 #include "pave/wavelet.hpp"
 
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
 #include <string_view>
@@ -156,6 +157,30 @@ struct CorrelationPeak {
 std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const TextureFeatures& source,
                                              const HeightGrid& targetGrid, const TextureFeatures& target,
                                              const CorrelationParams& params = {});
+
+// A manhole cover's rim as a landmark (where a cover's regular rib pattern fills the overlap, fits a
+// period apart are equally good, but each frame sees the rim's circle): the deep, narrow gap
+// between cover and frame, as trench cells fitted by a circle.
+struct CoverRimParams {
+  double trenchDepth = 0.006; // m, a gap cell is this much lower than both cells trenchReach away
+  double trenchReach = 0.006; // m, (along the row or the column): deeper than ribs or texture
+  double minRadius = 0.2;     // m, covers 0.4 to 1 m across
+  double maxRadius = 0.5;
+  double tolerance = 0.004; // m, a gap cell's distance from the circle, at most (half a gap)
+  double minArc = 1.05;     // rad, arc the gap cells must cover (60°), not a crack or pores
+  int iterations = 500;     // RANSAC samples of three cells
+  std::uint64_t seed = 1;
+};
+
+struct CoverRim {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero(); // m, in the grid's xy
+  double radius = 0;                                // m, to the middle of the gap
+  std::size_t support = 0;                          // gap cells on the circle
+  double arc = 0;                                   // rad, covered by them
+};
+
+// The best circle of gap cells, or nullopt when none covers minArc.
+std::optional<CoverRim> findCoverRim(const HeightGrid& grid, const CoverRimParams& params = {});
 
 // A grid of block means, `factor` cells per block side (NaN cells ignored).
 HeightGrid coarsen(const HeightGrid& grid, int factor);

@@ -61,18 +61,26 @@ struct StitchParams {
   double distinctRatio = 0.8;
   double distinctDistance = 0.005; // m
   double maxCoarseToFine = 0.02;   // m, ICP may move a frame corner this far from the coarse estimate
+  // A pair whose frames both see a manhole cover's rim (findCoverRim; radii within rimTolerance)
+  // is registered first from the rims' centres (its coarse estimate "cover rim"), and the fit must
+  // keep them within rimTolerance: a rim seen over 60–200° of arc gives its centre within 2–6 mm,
+  // and a cover's rib lattice repeats every 40 mm, so fits a period apart, which the surfaces alone
+  // cannot tell apart, are told apart by the rim.
+  bool coverRims = true;
+  CoverRimParams rim;
+  double rimTolerance = 0.01; // m
 };
 
 struct PairRegistration {
   bool registered = false;
-  std::string reason;                                     // why not, when not registered
-  std::string coarse;                                     // "features" or "correlation" (the last tried)
-  std::size_t matches = 0;                                // feature matches
-  std::size_t inliers = 0;                                // RANSAC-consistent matches
-  double coarseRms = 0;                                   // m, RANSAC inlier RMS
-  double correlation = 0;                                 // best band-image correlation, when tried
-  double icpRms = 0;                                      // m, point-to-plane RMS after ICP
-  double overlap = 0;                                     // fraction of the frame over its predecessor
+  std::string reason;      // why not, when not registered
+  std::string coarse;      // "cover rim", "features" or "correlation" (the last tried)
+  std::size_t matches = 0; // feature matches
+  std::size_t inliers = 0; // RANSAC-consistent matches
+  double coarseRms = 0;    // m, RANSAC inlier RMS
+  double correlation = 0;  // best band-image correlation, when tried
+  double icpRms = 0;       // m, point-to-plane RMS after ICP
+  double overlap = 0;      // fraction of the frame over its predecessor
   RigidTransform toPrevious = RigidTransform::Identity(); // levelled frame i → levelled frame i − 1
 };
 

@@ -23,8 +23,27 @@ struct Frame {
   Raster raster;
   TextureFeatures texture;
   FrameFeatures features;
-  FpfhFrame fpfh; // RegistrationMethod::Fpfh
+  FpfhFrame fpfh;              // RegistrationMethod::Fpfh
+  std::optional<CoverRim> rim; // StitchParams::coverRims
 };
+
+// Both frames' rims, when they see one of the same radius.
+bool sameRim(const Frame& source, const Frame& target, const StitchParams& p) {
+  return source.rim && target.rim && std::abs(source.rim->radius - target.rim->radius) <= p.rimTolerance;
+}
+
+// How far a motion leaves the source's rim centre from the target's (xy, m).
+double rimOffset(const RigidTransform& T, const Frame& source, const Frame& target) {
+  const Eigen::Vector2d c = source.rim->centre;
+  return ((T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>() - target.rim->centre).norm();
+}
+
+// T moved in xy so that it lays the source's rim centre on the target's.
+RigidTransform ontoRim(RigidTransform T, const Frame& source, const Frame& target) {
+  const Eigen::Vector2d c = source.rim->centre;
+  T.translation().head<2>() += target.rim->centre - (T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>();
+  return T;
+}
 
 double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, const HeightGrid& g) {
   double worst = 0;
@@ -106,10 +125,16 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
   if (usable.empty()) return first ? judge(out, first->icp, first->coarse, source, p) : out;
   const auto best = std::min_element(usable.begin(), usable.end(),
                                      [](const Fit& a, const Fit& b) { return a.icp.rms < b.icp.rms; });
+  // Fits from several starts may reach the best one's optimum: its coarse estimate is the nearest of
+  // theirs, as in the screen.
   double runnerUp = std::numeric_limits<double>::infinity();
+  const HeightGrid& g = source.raster.grid;
   for (const Fit& f : usable)
-    if (cornerDisplacement(f.icp.transform, best->icp.transform, source.raster.grid) > p.distinctDistance)
+    if (cornerDisplacement(f.icp.transform, best->icp.transform, g) > p.distinctDistance)
       runnerUp = std::min(runnerUp, f.icp.rms);
+    else if (cornerDisplacement(f.coarse, best->icp.transform, g) <
+             cornerDisplacement(best->coarse, best->icp.transform, g))
+      best->coarse = f.coarse;
   PairRegistration judged = judge(out, best->icp, best->coarse, source, p);
   const bool distinct = best->icp.rms <= p.distinctRatio * runnerUp;
   if (judged.registered && (distinct || !alwaysDistinct || best->icp.rms <= p.acceptIcpRms)) return judged;
@@ -190,6 +215,32 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
   return refineBest(out, hypotheses, source, target, p, times, true);
 }
 
+// Where both frames see a cover's rim, tried first: over the cover's rib lattice, feature matching
+// and correlation find fits a period apart that the surfaces cannot tell apart. The rims' centres
+// fix the shift, and the turns within ±CorrelationParams::maxYaw about them are the hypotheses;
+// with the shift anchored, the best fit of the screen alone is refined, and must stay on the rim.
+PairRegistration byRims(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
+  PairRegistration out;
+  out.coarse = "cover rim";
+  const CorrelationParams& c = p.correlation;
+  std::vector<RigidTransform> hypotheses;
+  const int turns = static_cast<int>(std::floor(c.maxYaw / c.yawStep));
+  for (int k = -turns; k <= turns; ++k)
+    hypotheses.push_back(
+        ontoRim(RigidTransform(Eigen::AngleAxisd(k * c.yawStep, Eigen::Vector3d::UnitZ())), source, target));
+  StitchParams anchored = p;
+  anchored.refineHypotheses = 1;
+  out = refineBest(out, hypotheses, source, target, anchored, times, true);
+  if (out.registered && rimOffset(out.toPrevious, source, target) > p.rimTolerance) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "ICP left the cover rim by %.0f mm",
+                  1e3 * rimOffset(out.toPrevious, source, target));
+    out.reason = buf;
+    out.registered = false;
+  }
+  return out;
+}
+
 PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
   PairRegistration out;
   out.coarse = "fpfh";
@@ -216,8 +267,16 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
     return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
   }
   if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
+  std::string rims;
+  if (sameRim(source, target, p)) {
+    PairRegistration r = byRims(source, target, p, times);
+    if (r.registered) return r;
+    rims = "; cover rims: " + r.reason;
+  }
   PairRegistration out = byFeatures(source, target, p, times);
-  if (out.registered || !p.denseFallback) return out;
+  if (out.registered) return out;
+  out.reason += rims;
+  if (!p.denseFallback) return out;
   PairRegistration dense = byCorrelation(source, target, p, times);
   if (dense.registered) return dense;
   out.reason = "too little texture or overlap: " + out.reason + "; dense correlation: " + dense.reason;
@@ -385,6 +444,7 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
       if (std::isnan(z)) z = 0; // residual holes: level ground, after levelling
     frames[i].texture = textureFeatures(filled, p.texture);
     frames[i].features = describeFrame(frames[i].raster.grid, frames[i].texture, p.match);
+    if (p.coverRims) frames[i].rim = findCoverRim(frames[i].raster.grid, p.rim);
   });
   out.times.features = since(t);
   if (p.method == RegistrationMethod::Wavelet && !frames[0].texture.note.empty())

@@ -1,0 +1,133 @@
+// A cast cover's rim as a landmark: the deep, narrow gap between a manhole cover and its frame,
+// found as trench cells and fitted by a circle (RANSAC, then Gauss–Newton on the inliers).
+#include "pave/registration.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+namespace pave {
+namespace {
+
+// Cells lower by at least p.trenchDepth than both cells p.trenchReach away along the row or
+// along the column: a gap a few millimetres wide, not the cover's ribs or the asphalt's texture.
+std::vector<Eigen::Vector2d> trenchCells(const HeightGrid& g, const CoverRimParams& p) {
+  std::vector<Eigen::Vector2d> out;
+  const int w = std::max(1, static_cast<int>(std::lround(p.trenchReach / g.cell)));
+  const auto deeper = [&](float z, int r0, int c0, int r1, int c1) {
+    if (!g.inside(r0, c0) || !g.inside(r1, c1) || !g.filled(r0, c0) || !g.filled(r1, c1)) return false;
+    return z <= std::min(g.at(r0, c0), g.at(r1, c1)) - p.trenchDepth;
+  };
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c) {
+      if (!g.filled(r, c)) continue;
+      const float z = g.at(r, c);
+      if (deeper(z, r, c - w, r, c + w) || deeper(z, r - w, c, r + w, c)) out.push_back(g.cellCentre(r, c));
+    }
+  return out;
+}
+
+// The circle through three points; false when they are (nearly) on a line.
+bool circleThrough(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c,
+                   Eigen::Vector2d& centre, double& radius) {
+  const Eigen::Vector2d u = b - a, v = c - a;
+  const double d = 2 * (u.x() * v.y() - u.y() * v.x());
+  if (std::abs(d) < 1e-9) return false;
+  const double uu = u.squaredNorm(), vv = v.squaredNorm();
+  centre = a + Eigen::Vector2d(v.y() * uu - u.y() * vv, u.x() * vv - v.x() * uu) / d;
+  radius = (a - centre).norm();
+  return true;
+}
+
+std::vector<int> inliersOf(const std::vector<Eigen::Vector2d>& pts, const Eigen::Vector2d& centre,
+                           double radius, double tolerance) {
+  std::vector<int> in;
+  for (std::size_t i = 0; i < pts.size(); ++i)
+    if (std::abs((pts[i] - centre).norm() - radius) <= tolerance) in.push_back(static_cast<int>(i));
+  return in;
+}
+
+// Geometric least squares (Gauss–Newton on the distances to the circle) from a start.
+void refineCircle(const std::vector<Eigen::Vector2d>& pts, const std::vector<int>& in,
+                  Eigen::Vector2d& centre, double& radius) {
+  for (int it = 0; it < 10; ++it) {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (int i : in) {
+      const Eigen::Vector2d d = pts[static_cast<std::size_t>(i)] - centre;
+      const double n = d.norm();
+      if (n <= 0) continue;
+      const Eigen::Vector3d J(-d.x() / n, -d.y() / n, -1.0); // ∂(n − radius)/∂(cx, cy, radius)
+      A += J * J.transpose();
+      b -= J * (n - radius);
+    }
+    const Eigen::Vector3d step = A.ldlt().solve(b);
+    if (!step.allFinite()) return;
+    centre += step.head<2>();
+    radius += step.z();
+    if (step.norm() < 1e-7) return;
+  }
+}
+
+} // namespace
+
+std::optional<CoverRim> findCoverRim(const HeightGrid& grid, const CoverRimParams& p) {
+  std::vector<Eigen::Vector2d> pts = trenchCells(grid, p);
+  if (pts.size() < 3) return std::nullopt;
+  std::mt19937_64 rng(p.seed);
+  std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
+  // Hypotheses scored on a sample of the cells, the best re-scored and refined on all of them.
+  std::vector<Eigen::Vector2d> sample = pts;
+  if (sample.size() > 4000) {
+    std::shuffle(sample.begin(), sample.end(), rng);
+    sample.resize(4000);
+  }
+  std::size_t bestCount = 0;
+  Eigen::Vector2d bestCentre;
+  double bestRadius = 0;
+  for (int it = 0; it < p.iterations; ++it) {
+    const Eigen::Vector2d &a = pts[pick(rng)], &b = pts[pick(rng)], &c = pts[pick(rng)];
+    const double spread = std::min({(a - b).norm(), (b - c).norm(), (a - c).norm()});
+    Eigen::Vector2d centre;
+    double radius = 0;
+    if (spread < p.minRadius / 2 || !circleThrough(a, b, c, centre, radius)) continue;
+    if (radius < p.minRadius || radius > p.maxRadius) continue;
+    const std::size_t n = inliersOf(sample, centre, radius, p.tolerance).size();
+    if (n > bestCount) {
+      bestCount = n;
+      bestCentre = centre;
+      bestRadius = radius;
+    }
+  }
+  if (bestCount == 0) return std::nullopt;
+  std::vector<int> in = inliersOf(pts, bestCentre, bestRadius, p.tolerance);
+  refineCircle(pts, in, bestCentre, bestRadius);
+  in = inliersOf(pts, bestCentre, bestRadius, p.tolerance);
+  if (bestRadius < p.minRadius || bestRadius > p.maxRadius) return std::nullopt;
+  // The arc must be long and continuous enough not to be a crack or a row of pores: count the
+  // 5° sectors it covers.
+  constexpr int kSectors = 72;
+  std::array<int, kSectors> perSector{};
+  for (int i : in) {
+    const Eigen::Vector2d d = pts[static_cast<std::size_t>(i)] - bestCentre;
+    const double a = std::atan2(d.y(), d.x()) + std::numbers::pi;
+    ++perSector[static_cast<std::size_t>(
+        std::min(kSectors - 1, static_cast<int>(a / (2 * std::numbers::pi) * kSectors)))];
+  }
+  // A sector is covered where a tenth of its arc length (r · 5°) is in gap cells, and 3 at least:
+  // much of a narrow gap is hidden from the camera.
+  const double sectorCells = std::max(3.0, 0.1 * bestRadius * 2 * std::numbers::pi / kSectors / grid.cell);
+  CoverRim rim;
+  rim.centre = bestCentre;
+  rim.radius = bestRadius;
+  rim.support = in.size();
+  rim.arc = 2 * std::numbers::pi / kSectors *
+            static_cast<double>(
+                std::count_if(perSector.begin(), perSector.end(), [&](int n) { return n >= sectorCells; }));
+  if (rim.arc < p.minArc) return std::nullopt;
+  return rim;
+}
+
+} // namespace pave
