@@ -26,6 +26,13 @@ pave::synth::FrameSweep sweep(std::uint64_t seed, int frames) {
   return pave::synth::makeFrameSweep(p);
 }
 
+pave::synth::FrameSweep manholeSweep(std::uint64_t seed) {
+  pave::synth::FrameSweepParams p;
+  p.seed = seed;
+  p.lane.scenario = pave::synth::Scenario::Manhole;
+  return pave::synth::makeFrameSweep(p);
+}
+
 std::vector<pave::PointCloud> cloudsOf(const pave::synth::FrameSweep& s) {
   std::vector<pave::PointCloud> out;
   for (const auto& f : s.frames) out.push_back(f.cloud);
@@ -89,10 +96,7 @@ TEST(Stitch, AFrameFromElsewhereIsRefusedWithItsReasonAndStartsANewSection) {
 TEST(Stitch, ACoversRimRegistersAPairOverARibLatticeWhoseFitsAPeriodApartAreAsGood) {
   // Manhole sweep 3: the overlap of frames 3 and 4 is all rib lattice (40 mm period), and fits a
   // period apart leave the same residuals; each frame sees a different arc of the cover's rim.
-  pave::synth::FrameSweepParams sp;
-  sp.seed = 3;
-  sp.lane.scenario = pave::synth::Scenario::Manhole;
-  const pave::synth::FrameSweep s = pave::synth::makeFrameSweep(sp);
+  const pave::synth::FrameSweep s = manholeSweep(3);
   const std::vector<pave::PointCloud> frames{s.frames[3].cloud, s.frames[4].cloud};
   const std::vector<pave::RigidTransform> truth{s.frames[3].cameraToLane, s.frames[4].cameraToLane};
   pave::StitchParams p;
@@ -106,6 +110,17 @@ TEST(Stitch, ACoversRimRegistersAPairOverARibLatticeWhoseFitsAPeriodApartAreAsGo
   const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truth);
   EXPECT_EQ(e.summary.succeeded, 1u);
   EXPECT_LT(e.summary.maxPointToPoint, 0.002);
+}
+
+TEST(Stitch, FramesSeeingTwoCoversOfOneRadiusAreRefusedNotLaidRimOnRim) {
+  // Sweeps 3 and 2 have covers of 652 mm within 0.1 mm; frame 3 of one and frame 0 of the other
+  // each see a rim, but share no ground.
+  const pave::Stitched st =
+      pave::stitchFrames({manholeSweep(3).frames[3].cloud, manholeSweep(2).frames[0].cloud});
+  EXPECT_FALSE(st.pairs[1].registered);
+  EXPECT_NE(st.pairs[1].reason.find("cover rims: surfaces disagree"), std::string::npos)
+      << st.pairs[1].reason;
+  EXPECT_EQ(st.sections.size(), 2u);
 }
 
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
