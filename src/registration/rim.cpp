@@ -41,11 +41,15 @@ bool circleThrough(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eig
   return true;
 }
 
+bool onCircle(const Eigen::Vector2d& q, const Eigen::Vector2d& centre, double radius, double tolerance) {
+  return std::abs((q - centre).norm() - radius) <= tolerance;
+}
+
 std::vector<int> inliersOf(const std::vector<Eigen::Vector2d>& pts, const Eigen::Vector2d& centre,
                            double radius, double tolerance) {
   std::vector<int> in;
   for (std::size_t i = 0; i < pts.size(); ++i)
-    if (std::abs((pts[i] - centre).norm() - radius) <= tolerance) in.push_back(static_cast<int>(i));
+    if (onCircle(pts[i], centre, radius, tolerance)) in.push_back(static_cast<int>(i));
   return in;
 }
 
@@ -94,7 +98,10 @@ std::optional<CoverRim> findCoverRim(const HeightGrid& grid, const CoverRimParam
     double radius = 0;
     if (spread < p.minRadius / 2 || !circleThrough(a, b, c, centre, radius)) continue;
     if (radius < p.minRadius || radius > p.maxRadius) continue;
-    const std::size_t n = inliersOf(sample, centre, radius, p.tolerance).size();
+    const auto n =
+        static_cast<std::size_t>(std::count_if(sample.begin(), sample.end(), [&](const Eigen::Vector2d& q) {
+          return onCircle(q, centre, radius, p.tolerance);
+        }));
     if (n > bestCount) {
       bestCount = n;
       bestCentre = centre;

@@ -32,16 +32,15 @@ bool sameRim(const Frame& source, const Frame& target, const StitchParams& p) {
   return source.rim && target.rim && std::abs(source.rim->radius - target.rim->radius) <= p.rimTolerance;
 }
 
-// How far a motion leaves the source's rim centre from the target's (xy, m).
-double rimOffset(const RigidTransform& T, const Frame& source, const Frame& target) {
+// Where a motion takes the source's rim centre, less the target's (xy, m).
+Eigen::Vector2d rimMisfit(const RigidTransform& T, const Frame& source, const Frame& target) {
   const Eigen::Vector2d c = source.rim->centre;
-  return ((T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>() - target.rim->centre).norm();
+  return (T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>() - target.rim->centre;
 }
 
 // T moved in xy so that it lays the source's rim centre on the target's.
 RigidTransform ontoRim(RigidTransform T, const Frame& source, const Frame& target) {
-  const Eigen::Vector2d c = source.rim->centre;
-  T.translation().head<2>() += target.rim->centre - (T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>();
+  T.translation().head<2>() -= rimMisfit(T, source, target);
   return T;
 }
 
@@ -230,11 +229,11 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
         ontoRim(RigidTransform(Eigen::AngleAxisd(k * c.yawStep, Eigen::Vector3d::UnitZ())), source, target));
   StitchParams anchored = p;
   anchored.refineHypotheses = 1;
-  out = refineBest(out, hypotheses, source, target, anchored, times, true);
-  if (out.registered && rimOffset(out.toPrevious, source, target) > p.rimTolerance) {
+  out = refineBest(out, hypotheses, source, target, anchored, times);
+  const double offset = rimMisfit(out.toPrevious, source, target).norm();
+  if (out.registered && offset > p.rimTolerance) {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "ICP left the cover rim by %.0f mm",
-                  1e3 * rimOffset(out.toPrevious, source, target));
+    std::snprintf(buf, sizeof buf, "ICP left the cover rim by %.0f mm", 1e3 * offset);
     out.reason = buf;
     out.registered = false;
   }
