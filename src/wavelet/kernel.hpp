@@ -5,8 +5,6 @@
 
 #include "pave/wavelet.hpp"
 
-#include <tbb/cache_aligned_allocator.h>
-
 #include <cstddef>
 #include <span>
 #include <vector>
@@ -47,9 +45,9 @@ std::vector<std::size_t> bandLengths(std::size_t n, int filterLength, Mode mode,
 // Working memory of the cascades below, reused from chunk to chunk by one thread so that a large
 // transform does not allocate (and page-fault) per column chunk. Holds no results.
 struct Scratch {
-  using Buffer = std::vector<double, tbb::cache_aligned_allocator<double>>; // see texture.cpp, Image
-  Buffer buf[3];                                                            // the kernels' own
-  Buffer result;                                                            // free for the caller
+  using Buffer = std::vector<double>; // see texture.cpp, Image
+  Buffer buf[3];                      // the kernels' own
+  Buffer result;                      // free for the caller
 };
 
 // The approximation coefficients a_L (a.n = lengths[L], L = lengths.size() − 1) reconstructed

@@ -15,7 +15,6 @@
 
 #include <tbb/blocked_range.h>
 #include <tbb/blocked_range2d.h>
-#include <tbb/cache_aligned_allocator.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 
@@ -37,10 +36,12 @@ constexpr std::size_t kChunk = 64;
 // An n × w row-major image; the transforms run along its leading axis (n), over chunks of w.
 struct Image {
   std::size_t n = 0, w = 0;
-  // TBB's allocator draws on its scalable allocator, which keeps large blocks for the next call:
-  // on the project's virtual machine fresh pages cost more than the transform (a fresh 32 MB
-  // ≈ 90 ms of page faults, the whole 800 × 650 transform ≈ 18 ms).
-  std::vector<double, tbb::cache_aligned_allocator<double>> v;
+  // The standard allocator: glibc, tuned by pave::retainFreedMemory, keeps freed blocks for the
+  // next frame, where TBB's scalable allocator gave them back to the kernel. On the project's
+  // virtual machine fresh pages cost more than the transform (a fresh 32 MB ≈ 90 ms of page
+  // faults, the whole 800 × 650 transform ≈ 18 ms): the stitch's features stage took 0.42 s a
+  // section with TBB's allocator, 0.18 s with this one.
+  std::vector<double> v;
   // Keeps the allocation when shrinking, so that one buffer serves every level.
   void reshape(std::size_t rows, std::size_t width) {
     n = rows, w = width;
