@@ -157,6 +157,15 @@ struct CorrelationPeak {
 std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const TextureFeatures& source,
                                              const HeightGrid& targetGrid, const TextureFeatures& target,
                                              const CorrelationParams& params = {});
+// What a frame's texture features come to for the correlation: the detail levels firstLevel..
+// lastLevel summed, in block means at the correlation cell, each over the RMS of its neighbourhood
+// (local contrast normalisation), NaN where the frame has no data. Small (16 cells become one), so
+// a frame can keep it where its features are dropped.
+HeightGrid correlationBands(const HeightGrid& grid, const TextureFeatures& features,
+                            const CorrelationParams& params = {});
+// The same from two frames' correlationBands.
+std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceBands, const HeightGrid& targetBands,
+                                             const CorrelationParams& params = {});
 
 // A manhole cover's rim as a landmark (where a cover's regular rib pattern fills the overlap, fits a
 // period apart are equally good, but each frame sees the rim's circle): the deep, narrow gap

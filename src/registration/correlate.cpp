@@ -59,9 +59,17 @@ void unpack(const Spectrum& z, Spectrum& a, Spectrum& b) {
     }
 }
 
-// The band image at the correlation cell: detail levels first..last summed, block means, NaN
-// where the frame has no data.
-HeightGrid bandImage(const HeightGrid& grid, const TextureFeatures& f, const CorrelationParams& p) {
+struct Peak {
+  double score = -1, overlap = 0;
+  // score · √(cells compared): a correlation over few cells is high by chance far more often, so
+  // peaks are ranked by how unlikely they are under no match (score ~ N(0, 1/cells)).
+  double significance = 0;
+  double yaw = 0, dx = 0, dy = 0; // m: target = R(yaw)(s − centre) + centre + (dx, dy)
+};
+
+} // namespace
+
+HeightGrid correlationBands(const HeightGrid& grid, const TextureFeatures& f, const CorrelationParams& p) {
   HeightGrid band(grid.x0, grid.y0, grid.cell, grid.rows, grid.cols);
   const int k0 = std::max(1, p.firstLevel) - 1, k1 = std::min(f.levels, p.lastLevel);
   for (int r = 0; r < grid.rows; ++r)
@@ -102,20 +110,14 @@ HeightGrid bandImage(const HeightGrid& grid, const TextureFeatures& f, const Cor
   return normalised;
 }
 
-struct Peak {
-  double score = -1, overlap = 0;
-  // score · √(cells compared): a correlation over few cells is high by chance far more often, so
-  // peaks are ranked by how unlikely they are under no match (score ~ N(0, 1/cells)).
-  double significance = 0;
-  double yaw = 0, dx = 0, dy = 0; // m: target = R(yaw)(s − centre) + centre + (dx, dy)
-};
-
-} // namespace
-
 std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const TextureFeatures& source,
                                              const HeightGrid& targetGrid, const TextureFeatures& target,
                                              const CorrelationParams& p) {
-  const HeightGrid a = bandImage(sourceGrid, source, p), b = bandImage(targetGrid, target, p);
+  return correlateFrames(correlationBands(sourceGrid, source, p), correlationBands(targetGrid, target, p), p);
+}
+
+std::vector<CorrelationPeak> correlateFrames(const HeightGrid& a, const HeightGrid& b,
+                                             const CorrelationParams& p) {
   std::vector<CorrelationPeak> out;
   if (a.empty() || b.empty()) return out;
   const double h = a.cell;

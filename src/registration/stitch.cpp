@@ -21,7 +21,7 @@ struct Frame {
   Levelling levelling;
   PointCloud cloud; // levelled
   Raster raster;
-  TextureFeatures texture;
+  HeightGrid bands; // correlationBands of its texture features (these are dropped once described)
   FrameFeatures features;
   FpfhFrame fpfh;              // RegistrationMethod::Fpfh
   std::optional<CoverRim> rim; // StitchParams::coverRims
@@ -200,8 +200,7 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
   PairRegistration out;
   out.coarse = "correlation";
   const auto t = Clock::now();
-  const std::vector<CorrelationPeak> peaks =
-      correlateFrames(source.raster.grid, source.texture, target.raster.grid, target.texture, p.correlation);
+  const std::vector<CorrelationPeak> peaks = correlateFrames(source.bands, target.bands, p.correlation);
   times.correlation += since(t);
   if (peaks.empty()) {
     out.reason =
@@ -435,19 +434,21 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
                     [&](std::size_t i) { frames[i].raster = rasterize(frames[i].cloud, p.raster); });
   out.times.raster = since(t);
   t = Clock::now();
+  std::string note; // the wavelet's, about the levels a grid allows
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
     if (p.method == RegistrationMethod::Fpfh) frames[i].fpfh = describeFpfh(frames[i].cloud, p.fpfh);
     if (p.method != RegistrationMethod::Wavelet) return;
     HeightGrid filled = frames[i].raster.grid;
     for (float& z : filled.z)
       if (std::isnan(z)) z = 0; // residual holes: level ground, after levelling
-    frames[i].texture = textureFeatures(filled, p.texture);
-    frames[i].features = describeFrame(frames[i].raster.grid, frames[i].texture, p.match);
+    const TextureFeatures texture = textureFeatures(filled, p.texture);
+    if (i == 0) note = texture.note;
+    frames[i].features = describeFrame(frames[i].raster.grid, texture, p.match);
+    if (p.denseFallback) frames[i].bands = correlationBands(frames[i].raster.grid, texture, p.correlation);
     if (p.coverRims) frames[i].rim = findCoverRim(frames[i].raster.grid, p.rim);
   });
   out.times.features = since(t);
-  if (p.method == RegistrationMethod::Wavelet && !frames[0].texture.note.empty())
-    out.notes.push_back("wavelet: " + frames[0].texture.note);
+  if (!note.empty()) out.notes.push_back("wavelet: " + note);
 
   out.pairs.resize(n);
   for (std::size_t i = 1; i < n; ++i) out.pairs[i] = registerPair(frames[i], frames[i - 1], p, out.times);
