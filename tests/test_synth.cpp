@@ -221,9 +221,12 @@ TEST(SynthTruth, StatedMeasuresMatchBruteForceSampling) {
   }
 }
 
-// The ray march skips whatever lies outside each index cell's height bounds: they must hold the surface.
+// The ray march skips whatever lies outside each index cell's height bounds: they must hold the surface,
+// in each scenario and on a sagging, swollen lane (curved: its bounds have a margin).
 TEST(SynthRay, IndexCellBoundsHoldTheSurface) {
-  for (Scenario sc : {Scenario::Smooth, Scenario::Manhole, Scenario::Marking}) {
+  for (int variant = 0; variant < 4; ++variant) {
+    const Scenario sc =
+        std::array{Scenario::Smooth, Scenario::Manhole, Scenario::Marking, Scenario::Smooth}[variant];
     LaneParams lane;
     lane.scenario = sc;
     lane.width = 2.2;
@@ -233,6 +236,11 @@ TEST(SynthRay, IndexCellBoundsHoldTheSurface) {
     SurfaceParams p = laneSurface(lane, 8);
     p.crown = sc == Scenario::Marking;
     p.gradeChange = sc == Scenario::Manhole ? 0.05 : 0.0;
+    if (variant == 3) {
+      p.sag = 0.005;
+      p.swell = drawSwell(0.01, Eigen::AlignedBox2d(Eigen::Vector2d::Zero(), Eigen::Vector2d(2.2, 0.6)), 4);
+      p.swell.waves.push_back({0.002, 0.5, 0.3, 1.0}); // the shortest wavelength, at its largest slope
+    }
     const Surface s = makeSurface(p);
     const detail::SurfaceData& d = s.data();
     std::mt19937_64 rng(2);
@@ -466,4 +474,166 @@ TEST(SynthCli, FramesCommandIsReproducibleAndRejectsBadScenario) {
                          (dir / "c").string() + " 2>/dev/null")
                             .c_str()),
             0);
+}
+
+namespace {
+
+std::uint64_t fnv1a(const void* data, std::size_t n, std::uint64_t h = 1469598103934665603ULL) {
+  const auto* b = static_cast<const unsigned char*>(data);
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 1099511628211ULL;
+  return h;
+}
+
+// Every file of a directory, names and bytes in name order, in one hash.
+std::uint64_t dirHash(const fs::path& dir) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (const auto& [name, bytes] : dirBytes(dir)) {
+    h = fnv1a(name.data(), name.size(), h);
+    h = fnv1a(bytes.data(), bytes.size(), h);
+  }
+  return h;
+}
+
+detail::Raster textureOf(TexturePreset p, double cell, double size) {
+  return detail::renderTexture(texturePreset(p, cell),
+                               Eigen::AlignedBox2d(Eigen::Vector2d::Zero(), Eigen::Vector2d(size, size)), 7);
+}
+
+} // namespace
+
+// The presets the other tools were tuned on, a frame sweep and a road keep their bytes (hashes taken
+// before the chip-seal, tined-concrete and worn presets, the swell and the sag were added).
+TEST(SynthPins, ExistingPresetsFramesAndRoadsKeepTheirBytes) {
+  const std::pair<TexturePreset, std::uint64_t> presets[] = {
+      {TexturePreset::Smooth, 0x75ba1fcf7dc35718ULL},
+      {TexturePreset::Dense, 0xc6754ecc3150d99eULL},
+      {TexturePreset::OpenGraded, 0xb7cdf9853453a492ULL}};
+  for (const auto& [preset, hash] : presets) {
+    const auto r = detail::renderTexture(
+        texturePreset(preset, 0.001),
+        Eigen::AlignedBox2d(Eigen::Vector2d(-0.05, -0.05), Eigen::Vector2d(0.35, 0.25)), 7);
+    EXPECT_EQ(fnv1a(r.v.data(), r.v.size() * sizeof(float)), hash) << texturePresetName(preset);
+  }
+  test::Scratch dir;
+  writeFrameSweep(makeFrameSweep(smallSweep(51, Scenario::Manhole)), dir / "manhole");
+  EXPECT_EQ(dirHash(dir / "manhole"), 0x122426c580351596ULL);
+  writeFrameSweep(makeFrameSweep(smallSweep(52, Scenario::Marking)), dir / "marking");
+  EXPECT_EQ(dirHash(dir / "marking"), 0xb20142cf9c8a632cULL);
+  RoadParams p;
+  p.length = 3;
+  p.spacing = 0.03;
+  writeRoad(makeRoad(p), dir / "road");
+  EXPECT_EQ(dirHash(dir / "road"), 0x368cd5a274a518fdULL);
+}
+
+TEST(SynthTexture, EveryPresetHasANameThatParsesBack) {
+  EXPECT_EQ(texturePresetNames().size(), kTexturePresets.size());
+  for (auto p : kTexturePresets) EXPECT_EQ(parseTexturePreset(texturePresetName(p)), p);
+  EXPECT_THROW(parseTexturePreset("gravel"), Error);
+}
+
+// Chip seal: most of the area is chip tops, standing 1–3 mm above the binder between them.
+TEST(SynthTexture, ChipSealChipsStandOneToThreeMillimetresProud) {
+  const detail::Raster r = textureOf(TexturePreset::ChipSeal, 0.0005, 0.2);
+  std::vector<double> v(r.v.begin(), r.v.end());
+  const double binder = quantile(v, 0.05), tops = quantile(v, 0.75);
+  EXPECT_GT(tops - binder, 0.001);
+  EXPECT_LT(tops - binder, 0.0035);
+  // Sharp: the steepest tenth of the raster's slopes exceed 45°.
+  std::vector<double> slope;
+  for (int j = 1; j < r.ny - 1; j += 3)
+    for (int i = 1; i < r.nx - 1; i += 3)
+      slope.push_back(std::hypot(r.at(i + 1, j) - r.at(i - 1, j), r.at(i, j + 1) - r.at(i, j - 1)) /
+                      (2 * r.cell));
+  EXPECT_GT(quantile(slope, 0.9), 1.0);
+}
+
+// Tined concrete: along y, grooves about 3 mm deep, centre to centre 13–26 mm.
+TEST(SynthTexture, TinedConcreteGroovesAreThreeMillimetresDeepEvery13To26mm) {
+  const detail::Raster r = textureOf(TexturePreset::TinedConcrete, 0.0005, 0.3);
+  for (int i : {10, 300, 550}) {
+    std::vector<double> column, centres, depths;
+    for (int j = 0; j < r.ny; ++j) column.push_back(r.at(i, j));
+    const double mortar = quantile(column, 0.5);
+    double start = -1, deepest = 0;
+    for (int j = 0; j < r.ny; ++j) {
+      const double z = r.at(i, j) - mortar, y = j * r.cell;
+      if (z < -0.0012) { // inside a groove (the mortar lies within ±0.6 mm)
+        if (start < 0) start = y;
+        deepest = std::min(deepest, z);
+      } else if (start >= 0) {
+        centres.push_back((start + y - r.cell) / 2);
+        depths.push_back(-deepest);
+        start = -1;
+        deepest = 0;
+      }
+    }
+    ASSERT_GT(centres.size(), 10u);
+    for (std::size_t k = 1; k < centres.size(); ++k) {
+      EXPECT_GE(centres[k] - centres[k - 1], 0.013 - 0.0015);
+      EXPECT_LE(centres[k] - centres[k - 1], 0.026 + 0.0015);
+    }
+    for (double d : depths) {
+      EXPECT_GT(d, 0.0022);
+      EXPECT_LT(d, 0.0042);
+    }
+  }
+}
+
+TEST(SynthTexture, WornHasTheLeastRelief) {
+  auto rms = [](const detail::Raster& r) {
+    double s = 0;
+    for (float v : r.v) s += static_cast<double>(v) * v;
+    return std::sqrt(s / static_cast<double>(r.v.size()));
+  };
+  const double worn = rms(textureOf(TexturePreset::Worn, 0.0005, 0.2));
+  EXPECT_GT(worn, 0.00005);
+  for (auto p : kTexturePresets) {
+    if (p == TexturePreset::Worn) continue;
+    EXPECT_LT(worn, rms(textureOf(p, 0.0005, 0.2))) << texturePresetName(p);
+  }
+}
+
+// The swell stays within its amplitude, is smooth (road slopes), and is part of the intact surface:
+// a pothole's truth is the same with and without it.
+TEST(SynthSurface, SwellIsBoundedSmoothAndUnderTheDistressTruth) {
+  const Eigen::AlignedBox2d area(Eigen::Vector2d::Zero(), Eigen::Vector2d(2, 1.5));
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const Swell s = drawSwell(0.01, area, seed);
+    ASSERT_FALSE(s.empty());
+    double peak = 0, steepest = 0;
+    for (double y = 0; y <= 1.5; y += 0.01)
+      for (double x = 0; x <= 2; x += 0.01) {
+        const double z = detail::swellHeight(s, x, y);
+        peak = std::max(peak, std::abs(z));
+        steepest = std::max(steepest, std::hypot(detail::swellHeight(s, x + 0.001, y) - z,
+                                                 detail::swellHeight(s, x, y + 0.001) - z) /
+                                          0.001);
+      }
+    EXPECT_LE(peak, 0.01 + 1e-12);
+    EXPECT_GT(peak, 0.002);
+    EXPECT_LT(steepest, 0.15);
+  }
+  EXPECT_TRUE(drawSwell(0, area, 1).empty());
+
+  SurfaceParams p = flatLane(1.0, 1.0);
+  Pothole h;
+  h.centre = {0.5, 0.5};
+  p.potholes.push_back(h);
+  const auto flat = measureDistresses(makeSurface(p));
+  p.swell = drawSwell(0.01, Eigen::AlignedBox2d(Eigen::Vector2d::Zero(), Eigen::Vector2d(1, 1)), 3);
+  p.sag = 0.003;
+  const Surface swollen = makeSurface(p);
+  const auto truth = measureDistresses(swollen);
+  ASSERT_EQ(truth.size(), 1u);
+  EXPECT_DOUBLE_EQ(truth[0].volume, flat[0].volume);
+  EXPECT_DOUBLE_EQ(truth[0].maxDepth, flat[0].maxDepth);
+  for (double x : {0.45, 0.5, 0.55})
+    EXPECT_NEAR(swollen.intactHeight(x, 0.5) - swollen.height(x, 0.5), swollen.distressDepth(1, x, 0.5),
+                1e-12);
+  // The sag: the middle lies `sag` below the line through the edges.
+  const double edges = (swollen.baseHeight(0, 0.2) + swollen.baseHeight(1, 0.2)) / 2;
+  const double swellHere = detail::swellHeight(p.swell, 0.5, 0.2) -
+                           (detail::swellHeight(p.swell, 0, 0.2) + detail::swellHeight(p.swell, 1, 0.2)) / 2;
+  EXPECT_NEAR(swollen.baseHeight(0.5, 0.2) - edges, -0.003 + swellHere, 1e-12);
 }

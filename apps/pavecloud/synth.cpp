@@ -22,6 +22,13 @@ struct RoadOptions {
   std::string output, format = "las", texture = std::string(synth::texturePresetName(params.texture));
 };
 
+// "smooth | dense | ... | worn", for the --texture options' help.
+const std::string kTextures = [] {
+  std::string s;
+  for (const std::string& n : synth::texturePresetNames()) s += (s.empty() ? "" : " | ") + n;
+  return s;
+}();
+
 double seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
 }
@@ -37,9 +44,8 @@ void addFrames(CLI::App& synthCmd, const Globals& globals) {
   c->add_option("--scenario", o->scenario, "smooth | manhole | marking (the first paper's three scenes)")
       ->check(CLI::IsMember({"smooth", "manhole", "marking"}))
       ->capture_default_str();
-  c->add_option("--texture", o->texture,
-                "smooth | dense | open-graded (default: smooth for the smooth scenario, else dense)")
-      ->check(CLI::IsMember({"smooth", "dense", "open-graded"}));
+  c->add_option("--texture", o->texture, kTextures + " (default: smooth for the smooth scenario, else dense)")
+      ->check(CLI::IsMember(synth::texturePresetNames()));
   c->add_option("--texture-cell", p.lane.textureCell, "texture raster cell (m)")->capture_default_str();
   c->add_option("--lane-width", p.lane.width, "lane width (m)")->capture_default_str();
   c->add_option("--lane-length", p.lane.length, "lane length measured by the truth (m)")
@@ -113,8 +119,8 @@ void addRoad(CLI::App& synthCmd, const Globals& globals) {
   c->add_option("--grade", p.grade, "grade at the start (m/m)")->capture_default_str();
   c->add_option("--grade-end", p.gradeEnd, "grade at the end (m/m)")->capture_default_str();
   c->add_option("--superelevation", p.superelevation, "one-sided cross slope (m/m)")->capture_default_str();
-  c->add_option("--texture", o->texture, "smooth | dense | open-graded")
-      ->check(CLI::IsMember({"smooth", "dense", "open-graded"}))
+  c->add_option("--texture", o->texture, kTextures)
+      ->check(CLI::IsMember(synth::texturePresetNames()))
       ->capture_default_str();
   c->add_option("--texture-cell", p.textureCell, "texture raster cell (m)")->capture_default_str();
   c->add_option("--potholes-per-100m", p.potholesPer100m, "potholes per 100 m of road (count)")

@@ -49,9 +49,21 @@ enum class Feature : std::uint8_t { Asphalt = 0, Marking = 1, Manhole = 2 };
 // ---------------------------------------------------------------------------------------------
 // Surface model
 
-enum class TexturePreset { Smooth, Dense, OpenGraded };
-std::string_view texturePresetName(TexturePreset p);     // "smooth", "dense", "open-graded"
+// smooth: worn fine-graded (the first paper's low-texture scene); dense: dense-graded asphalt;
+// open-graded: porous friction course; chip-seal: surface dressing, 6–14 mm chips densely packed,
+// standing 1–3 mm proud, sharp; tined-concrete: smooth mortar with transverse grooves ~3 mm wide and
+// deep every 13–26 mm (random); worn: polished by traffic, flattened aggregate, little relief.
+enum class TexturePreset { Smooth, Dense, OpenGraded, ChipSeal, TinedConcrete, Worn };
+inline constexpr std::array<TexturePreset, 6> kTexturePresets{
+    TexturePreset::Smooth,   TexturePreset::Dense,         TexturePreset::OpenGraded,
+    TexturePreset::ChipSeal, TexturePreset::TinedConcrete, TexturePreset::Worn};
+std::string_view texturePresetName(TexturePreset p);     // "smooth", "dense", "open-graded", "chip-seal", ...
+std::vector<std::string> texturePresetNames();           // every preset's name, in kTexturePresets order
 TexturePreset parseTexturePreset(std::string_view name); // throws pave::Error on an unknown name
+
+// Rounded: elliptic caps partly embedded in the binder, sizes ∝ d⁻³ (a graded mix). Chip: angular
+// flat-topped chips (convex polygons of 5–8 sides) with steep sides, sizes uniform (one-size aggregate).
+enum class StoneShape : std::uint8_t { Rounded, Chip };
 
 // Macrotexture: exposed aggregate plus a random field with a road-texture spectrum (ISO 13473
 // macrotexture, wavelengths 0.5–50 mm), rendered once into a raster and read by bilinear lookup.
@@ -68,6 +80,12 @@ struct TextureParams {
   double voidCover = 0.02;       // fraction of the area in surface voids (open-graded mixes)
   double voidDepth = 0.3;        // void depth / void size
   double reflectance = 0.2;      // mean reflectance of the asphalt, 0..1
+  StoneShape stoneShape = StoneShape::Rounded;
+  // Tined grooves across the lane (lines of constant y, transverse tining); none while grooveDepth is 0.
+  double grooveWidth = 0;          // m, at the surface (each groove 0.85–1.15 of it)
+  double grooveDepth = 0;          // m (each groove 0.8–1.2 of it)
+  double grooveSpacingMin = 0.013; // m, centre to centre, drawn uniformly between min and max
+  double grooveSpacingMax = 0.026; // m
 };
 TextureParams texturePreset(TexturePreset p, double cell = 0.0005);
 
@@ -145,6 +163,28 @@ struct Marking {
   double reflectance = 0.85;        // 0..1
 };
 
+// Swell: a smooth undulation of the intact surface, part of baseHeight (so distress depths are
+// measured below the swollen surface). Plane waves and Gaussian bumps, wavelengths 0.5–4 m.
+struct SwellWave {
+  double amplitude = 0;  // m, peak
+  double wavelength = 2; // m
+  double angle = 0;      // rad, of the wave's direction (its crests' normal) from +x toward +y
+  double phase = 0;      // rad
+};
+struct SwellBump {
+  Eigen::Vector2d centre{0, 0}; // m
+  double height = 0;            // m, at the centre (negative: a dip)
+  double radius = 0.5;          // m, σ of the Gaussian
+};
+struct Swell {
+  std::vector<SwellWave> waves;
+  std::vector<SwellBump> bumps;
+  bool empty() const { return waves.empty() && bumps.empty(); }
+};
+// A swell of 2–3 waves and 0–2 bumps drawn from the seed over `area` (m), scaled so that it never
+// exceeds `amplitude` (m) anywhere; empty for an amplitude of 0.
+Swell drawSwell(double amplitude, const Eigen::AlignedBox2d& area, std::uint64_t seed);
+
 struct SurfaceParams {
   double width = 3.75;      // m, lane (or carriageway) width, x in [0, width]
   double length = 0.6;      // m, y in [0, length]; the truth is measured inside this rectangle
@@ -154,6 +194,8 @@ struct SurfaceParams {
   double grade = 0.0;       // m/m, height rises with y
   double gradeChange = 0.0; // 1/m, grade changes linearly along y (a vertical curve)
   double elevation = 0.0;   // m, base height at (0, 0)
+  double sag = 0.0; // m, transverse sag: the middle (x = width/2) lies this far below the edges, parabolic
+  Swell swell;      // none by default
   TextureParams texture;
   std::vector<Rut> ruts;
   std::vector<Pothole> potholes;
@@ -186,8 +228,8 @@ public:
   explicit Surface(std::shared_ptr<const detail::SurfaceData> data) : data_(std::move(data)) {}
 
   const SurfaceParams& params() const;
-  double height(double x, double y) const;       // m, the surface
-  double baseHeight(double x, double y) const;   // m, slopes only: no texture, distresses or features
+  double height(double x, double y) const;     // m, the surface
+  double baseHeight(double x, double y) const; // m, slopes, sag and swell: no texture, distresses or features
   double intactHeight(double x, double y) const; // m, the surface without its distresses
   SurfacePoint sample(double x, double y) const;
   // m ≥ 0, how far distress `id` alone lowers the surface at (x, y); 0 outside it or for an unknown id.

@@ -146,6 +146,8 @@ struct SurfaceData {
 };
 
 double baseHeight(const SurfaceParams& p, double x, double y);
+double swellHeight(const Swell& s, double x, double y); // m
+double swellCurvature(const Swell& s); // 1/m, bound on the swell's second derivative along any direction
 // Own depth (≥ 0) of a pothole / crack segment / rut, and a rut's signed change (heave > 0).
 double potholeDepth(const Pothole& h, double x, double y);
 double segmentDepth(const SurfaceParams& p, const CrackSegment& s, double x, double y);
@@ -192,5 +194,27 @@ std::optional<Eigen::Vector2d> findPlace(Rng& rng, const Eigen::AlignedBox2d& bo
                                          const Eigen::AlignedBox2d& region,
                                          const std::vector<Eigen::AlignedBox2d>& taken, double gap,
                                          int tries = 200);
+
+// Draws a shape with `draw` and places it with `place` (the shift of its reach, or nullopt where there
+// is no room), up to `attempts` draws; the placed shape's reach joins `taken`. nullopt when none fits.
+template <class Draw, class Place>
+auto placeShape(Draw&& draw, Place&& place, std::vector<Eigen::AlignedBox2d>& taken, int attempts)
+    -> std::optional<decltype(draw())> {
+  for (int a = 0; a < attempts; ++a) {
+    auto shape = draw();
+    if (const auto at = place(reach(shape))) {
+      shift(shape, *at);
+      taken.push_back(reach(shape));
+      return shape;
+    }
+  }
+  return std::nullopt;
+}
+
+// `potholes` potholes (one draw each, 200 places tried) then `cracks` cracks (up to 5 draws, 100
+// places each) inside `region`, clear of `taken` by `gap`; ids from `id` on (advanced), into `p`.
+void placePotholesAndCracks(Rng& rng, const DistressRanges& r, int potholes, int cracks,
+                            const Eigen::AlignedBox2d& region, double gap,
+                            std::vector<Eigen::AlignedBox2d>& taken, int& id, SurfaceParams& p);
 
 } // namespace pave::synth::detail

@@ -159,9 +159,59 @@ std::optional<Eigen::Vector2d> findPlace(Rng& rng, const Eigen::AlignedBox2d& bo
   return std::nullopt;
 }
 
+void placePotholesAndCracks(Rng& rng, const DistressRanges& r, int potholes, int cracks,
+                            const Eigen::AlignedBox2d& region, double gap,
+                            std::vector<Eigen::AlignedBox2d>& taken, int& id, SurfaceParams& p) {
+  auto within = [&](double g, int tries) {
+    return [&, g, tries](const Eigen::AlignedBox2d& box) {
+      return findPlace(rng, box, region, taken, g, tries);
+    };
+  };
+  for (int k = 0; k < potholes; ++k)
+    if (auto h = placeShape([&] { return drawPothole(rng, r, id); }, within(gap, 200), taken, 1)) {
+      p.potholes.push_back(*h);
+      ++id;
+    }
+  for (int k = 0; k < cracks; ++k)
+    if (auto c = placeShape([&] { return drawCrack(rng, r, id); }, within(gap, 100), taken, 5)) {
+      p.cracks.push_back(std::move(*c));
+      ++id;
+    }
+}
+
 } // namespace detail
 
 using namespace detail;
+
+Swell drawSwell(double amplitude, const Eigen::AlignedBox2d& area, std::uint64_t seed) {
+  Swell s;
+  if (!(amplitude > 0)) return s;
+  Rng rng(key(seed, 0x5e11));
+  const int waves = 2 + static_cast<int>(rng.below(2)), bumps = static_cast<int>(rng.below(3));
+  double total = 0;
+  // Amplitudes ∝ wavelength: a short wave is a small one, so the slopes stay those of a road (< 5 %).
+  for (int k = 0; k < waves; ++k) {
+    SwellWave w;
+    w.wavelength = std::exp(rng.uniform(std::log(0.5), std::log(4.0)));
+    w.angle = rng.uniform(0, std::numbers::pi);
+    w.phase = rng.uniform(0, kTwoPi);
+    w.amplitude = w.wavelength * rng.uniform(0.3, 1.0);
+    total += w.amplitude;
+    s.waves.push_back(w);
+  }
+  for (int k = 0; k < bumps; ++k) {
+    SwellBump b;
+    b.centre = {rng.uniform(area.min().x(), area.max().x()), rng.uniform(area.min().y(), area.max().y())};
+    b.radius = std::exp(rng.uniform(std::log(0.125), std::log(1.0))); // σ: wavelengths of 0.5–4 m
+    b.height = 4 * b.radius * rng.uniform(0.3, 1.0) * (rng.chance(0.5) ? 1 : -1);
+    total += std::abs(b.height);
+    s.bumps.push_back(b);
+  }
+  // Scaled so that the swell never exceeds the amplitude anywhere.
+  for (SwellWave& w : s.waves) w.amplitude *= amplitude / total;
+  for (SwellBump& b : s.bumps) b.height *= amplitude / total;
+  return s;
+}
 
 SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
   if (!(lane.width > 0 && lane.length > 0))
@@ -229,27 +279,7 @@ SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
     hatch.thickness = rng.uniform(0.001, 0.003);
     p.markings.push_back(hatch);
   }
-  for (int k = 0; k < lane.potholes; ++k) {
-    Pothole h = drawPothole(rng, lane.ranges, id);
-    if (auto s = findPlace(rng, reach(h), region, taken, 0.03)) {
-      shift(h, *s);
-      taken.push_back(reach(h));
-      p.potholes.push_back(h);
-      ++id;
-    }
-  }
-  for (int k = 0; k < lane.cracks; ++k) {
-    for (int attempt = 0; attempt < 5; ++attempt) {
-      Crack c = drawCrack(rng, lane.ranges, id);
-      if (auto s = findPlace(rng, reach(c), region, taken, 0.03, 100)) {
-        shift(c, *s);
-        taken.push_back(reach(c));
-        p.cracks.push_back(std::move(c));
-        ++id;
-        break;
-      }
-    }
-  }
+  placePotholesAndCracks(rng, lane.ranges, lane.potholes, lane.cracks, region, 0.03, taken, id, p);
   return p;
 }
 

@@ -25,21 +25,59 @@ std::string_view texturePresetName(TexturePreset p) {
   case TexturePreset::Smooth: return "smooth";
   case TexturePreset::Dense: return "dense";
   case TexturePreset::OpenGraded: return "open-graded";
+  case TexturePreset::ChipSeal: return "chip-seal";
+  case TexturePreset::TinedConcrete: return "tined-concrete";
+  case TexturePreset::Worn: return "worn";
   }
   return "unknown";
 }
 
+std::vector<std::string> texturePresetNames() {
+  std::vector<std::string> names;
+  for (auto p : kTexturePresets) names.emplace_back(texturePresetName(p));
+  return names;
+}
+
 TexturePreset parseTexturePreset(std::string_view name) {
-  for (auto p : {TexturePreset::Smooth, TexturePreset::Dense, TexturePreset::OpenGraded})
+  for (auto p : kTexturePresets)
     if (name == texturePresetName(p)) return p;
-  throw Error("synth", {}, {}, "unknown texture '" + std::string(name) + "' (smooth, dense or open-graded)");
+  std::string known;
+  for (const std::string& n : texturePresetNames()) known += (known.empty() ? "" : ", ") + n;
+  throw Error("synth", {}, {}, "unknown texture '" + std::string(name) + "' (" + known + ")");
 }
 
 namespace detail {
 
+double swellHeight(const Swell& s, double x, double y) {
+  double z = 0;
+  for (const SwellWave& w : s.waves)
+    z += w.amplitude *
+         std::sin(2 * std::numbers::pi / w.wavelength * (x * std::cos(w.angle) + y * std::sin(w.angle)) +
+                  w.phase);
+  for (const SwellBump& b : s.bumps) {
+    const double r2 = (Eigen::Vector2d(x, y) - b.centre).squaredNorm();
+    z += b.height * std::exp(-r2 / (2 * b.radius * b.radius));
+  }
+  return z;
+}
+
+double swellCurvature(const Swell& s) {
+  double k = 0;
+  for (const SwellWave& w : s.waves)
+    k += std::abs(w.amplitude) * std::pow(2 * std::numbers::pi / w.wavelength, 2);
+  for (const SwellBump& b : s.bumps) k += std::abs(b.height) / (b.radius * b.radius);
+  return k;
+}
+
 double baseHeight(const SurfaceParams& p, double x, double y) {
   const double cross = p.crown ? -p.crossSlope * std::abs(x - p.width / 2) : -p.crossSlope * x;
-  return p.elevation + cross + p.grade * y + 0.5 * p.gradeChange * y * y;
+  double z = p.elevation + cross + p.grade * y + 0.5 * p.gradeChange * y * y;
+  if (p.sag != 0) {
+    const double u = 2 * x / p.width - 1;
+    z -= p.sag * (1 - u * u);
+  }
+  if (!p.swell.empty()) z += swellHeight(p.swell, x, y);
+  return z;
 }
 
 RutTable makeRutTable(const Rut& rut, double y0, double y1) {
@@ -242,6 +280,11 @@ void validate(const SurfaceParams& p) {
   check(p.margin >= 0 && std::isfinite(p.margin), "surface margin must be non-negative");
   check(p.binSize > 0, "bin size must be positive");
   check(p.footprintDepth >= 0, "footprint depth must be non-negative");
+  check(std::isfinite(p.sag), "sag must be finite");
+  for (const SwellWave& w : p.swell.waves)
+    check(w.wavelength > 0 && std::isfinite(w.amplitude), "swell wavelengths must be positive");
+  for (const SwellBump& b : p.swell.bumps)
+    check(b.radius > 0 && std::isfinite(b.height), "swell bump radii must be positive");
   for (const Rut& r : p.ruts)
     check(r.width > 0 && r.depth >= 0 && r.variationWavelength > 0 && r.heaveWidth >= 0,
           "rut " + std::to_string(r.id) + ": width and wavelength must be positive, depth non-negative");
@@ -552,9 +595,12 @@ Surface makeSurface(const SurfaceParams& params) {
     }
   }
 
-  // Conservative height bounds per bin, for the ray march.
+  // Conservative height bounds per bin, for the ray march. The sag and the swell are curved: a bin's
+  // corners bound them within κ·(dx² + dy²)/8 (bilinear interpolation's error), here twice that.
   d->binLo.assign(nbins, 0);
   d->binHi.assign(nbins, 0);
+  const double curved = swellCurvature(p.swell) + 8 * std::abs(p.sag) / (p.width * p.width);
+  const double bend = curved * d->bin * d->bin / 2;
   const Raster& t = d->texture;
   tbb::parallel_for(0, d->nby, [&](int by) {
     for (int bx = 0; bx < d->nbx; ++bx) {
@@ -593,6 +639,10 @@ Surface makeSurface(const SurfaceParams& params) {
         const auto [l, h] = boundsIn(*d, d->primitives[d->binItems[k]], cellBox);
         lo += l;
         hi += h;
+      }
+      if (bend > 0) {
+        bLo -= bend;
+        bHi += bend;
       }
       d->binLo[b] = static_cast<float>(bLo + tLo + lo - 1e-5);
       d->binHi[b] = static_cast<float>(bHi + tHi + hi + 1e-5);

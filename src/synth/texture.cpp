@@ -3,7 +3,10 @@
 
 #include <tbb/parallel_for.h>
 
+#include <Eigen/Geometry>
+
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 namespace pave::synth {
@@ -42,6 +45,42 @@ TextureParams texturePreset(TexturePreset p, double cell) {
     t.voidCover = 0.12;
     t.voidDepth = 0.4;
     t.reflectance = 0.17;
+    break;
+  case TexturePreset::ChipSeal: // surface dressing: one-size chips on a thin binder, sharp and proud
+    t.fieldRms = 0.0003;
+    t.peakWavelength = 0.004;
+    t.stoneShape = StoneShape::Chip;
+    t.stoneMin = 0.006;
+    t.stoneMax = 0.014;
+    t.stoneCover = 1.4;     // drawn area over the area: densely packed, chips touching and overlapping
+    t.stoneExposure = 0.19; // 6–14 mm chips standing 1–3 mm proud
+    t.voidCover = 0.0;
+    t.reflectance = 0.16;
+    break;
+  case TexturePreset::TinedConcrete: // transversely tined PCC: smooth mortar, grooves 3 mm wide and deep
+    t.fieldRms = 0.00012;
+    t.peakWavelength = 0.004;
+    t.stoneMin = 0.001;
+    t.stoneMax = 0.004;
+    t.stoneCover = 0.15;
+    t.stoneExposure = 0.08;
+    t.voidCover = 0.01;
+    t.voidDepth = 0.3;
+    t.grooveWidth = 0.003;
+    t.grooveDepth = 0.003;
+    t.grooveSpacingMin = 0.013;
+    t.grooveSpacingMax = 0.026;
+    t.reflectance = 0.35;
+    break;
+  case TexturePreset::Worn: // polished by traffic: flattened aggregate, little relief
+    t.fieldRms = 0.00008;
+    t.peakWavelength = 0.008;
+    t.stoneMin = 0.003;
+    t.stoneMax = 0.012;
+    t.stoneCover = 0.45;
+    t.stoneExposure = 0.03;
+    t.voidCover = 0.0;
+    t.reflectance = 0.25;
     break;
   }
   return t;
@@ -133,9 +172,13 @@ std::pair<double, double> moments(const Raster& r) {
   return {a / n, b / n};
 }
 
-// One stone (or void): an elliptical cap on the binder level at its centre.
+// One stone (or void): an elliptical cap on the binder level at its centre; or, with facets, a chip:
+// the convex polygon {ρ < 1}, ρ(dx, dy) = max over the sides k of gx[k]·dx + gy[k]·dy.
 struct Blob {
   double cx, cy, a, b, cosA, sinA, height, base;
+  int facets = 0;
+  std::array<double, 8> gx{}, gy{}; // 1/m, each side's outward normal over its distance from the centre
+  double tiltX = 0, tiltY = 0;      // 1/m, the chip's flat top rises by height·(tiltX·dx + tiltY·dy)
 };
 
 // Draws blobs with sizes ∝ d^-3 (each size class covers a similar share of the area) until `cover`
@@ -169,6 +212,95 @@ std::vector<Blob> drawBlobs(const Raster& r, double dMin, double dMax, double co
   return out;
 }
 
+// Chips of one size class (sizes uniform in [dMin, dMax]) until the drawn area is `cover` times the
+// domain's (above 1 they touch and overlap): convex polygons of 5–8 sides on an ellipse of axis ratio
+// 0.6–1, standing relHeight · d proud of the binder, with flat, slightly tilted tops.
+std::vector<Blob> drawChips(const Raster& r, double dMin, double dMax, double cover, double relHeight,
+                            std::uint64_t seed) {
+  std::vector<Blob> out;
+  const double lo = std::max(dMin, 2 * r.cell);
+  if (!(cover > 0) || lo >= dMax) return out;
+  const double target = cover * (r.nx - 1) * r.cell * (r.ny - 1) * r.cell;
+  Rng rng(seed);
+  double covered = 0;
+  while (covered < target) {
+    const double d = rng.uniform(lo, dMax);
+    Blob s{};
+    s.cx = r.x0 + rng.uniform() * (r.nx - 1) * r.cell;
+    s.cy = r.y0 + rng.uniform() * (r.ny - 1) * r.cell;
+    s.a = s.b = d / 2;
+    s.facets = 5 + static_cast<int>(rng.below(4));
+    const double turn = rng.uniform(0, 2 * std::numbers::pi), squash = rng.uniform(0.6, 1.0);
+    std::array<Eigen::Vector2d, 8> v;
+    for (int k = 0; k < s.facets; ++k) {
+      const double theta = 2 * std::numbers::pi * (k + rng.uniform(-0.3, 0.3)) / s.facets;
+      const double rad = s.a * rng.uniform(0.8, 1.0);
+      const Eigen::Vector2d q(rad * std::cos(theta), squash * rad * std::sin(theta));
+      v[static_cast<std::size_t>(k)] = Eigen::Rotation2Dd(turn) * q;
+    }
+    double area = 0;
+    for (int k = 0; k < s.facets; ++k) {
+      const Eigen::Vector2d& p = v[static_cast<std::size_t>(k)];
+      const Eigen::Vector2d& q = v[static_cast<std::size_t>((k + 1) % s.facets)];
+      const Eigen::Vector2d n(q.y() - p.y(), p.x() - q.x()); // outward: the vertices run counter-clockwise
+      const double c = n.dot(p);
+      s.gx[static_cast<std::size_t>(k)] = n.x() / c;
+      s.gy[static_cast<std::size_t>(k)] = n.y() / c;
+      area += 0.5 * (p.x() * q.y() - q.x() * p.y());
+    }
+    s.tiltX = rng.uniform(-0.15, 0.15) / s.a;
+    s.tiltY = rng.uniform(-0.15, 0.15) / s.a;
+    s.height = relHeight * d * rng.uniform(0.7, 1.3);
+    s.base = r.bilinear(s.cx, s.cy);
+    covered += area;
+    out.push_back(s);
+  }
+  return out;
+}
+
+// Tined grooves across the raster (lines of constant y), centre to centre spacing drawn uniformly from
+// [grooveSpacingMin, grooveSpacingMax], each 0.85–1.15 × grooveWidth wide and 0.8–1.2 × grooveDepth
+// deep: flat-bottomed, each wall 30 % of the width. Averaged over each raster row, so any cell size
+// holds the grooves' mean depth.
+void carveGrooves(Raster& r, const TextureParams& p, std::uint64_t seed) {
+  struct Groove {
+    double y, half, depth; // m
+  };
+  std::vector<Groove> grooves;
+  Rng rng(seed);
+  const double yEnd = r.y0 + (r.ny - 1) * r.cell + p.grooveWidth;
+  for (double y = r.y0 - p.grooveWidth + rng.uniform(0, p.grooveSpacingMax); y < yEnd;
+       y += rng.uniform(p.grooveSpacingMin, p.grooveSpacingMax)) {
+    const double half = p.grooveWidth * rng.uniform(0.85, 1.15) / 2;
+    grooves.push_back({y, half, p.grooveDepth * rng.uniform(0.8, 1.2)});
+  }
+  constexpr int sub = 8;
+  std::vector<float> profile(static_cast<std::size_t>(r.ny));
+  std::size_t first = 0;
+  for (int j = 0; j < r.ny; ++j) {
+    const double yc = r.y0 + j * r.cell;
+    while (first < grooves.size() && grooves[first].y + grooves[first].half < yc - r.cell) ++first;
+    double sum = 0;
+    for (int q = 0; q < sub; ++q) {
+      const double y = yc + ((q + 0.5) / sub - 0.5) * r.cell;
+      double depth = 0;
+      for (std::size_t m = first; m < grooves.size() && grooves[m].y - grooves[m].half <= y; ++m) {
+        const Groove& g = grooves[m];
+        const double u = std::abs(y - g.y);
+        if (u < g.half) depth = std::max(depth, g.depth * smoothstep((g.half - u) / (0.6 * g.half)));
+      }
+      sum += depth;
+    }
+    profile[static_cast<std::size_t>(j)] = static_cast<float>(sum / sub);
+  }
+  tbb::parallel_for(0, r.ny, [&](int j) {
+    const float g = profile[static_cast<std::size_t>(j)];
+    if (g == 0) return;
+    float* row = &r.v[static_cast<std::size_t>(j) * r.nx];
+    for (int i = 0; i < r.nx; ++i) row[i] -= g;
+  });
+}
+
 // Splats blobs into row bands in parallel; `raise` keeps the max (stones), else the min (voids), so
 // the result does not depend on the order of the blobs.
 void splat(Raster& r, const std::vector<Blob>& blobs, bool raise) {
@@ -195,6 +327,16 @@ void splat(Raster& r, const std::vector<Blob>& blobs, bool raise) {
         const double dy = r.y0 + j * r.cell - s.cy;
         for (int i = i0; i <= i1; ++i) {
           const double dx = r.x0 + i * r.cell - s.cx;
+          if (s.facets > 0) { // a chip: flat top, sides falling over the outer fifth of its radius
+            double rho = 0;
+            for (int f = 0; f < s.facets; ++f)
+              rho = std::max(rho,
+                             s.gx[static_cast<std::size_t>(f)] * dx + s.gy[static_cast<std::size_t>(f)] * dy);
+            if (rho >= 1) continue;
+            const double top = s.height * (1 + s.tiltX * dx + s.tiltY * dy);
+            row[i] = std::max(row[i], static_cast<float>(s.base + top * std::min(1.0, (1 - rho) / 0.2)));
+            continue;
+          }
           const double u = (dx * s.cosA + dy * s.sinA) / s.a, v = (-dx * s.sinA + dy * s.cosA) / s.b;
           const double rho2 = u * u + v * v;
           if (rho2 >= 1) continue;
@@ -216,6 +358,10 @@ void splat(Raster& r, const std::vector<Blob>& blobs, bool raise) {
 
 Raster renderTexture(const TextureParams& p, const Eigen::AlignedBox2d& domain, std::uint64_t seed) {
   if (!(p.cell > 0)) throw Error("synth", {}, {}, "texture cell must be positive");
+  if (p.grooveDepth > 0 &&
+      !(p.grooveWidth > 0 && p.grooveSpacingMin >= p.grooveWidth && p.grooveSpacingMax >= p.grooveSpacingMin))
+    throw Error("synth", {}, {},
+                "groove spacing must be at least the groove width, its maximum at least its minimum");
   const Eigen::Vector2d size = domain.sizes();
   const double nx = std::ceil(size.x() / p.cell) + 1, ny = std::ceil(size.y() / p.cell) + 1;
   if (!(nx * ny <= 4e8))
@@ -249,8 +395,12 @@ Raster renderTexture(const TextureParams& p, const Eigen::AlignedBox2d& domain, 
     std::fill(r.v.begin(), r.v.end(), 0.0f);
   }
 
-  splat(r, drawBlobs(r, p.stoneMin, p.stoneMax, p.stoneCover, p.stoneExposure, key(seed, 0x570e)), true);
+  if (p.stoneShape == StoneShape::Chip)
+    splat(r, drawChips(r, p.stoneMin, p.stoneMax, p.stoneCover, p.stoneExposure, key(seed, 0x570e)), true);
+  else
+    splat(r, drawBlobs(r, p.stoneMin, p.stoneMax, p.stoneCover, p.stoneExposure, key(seed, 0x570e)), true);
   splat(r, drawBlobs(r, p.stoneMin, p.stoneMax, p.voidCover, p.voidDepth, key(seed, 0x701d)), false);
+  if (p.grooveDepth > 0 && p.grooveWidth > 0) carveGrooves(r, p, key(seed, 0x6007e));
 
   // Mean zero, so the intact surface lies on the base plane on average.
   const auto mean = static_cast<float>(moments(r).first);

@@ -439,16 +439,25 @@ json featuresJson(const SurfaceParams& p, const RigidTransform& T) {
 }
 
 json textureJson(const TextureParams& t) {
-  return {{"cell_m", t.cell},
-          {"field_rms_m", t.fieldRms},
-          {"wavelength_min_m", t.wavelengthMin},
-          {"wavelength_max_m", t.wavelengthMax},
-          {"peak_wavelength_m", t.peakWavelength},
-          {"stone_min_m", t.stoneMin},
-          {"stone_max_m", t.stoneMax},
-          {"stone_cover", t.stoneCover},
-          {"stone_exposure", t.stoneExposure},
-          {"void_cover", t.voidCover}};
+  json j = {{"cell_m", t.cell},
+            {"field_rms_m", t.fieldRms},
+            {"wavelength_min_m", t.wavelengthMin},
+            {"wavelength_max_m", t.wavelengthMax},
+            {"peak_wavelength_m", t.peakWavelength},
+            {"stone_min_m", t.stoneMin},
+            {"stone_max_m", t.stoneMax},
+            {"stone_cover", t.stoneCover},
+            {"stone_exposure", t.stoneExposure},
+            {"void_cover", t.voidCover}};
+  // Only where used, so that the documents of the rounded, groove-free presets keep their bytes.
+  if (t.stoneShape == StoneShape::Chip) j["stone_shape"] = "chip";
+  if (t.grooveDepth > 0) {
+    j["groove_width_m"] = t.grooveWidth;
+    j["groove_depth_m"] = t.grooveDepth;
+    j["groove_spacing_min_m"] = t.grooveSpacingMin;
+    j["groove_spacing_max_m"] = t.grooveSpacingMax;
+  }
+  return j;
 }
 
 json classCounts(const std::vector<double>& cls) {

@@ -149,26 +149,8 @@ RoadSurvey makeRoad(const RoadParams& P) {
     }
   }
   const Eigen::AlignedBox2d region(Eigen::Vector2d(0.3, 0.3), Eigen::Vector2d(P.width - 0.3, P.length - 0.3));
-  for (int k = 0, n = count(P.potholesPer100m); k < n; ++k) {
-    Pothole h = drawPothole(rng, P.ranges, id);
-    if (auto s = findPlace(rng, reach(h), region, taken, 0.1)) {
-      shift(h, *s);
-      taken.push_back(reach(h));
-      sp.potholes.push_back(h);
-      ++id;
-    }
-  }
-  for (int k = 0, n = count(P.cracksPer100m); k < n; ++k)
-    for (int attempt = 0; attempt < 5; ++attempt) {
-      Crack c = drawCrack(rng, P.ranges, id);
-      if (auto s = findPlace(rng, reach(c), region, taken, 0.1, 100)) {
-        shift(c, *s);
-        taken.push_back(reach(c));
-        sp.cracks.push_back(std::move(c));
-        ++id;
-        break;
-      }
-    }
+  placePotholesAndCracks(rng, P.ranges, count(P.potholesPer100m), count(P.cracksPer100m), region, 0.1, taken,
+                         id, sp);
   if (P.markings) {
     Marking edge;
     edge.width = 0.12;
