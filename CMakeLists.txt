@@ -82,6 +82,8 @@ add_library(pavecloud
   src/synth/camera.cpp
   src/synth/truth.cpp
   src/synth/uav.cpp
+  src/synth/sampling.cpp
+  src/synth/patch.cpp
   src/report/poses.cpp
   src/report/report.cpp
   src/report/summary.cpp

@@ -12,6 +12,7 @@ add_executable(pavecloud-tests
   test_raster.cpp
   test_registration.cpp
   test_synth.cpp
+  test_synth_sensors.cpp
   test_wavelet.cpp
   test_cluster.cpp
   test_eval.cpp

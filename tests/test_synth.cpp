@@ -3,6 +3,7 @@
 #include "pave/io.hpp"
 #include "pave/synth.hpp"
 
+#include "dir_bytes.hpp"
 #include "scratch.hpp"
 #include "synth/detail.hpp"
 
@@ -42,17 +43,8 @@ FrameSweepParams smallSweep(std::uint64_t seed, Scenario scenario = Scenario::Sm
   return p;
 }
 
-std::string readBytes(const fs::path& file) {
-  std::ifstream in(file, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-// Every file in a directory, by name, with its bytes.
-std::map<std::string, std::string> dirBytes(const fs::path& dir) {
-  std::map<std::string, std::string> out;
-  for (const auto& e : fs::directory_iterator(dir)) out[e.path().filename().string()] = readBytes(e.path());
-  return out;
-}
+using test::dirBytes;
+using test::readBytes;
 
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0;

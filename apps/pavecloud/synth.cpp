@@ -1,10 +1,11 @@
-// pavecloud synth frames|road: synthetic pavements with exact ground truth (issue 3, docs/synth.md).
+// pavecloud synth frames|road|patch: synthetic pavements with exact ground truth (issue 3, docs/synth.md).
 #include "commands.hpp"
 
 #include "pave/synth.hpp"
 
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <ostream>
 #include <string>
 
@@ -28,6 +29,12 @@ const std::string kTextures = [] {
   for (const std::string& n : synth::texturePresetNames()) s += (s.empty() ? "" : " | ") + n;
   return s;
 }();
+
+struct PatchOptions {
+  synth::PatchParams params;
+  std::string output, sensor = std::string(synth::patchSensorName(params.sensor)), texture;
+  std::optional<double> spacing, noise;
+};
 
 double seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
@@ -147,14 +154,54 @@ void addRoad(CLI::App& synthCmd, const Globals& globals) {
   });
 }
 
+void addPatch(CLI::App& synthCmd, const Globals& globals) {
+  auto o = std::make_shared<PatchOptions>();
+  synth::PatchParams& p = o->params;
+  CLI::App* c = synthCmd.add_subcommand(
+      "patch",
+      "one small scan of a patch of road as a real sensor writes it: patch.ply (or patch.las), truth.ply, "
+      "truth.json");
+  c->add_option("-o,--output", o->output, "output directory (created)")->required();
+  c->add_option("--seed", p.seed, "random seed: draws everything; the same seed gives the same bytes")
+      ->capture_default_str();
+  c->add_option(
+       "--sensor", o->sensor,
+       "stereo (z-up height map) | depth-camera (camera frame, invalid (0, 0, 0)) | phone-lidar (y up, "
+       "LAS 1.2) | organised (camera frame, row-major, invalid NaN)")
+      ->check(CLI::IsMember({"stereo", "depth-camera", "phone-lidar", "organised"}))
+      ->capture_default_str();
+  c->add_option("--texture", o->texture, kTextures + " (default: drawn)")
+      ->check(CLI::IsMember(synth::texturePresetNames()));
+  c->add_option("--spacing", o->spacing, "sample spacing on the road (m; default: drawn for the sensor)");
+  c->add_option("--noise", o->noise, "σ of the noise (m; default: drawn for the sensor)");
+  c->add_option("--truth-cell", p.truth.cell, "truth integration cell (m)")->capture_default_str();
+  c->callback([o, &globals] {
+    const auto start = std::chrono::steady_clock::now();
+    synth::PatchParams params = o->params;
+    params.sensor = synth::parsePatchSensor(o->sensor);
+    if (!o->texture.empty()) params.texture = synth::parseTexturePreset(o->texture);
+    if (o->spacing) params.spacing = *o->spacing;
+    if (o->noise) params.noise = *o->noise;
+    const synth::Patch patch = synth::makePatch(params);
+    synth::writePatch(patch, o->output);
+    std::size_t truncated = 0;
+    for (const auto& t : patch.distresses) truncated += t.truncated;
+    globals.log() << "synth patch: " << o->sensor << ", " << patch.cloud.size() << " points, "
+                  << patch.distresses.size() << " distresses (" << truncated << " cut by the border), "
+                  << synth::texturePresetName(patch.draw.texture) << " -> " << o->output << " in "
+                  << seconds(start) << " s\n";
+  });
+}
+
 } // namespace
 
 void addSynth(CLI::App& app, const Globals& globals) {
-  CLI::App* s =
-      app.add_subcommand("synth", "make synthetic pavements with exact ground truth (docs/synth.md)");
+  CLI::App* s = app.add_subcommand(
+      "synth", "make synthetic pavements and sensor scans with exact ground truth (docs/synth.md)");
   s->require_subcommand(1);
   addFrames(*s, globals);
   addRoad(*s, globals);
+  addPatch(*s, globals);
 }
 
 } // namespace pave::cli

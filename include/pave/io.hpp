@@ -45,9 +45,12 @@ void writePly(const PointCloud& cloud, const std::filesystem::path& file,
               const PlyWriteOptions& options = {});
 
 struct LasWriteOptions {
-  double scale = 1e-4;  // m per integer step, all axes (0.1 mm)
-  int minorVersion = 2; // LAS 1.minorVersion: 2 or 4
-  int pointFormat = 0;  // 0..3 for 1.2, 0..10 for 1.4; attributes with LAS names fill their fields
+  double scale = 1e-4;     // m per integer step, all axes (0.1 mm)
+  int minorVersion = 2;    // LAS 1.minorVersion: 2 or 4
+  int pointFormat = 0;     // 0..3 for 1.2, 0..10 for 1.4; attributes with LAS names fill their fields
+  bool zeroBounds = false; // true: header min/max x y z all 0 (as phone apps' libLAS writes)
+  std::string systemIdentifier = "OTHER";       // header field, at most 32 characters
+  std::string generatingSoftware = "pavecloud"; // header field, at most 32 characters
 };
 // Offset is the cloud's origin; the CRS is written as an OGC WKT VLR when known.
 void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions& options = {});

@@ -29,6 +29,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -378,6 +379,10 @@ struct DistressTruth {
 struct TruthParams {
   double cell = 0.001;   // m, integration cell (cracks use at most width/20)
   double maxCells = 4e7; // per distress; the cell grows to stay below it
+  // Where to measure: the lattice nodes (x, y) for which this is true, inside the rectangle; empty: the
+  // whole rectangle. A sensor's field of view here gives the part of each distress in view (area,
+  // volume, perimeter with the cut, crack length; the polygons stay whole). Called concurrently.
+  std::function<bool(double x, double y)> region;
 };
 std::vector<DistressTruth> measureDistresses(const Surface& surface, const TruthParams& params = {});
 
@@ -476,5 +481,100 @@ std::string roadTruthJson(const RoadSurvey& road, RoadFormat format = RoadFormat
 // DIR/road.ply (x y z float64 and every attribute), DIR/road_labels.ply (LABELS.ply of CONTRACT.md)
 // and DIR/truth.json. Creates DIR.
 void writeRoad(const RoadSurvey& road, const std::filesystem::path& dir, RoadFormat format = RoadFormat::Las);
+
+// ---------------------------------------------------------------------------------------------
+// Sensor (c): one small scan of a patch of road, as a real sensor writes it (`synth patch`)
+//
+// The scene frame: z up, metres, the patch's surface rectangle from (0, 0) (x, y as a lane's). Each
+// sensor writes its own coordinates; Patch::sceneToCloud maps the scene into them.
+
+enum class PatchSensor {
+  Stereo, // a stereo height map: z-up grid, x = column·spacing, y = row·spacing, z − median; holes left out
+  DepthCamera, // a hand-held depth camera: camera frame (z = range), every pixel, invalid ones (0, 0, 0)
+  PhoneLidar,  // a phone's LiDAR scan as its app exports it: y up, unordered, LAS 1.2 with zero header bounds
+  Organised    // an organised cloud (PCL, ZED, Kinect): camera frame, row-major, invalid pixels NaN
+};
+std::string_view patchSensorName(PatchSensor s);     // "stereo", "depth-camera", "phone-lidar", "organised"
+PatchSensor parsePatchSensor(std::string_view name); // throws pave::Error on an unknown name
+
+struct PatchParams {
+  std::uint64_t seed = 1;
+  PatchSensor sensor = PatchSensor::Stereo;
+  std::optional<TexturePreset> texture{}; // default: drawn from all six
+  std::optional<double> spacing{};        // m, default: drawn for the sensor
+  std::optional<double> noise{};          // m, σ; default: drawn for the sensor
+  TruthParams truth;                      // the integration lattice of the truth
+};
+
+// Everything a patch draws from its seed (every value is drawn, then overridden by PatchParams where
+// given, so an override changes nothing else). Ranges per sensor: docs/synth.md.
+struct PatchDraw {
+  TexturePreset texture = TexturePreset::Dense;
+  double fieldX = 1.0, fieldY = 0.6; // m, field of view on the road (cameras: at the camera height, untilted)
+  double spacing = 0.002;            // m, between samples on the road (cameras: nominal, at the image centre)
+  double noise = 0.001;              // m, σ: of the height (stereo, phone-lidar) or the range (cameras)
+  double noiseCorrelation = 2;       // samples, σ of the noise's Gaussian autocorrelation
+  double smoothing = 1;       // samples, σ of the sensor's window (stereo matching, depth filter, fusion)
+  double swell = 0;           // m, amplitude of the swell (drawSwell)
+  double sag = 0;             // m
+  double crossFall = 0.02;    // m/m, along x (signed)
+  double grade = 0;           // m/m, along y
+  int potholes = 1;           // count drawn besides the big one (0–2; the placed ones are in the truth)
+  bool bigPothole = false;    // a pothole of about half the frame, cut by its border
+  bool crack = false;         // a crack across the patch
+  bool depression = false;    // a shallow rut-like depression (3–15 mm) along y
+  double potholeHoles = 0.2;  // fraction of a pothole's samples missing (occluded walls, dark floors)
+  double edgeHoles = 0.02;    // fraction missing within edgeBand samples of the frame's border
+  double edgeBand = 10;       // samples
+  double randomHoles = 0.001; // fraction missing elsewhere
+  double holeSize = 2;        // samples, mean radius of a hole (holes are clusters)
+  double height = 0.5;        // m, cameras: above the road at the image centre
+  double tilt = 0;            // rad, cameras: optical axis from the vertical; phone-lidar: scan's up from up
+  double tiltAzimuth = 0;     // rad, direction of the tilt from +x toward +y
+  double yaw = 0;             // rad, turn about the vertical (cameras: image axes; phone-lidar: scan axes)
+  double outline = 4;         // phone-lidar: exponent n of the scan's outline |2x/fx|ⁿ + |2y/fy|ⁿ ≤ 1
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero(); // m, phone-lidar: the field's centre in the scan's frame
+  int lasPointFormat = 0;                           // phone-lidar: 0 or 2 (RGB)
+};
+PatchDraw drawPatch(const PatchParams& params);
+
+// A pinhole camera (depth-camera, organised): pixel (c, r) looks along ((c + 0.5 − cx)/f, (r + 0.5 − cy)/f,
+// 1) in the camera frame (x along columns, y along rows, z along the optical axis toward the road).
+struct PatchCamera {
+  int columns = 0, rows = 0;                                 // pixels
+  double f = 0, cx = 0, cy = 0;                              // px
+  RigidTransform cameraToScene = RigidTransform::Identity(); // the camera's pose
+};
+
+struct PatchDistress {
+  DistressTruth truth;     // the whole distress, scene frame (its volume: what filling it with sand gives)
+  bool truncated = false;  // the footprint reaches beyond the field of view
+  double areaInView = 0;   // m², of the footprint inside the field of view
+  double volumeInView = 0; // m³
+};
+
+struct Patch {
+  PatchParams params;
+  PatchDraw draw;
+  Surface surface;                                          // the scene
+  RigidTransform sceneToCloud = RigidTransform::Identity(); // scene → the cloud's coordinates
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();            // the scene's +z in the cloud's coordinates
+  PatchCamera camera;                                       // cameras only
+  int columns = 0, rows = 0; // the sample grid (phone-lidar: before the outline)
+  // As the sensor writes it, in its order: float32 values (phone-lidar: on the LAS 0.1 mm lattice);
+  // invalid points included where the sensor writes them ((0, 0, 0), or NaN: not writable by writePly).
+  // Attributes: stereo "truth_class" (UInt8, 0 road, 2 pothole); phone-lidar format 2 "red", "green", "blue".
+  PointCloud cloud;
+  std::vector<PointClass> cls;        // per point; NotRoad for an invalid point
+  std::vector<std::int32_t> distress; // per point, 0 none
+  std::vector<PatchDistress> distresses;
+};
+Patch makePatch(const PatchParams& params = {});
+
+// The truth document (schema "pavecloud.synth.patch/1", see docs/synth.md).
+std::string patchTruthJson(const Patch& patch);
+// Writes DIR/patch.ply (stereo, depth-camera, organised) or DIR/patch.las (phone-lidar), DIR/truth.ply
+// (the same points in the same order: x y z, int class, int distress) and DIR/truth.json. Creates DIR.
+void writePatch(const Patch& patch, const std::filesystem::path& dir);
 
 } // namespace pave::synth

@@ -597,8 +597,11 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
   io::storeLE(&h[hdr::globalEncoding], encoding);
   h[hdr::versionMajor] = 1;
   h[hdr::versionMinor] = static_cast<char>(minor);
-  std::memcpy(&h[hdr::systemId], "OTHER", 5);
-  std::memcpy(&h[hdr::software], "pavecloud", 9); // creation day and year stay 0 so output is reproducible
+  if (options.systemIdentifier.size() > 32 || options.generatingSoftware.size() > 32)
+    throw Error(kStage, {}, {}, "system identifier and generating software are at most 32 characters");
+  std::memcpy(&h[hdr::systemId], options.systemIdentifier.data(), options.systemIdentifier.size());
+  // Creation day and year stay 0 so output is reproducible.
+  std::memcpy(&h[hdr::software], options.generatingSoftware.data(), options.generatingSoftware.size());
   io::storeLE(&h[hdr::headerSize], static_cast<std::uint16_t>(headerSize));
   io::storeLE(&h[hdr::pointOffset], static_cast<std::uint32_t>(headerSize + vlrs.size()));
   io::storeLE(&h[hdr::vlrCount], std::uint32_t{vlrs.empty() ? 0u : 1u});
@@ -614,6 +617,7 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
   for (int k = 0; k < 3; ++k) {
     io::storeLE(&h[hdr::scale + 8 * k], options.scale);
     io::storeLE(&h[hdr::offset + 8 * k], cloud.origin[k]);
+    if (options.zeroBounds) continue;
     io::storeLE(&h[hdr::max + 16 * k], cloud.origin[k] + static_cast<double>(hi[k]) * options.scale);
     io::storeLE(&h[hdr::max + 16 * k + 8], cloud.origin[k] + static_cast<double>(lo[k]) * options.scale);
   }

@@ -203,7 +203,8 @@ Swell drawSwell(double amplitude, const Eigen::AlignedBox2d& area, std::uint64_t
     SwellBump b;
     b.centre = {rng.uniform(area.min().x(), area.max().x()), rng.uniform(area.min().y(), area.max().y())};
     b.radius = std::exp(rng.uniform(std::log(0.125), std::log(1.0))); // σ: wavelengths of 0.5–4 m
-    b.height = 4 * b.radius * rng.uniform(0.3, 1.0) * (rng.chance(0.5) ? 1 : -1);
+    b.height = 4 * b.radius * rng.uniform(0.3, 1.0);
+    if (rng.chance(0.5)) b.height = -b.height;
     total += std::abs(b.height);
     s.bumps.push_back(b);
   }

@@ -1,6 +1,7 @@
 // Ground truth: each distress measured on the generated surface by dense numeric integration over
 // its footprint, and the truth documents (JSON) and files written beside the data.
 #include "detail.hpp"
+#include "truth_json.hpp"
 
 #include "pave/io.hpp"
 
@@ -62,7 +63,7 @@ double contourInSquare(double f00, double f10, double f11, double f01, double ce
 // holding it). `own(x, y, k)` is the distress's own depth at a node of box k.
 template <class Own>
 Integral integrate(const SurfaceData& d, int id, const std::vector<Eigen::AlignedBox2d>& boxes, double cell,
-                   const Own& own) {
+                   const TruthParams& tp, const Own& own) {
   const SurfaceParams& p = d.params;
   const double tau = std::max(p.footprintDepth, 1e-9);
   const Eigen::AlignedBox2d region(Eigen::Vector2d::Zero(), Eigen::Vector2d(p.width, p.length));
@@ -89,7 +90,7 @@ Integral integrate(const SurfaceData& d, int id, const std::vector<Eigen::Aligne
       for (long ii = 0; ii < ni; ++ii) {
         const double x = (r.i0 + ii) * cell;
         double v = -tau;
-        if (region.contains(Eigen::Vector2d(x, y))) {
+        if (region.contains(Eigen::Vector2d(x, y)) && (!tp.region || tp.region(x, y))) {
           const double depth = own(x, y, k);
           v = depth - tau;
           if (v >= 0 && evaluate(d, x, y).bestDistress != id) v = -tau; // another distress or a casting wins
@@ -217,7 +218,7 @@ DistressTruth measureRut(const SurfaceData& d, std::size_t k, const TruthParams&
       Eigen::AlignedBox2d(Eigen::Vector2d(table.minCentre - table.maxHalfWidth, y0),
                           Eigen::Vector2d(table.maxCentre + table.maxHalfWidth, y1))};
   const double cell = cellFor(tp.cell, boxes, tp.maxCells);
-  const Integral in = integrate(d, rut.id, boxes, cell, [&](double x, double y, std::size_t) {
+  const Integral in = integrate(d, rut.id, boxes, cell, tp, [&](double x, double y, std::size_t) {
     double own = 0;
     rutDelta(table, x, y, &own);
     return own;
@@ -254,8 +255,8 @@ DistressTruth measurePothole(const SurfaceData& d, std::size_t k, const TruthPar
   }
   const std::vector<Eigen::AlignedBox2d> boxes{reach(h)};
   const double cell = cellFor(tp.cell, boxes, tp.maxCells);
-  const Integral in =
-      integrate(d, h.id, boxes, cell, [&](double x, double y, std::size_t) { return potholeDepth(h, x, y); });
+  const Integral in = integrate(d, h.id, boxes, cell, tp,
+                                [&](double x, double y, std::size_t) { return potholeDepth(h, x, y); });
   finish(t, in, d);
   // The outline's length: exact also for vertical walls, where marching squares on a jump overestimates.
   t.perimeter = 0;
@@ -291,7 +292,7 @@ DistressTruth measureCrack(const SurfaceData& d, std::size_t k, const TruthParam
     const int n = std::max(1, static_cast<int>(std::ceil(g.len / 0.0005)));
     for (int q = 0; q < n; ++q) {
       const Eigen::Vector2d pt = g.a + (q + 0.5) / n * (g.b - g.a);
-      if (!region.contains(pt)) continue;
+      if (!region.contains(pt) || (tp.region && !tp.region(pt.x(), pt.y()))) continue;
       const double depth = segmentDepth(p, g, pt.x(), pt.y());
       if (depth < tau) continue;
       t.length += g.len / n;
@@ -315,7 +316,7 @@ DistressTruth measureCrack(const SurfaceData& d, std::size_t k, const TruthParam
     for (std::size_t b = 0; b < boxes.size(); ++b)
       if (grown.intersects(boxes[b])) near[a].push_back(segs[b]);
   }
-  const Integral in = integrate(d, c.id, boxes, cell, [&](double x, double y, std::size_t box) {
+  const Integral in = integrate(d, c.id, boxes, cell, tp, [&](double x, double y, std::size_t box) {
     double depth = 0;
     for (std::size_t s : near[box]) depth = std::max(depth, segmentDepth(p, d.segments[s], x, y));
     return depth;
@@ -326,7 +327,11 @@ DistressTruth measureCrack(const SurfaceData& d, std::size_t k, const TruthParam
   return t;
 }
 
-// ---- JSON
+} // namespace
+
+// ---- JSON (truth_json.hpp)
+
+namespace detail {
 
 json vec(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
 json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
@@ -341,6 +346,8 @@ json polyline(const std::vector<Eigen::Vector2d>& pts) {
   for (const auto& p : pts) a.push_back(vec(p));
   return a;
 }
+
+namespace {
 
 json shapeJson(const SurfaceParams& p, const DistressTruth& t) {
   const DistressRef ref = findDistress(p, t.id);
@@ -378,7 +385,8 @@ json shapeJson(const SurfaceParams& p, const DistressTruth& t) {
   return s;
 }
 
-// A distress in the frame given by `T` (identity for the lane frame; road → CRS for a road).
+} // namespace
+
 json distressJson(const SurfaceParams& p, const DistressTruth& t, const RigidTransform& T) {
   auto xy = [&](const Eigen::Vector2d& v) {
     return Eigen::Vector2d((T * Eigen::Vector3d(v.x(), v.y(), 0)).head<2>());
@@ -460,21 +468,23 @@ json textureJson(const TextureParams& t) {
   return j;
 }
 
-json classCounts(const std::vector<double>& cls) {
+namespace {
+
+template <class Values> json countClasses(const Values& cls) {
   std::map<int, std::size_t> n;
-  for (double c : cls) ++n[static_cast<int>(c)];
+  for (auto c : cls) ++n[static_cast<int>(c)];
   json j = json::object();
   for (auto [c, k] : n) j[std::string(className(static_cast<PointClass>(c)))] = k;
   return j;
 }
 
+} // namespace
+
+json classCounts(const std::vector<double>& cls) { return countClasses(cls); }
+json classCounts(const std::vector<PointClass>& cls) { return countClasses(cls); }
+
 void writeText(const std::filesystem::path& file, const std::string& text) {
   writeAtomically(file, [&](std::ostream& out) { out << text; });
-}
-
-std::string frameName(std::size_t i, const char* suffix) {
-  std::string n = std::to_string(i);
-  return "frame_" + std::string(n.size() < 3 ? 3 - n.size() : 0, '0') + n + suffix;
 }
 
 void makeDir(const std::filesystem::path& dir) {
@@ -483,6 +493,15 @@ void makeDir(const std::filesystem::path& dir) {
   if (ec || !std::filesystem::is_directory(dir))
     throw Error("synth", dir.string(), {},
                 "cannot create the output directory" + (ec ? ": " + ec.message() : ""));
+}
+
+} // namespace detail
+
+namespace {
+
+std::string frameName(std::size_t i, const char* suffix) {
+  std::string n = std::to_string(i);
+  return "frame_" + std::string(n.size() < 3 ? 3 - n.size() : 0, '0') + n + suffix;
 }
 
 } // namespace
@@ -506,10 +525,6 @@ std::string frameSweepTruthJson(const FrameSweep& sweep) {
   json frames = json::array();
   for (std::size_t i = 0; i < sweep.frames.size(); ++i) {
     const Frame& f = sweep.frames[i];
-    std::map<int, std::size_t> counts;
-    for (PointClass k : f.cls) ++counts[static_cast<int>(k)];
-    json cc = json::object();
-    for (auto [k, n] : counts) cc[std::string(className(static_cast<PointClass>(k)))] = n;
     std::size_t spikes = 0;
     for (auto o : f.outlier) spikes += o;
     frames.push_back({{"file", frameName(i, ".ply")},
@@ -517,7 +532,7 @@ std::string frameSweepTruthJson(const FrameSweep& sweep) {
                       {"transform", matrix(f.cameraToLane)},
                       {"points", f.cloud.size()},
                       {"outliers", spikes},
-                      {"class_counts", cc}});
+                      {"class_counts", classCounts(f.cls)}});
   }
   json distresses = json::array();
   for (const auto& t : sweep.distresses)
