@@ -84,6 +84,7 @@ add_library(pavecloud
   src/synth/uav.cpp
   src/synth/sampling.cpp
   src/synth/patch.cpp
+  src/synth/section.cpp
   src/report/poses.cpp
   src/report/report.cpp
   src/report/summary.cpp

@@ -629,3 +629,76 @@ TEST(SynthSurface, SwellIsBoundedSmoothAndUnderTheDistressTruth) {
                            (detail::swellHeight(p.swell, 0, 0.2) + detail::swellHeight(p.swell, 1, 0.2)) / 2;
   EXPECT_NEAR(swollen.baseHeight(0.5, 0.2) - edges, -0.003 + swellHere, 1e-12);
 }
+
+// Square and chequered or plain covers: the ray march's lean height agrees with the full evaluation,
+// the index bounds hold them, and a square cover's gap is where its sides are.
+TEST(SynthSurface, SquareChequeredAndPlainCoversAreConsistent) {
+  SurfaceParams p = flatLane(2.0, 1.0);
+  Manhole square;
+  square.centre = {0.5, 0.5};
+  square.shape = CoverShape::Square;
+  square.pattern = CoverPattern::Chequered;
+  square.patternAngle = 0.4;
+  Manhole plain;
+  plain.centre = {1.5, 0.5};
+  plain.pattern = CoverPattern::Plain;
+  p.manholes = {square, plain};
+  const Surface s = makeSurface(p);
+  const detail::SurfaceData& d = s.data();
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> ux(-0.2, 2.2), uy(-0.2, 1.2);
+  for (int k = 0; k < 50000; ++k) {
+    const double x = ux(rng), y = uy(rng);
+    ASSERT_EQ(s.height(x, y), s.sample(x, y).z);
+    const int b = d.binOf(x, y);
+    if (b < 0) continue;
+    ASSERT_GE(s.height(x, y), d.binLo[static_cast<std::size_t>(b)]) << x << ", " << y;
+    ASSERT_LE(s.height(x, y), d.binHi[static_cast<std::size_t>(b)]) << x << ", " << y;
+  }
+  // Along the square's axis: cover, gap, frame, road at half the side, + gap, + frame.
+  const Eigen::Vector2d axis(std::cos(0.4), std::sin(0.4));
+  const double half = square.coverDiameter / 2;
+  auto at = [&](double r) { return s.sample(0.5 + r * axis.x(), 0.5 + r * axis.y()); };
+  EXPECT_EQ(at(half - 0.001).feature, Feature::Manhole);
+  EXPECT_NEAR(at(half + square.gap / 2).z - s.baseHeight(0.5 + (half + square.gap / 2) * axis.x(), 0.5),
+              -square.gapDepth, 0.02);
+  EXPECT_EQ(at(half + square.gap + square.frameWidth + 0.002).feature, Feature::Asphalt);
+  // The corner reaches √2 farther than a side.
+  EXPECT_EQ(
+      s.sample(0.5 + (half - 0.002) * (axis.x() - axis.y()), 0.5 + (half - 0.002) * (axis.y() + axis.x()))
+          .feature,
+      Feature::Manhole);
+  // Plain: the cover is flat (up to the texture it replaces: none).
+  EXPECT_DOUBLE_EQ(s.height(1.5, 0.5) - s.baseHeight(1.5, 0.5), plain.coverOffset);
+  EXPECT_DOUBLE_EQ(s.height(1.52, 0.51) - s.baseHeight(1.52, 0.51), plain.coverOffset);
+}
+
+// A crack in pieces: one id, collinear pieces with 10–60 mm gaps, its length the pieces' only.
+TEST(SynthTruth, PiecedCrackLengthLeavesOutTheGaps) {
+  detail::Rng rng(9);
+  DistressRanges r;
+  r.crackLengthMin = 0.8;
+  r.crackLengthMax = 1.0;
+  r.crackDepthMin = 0.005;
+  Crack c = detail::drawPiecedCrack(rng, r, 1);
+  ASSERT_GE(c.branches.size(), 2u);
+  double pieces = 0;
+  for (std::size_t k = 0; k < c.branches.size(); ++k) {
+    const auto& pts = c.branches[k].points;
+    for (std::size_t i = 1; i < pts.size(); ++i) pieces += (pts[i] - pts[i - 1]).norm();
+    if (k > 0) {
+      const double gap = (pts.front() - c.branches[k - 1].points.back()).norm();
+      EXPECT_GE(gap, 0.005);
+      EXPECT_LE(gap, 0.08);
+    }
+  }
+  detail::shift(c, Eigen::Vector2d(0.6, 0.6) - detail::reach(c).center());
+  SurfaceParams p = flatLane(1.2, 1.2);
+  p.cracks.push_back(c);
+  const auto truth = measureDistresses(makeSurface(p));
+  ASSERT_EQ(truth.size(), 1u);
+  EXPECT_LT(truth[0].length, pieces); // the tapered ends are shallower than 1 mm
+  EXPECT_GT(truth[0].length,
+            pieces - 2.0 * 0.03 * static_cast<double>(c.branches.size())); // ≤ one taper each end
+  EXPECT_LT(truth[0].length, truth[0].diameter);
+}

@@ -350,3 +350,113 @@ TEST(SynthCli, PatchCommandWritesEachSensorAndRejectsAnUnknownOne) {
                             .c_str()),
             0);
 }
+
+// ---- synth section
+
+namespace {
+
+SectionParams smallSection(std::uint64_t seed, bool variety) {
+  SectionParams p;
+  p.seed = seed;
+  p.variety = variety;
+  p.width = 3.75;
+  p.length = 1.0;
+  p.spacing = 0.003;
+  p.textureCell = 0.0015;
+  return p;
+}
+
+} // namespace
+
+TEST(SynthSection, SameSeedSameBytes) {
+  test::Scratch dir;
+  writeSection(makeSection(smallSection(3, true)), dir / "a");
+  writeSection(makeSection(smallSection(3, true)), dir / "b");
+  writeSection(makeSection(smallSection(4, true)), dir / "c");
+  const auto a = dirBytes(dir / "a"), b = dirBytes(dir / "b"), c = dirBytes(dir / "c");
+  ASSERT_EQ(a.size(), 3u);
+  EXPECT_TRUE(a == b);
+  for (const auto& [file, bytes] : a) EXPECT_NE(bytes, c.at(file)) << file;
+  const PointCloud cloud = readCloud(dir / "a" / "section.ply"),
+                   labels = readCloud(dir / "a" / "section_labels.ply");
+  ASSERT_EQ(cloud.size(), labels.size());
+  EXPECT_EQ(cloud.z, labels.z);
+  EXPECT_TRUE(cloud.attributes.empty());
+  EXPECT_NE(labels.attribute("class"), nullptr);
+}
+
+// The points lie on the surface within the drawn noise, on a ~spacing grid with the drawn dropouts,
+// labelled as the surface is where they lie.
+TEST(SynthSection, PointsLieOnTheSurfaceAtTheDrawnNoise) {
+  const Section s = makeSection(smallSection(5, true));
+  const SectionParams& p = s.params;
+  const double nodes = std::ceil(p.width / p.spacing) * std::ceil(p.length / p.spacing);
+  EXPECT_NEAR(static_cast<double>(s.cloud.size()), nodes * (1 - s.draw.dropout), 0.01 * nodes);
+  std::vector<double> residual;
+  for (std::size_t i = 0; i < s.cloud.size(); ++i) {
+    const double x = s.cloud.x[i], y = s.cloud.y[i];
+    const SurfacePoint q = s.surface.sample(x, y);
+    residual.push_back(std::abs(s.cloud.z[i] - q.z));
+    ASSERT_EQ(q.distress, s.distress[i]);
+    ASSERT_EQ(q.cls, s.cls[i]);
+  }
+  std::nth_element(residual.begin(), residual.begin() + static_cast<std::ptrdiff_t>(residual.size() / 2),
+                   residual.end());
+  EXPECT_NEAR(residual[residual.size() / 2] / 0.6745, s.draw.noise, 0.1 * s.draw.noise); // robust σ
+}
+
+// Without --variety: the other model's lane (2 % cross fall, a 3 mm sag, shallow ruts in both wheel
+// paths, a pothole and a crack between them, a manhole or a marking).
+TEST(SynthSection, DefaultIsTheOtherModelsLane) {
+  SectionParams p = smallSection(1, false);
+  p.length = 2.0;
+  p.spacing = 0.004;
+  for (std::uint64_t seed : {1, 2}) {
+    p.seed = seed;
+    const Section s = makeSection(p);
+    const SurfaceParams& sp = s.surface.params();
+    EXPECT_EQ(sp.crossSlope, 0.02);
+    EXPECT_EQ(sp.sag, 0.003);
+    EXPECT_EQ(sp.texture.fieldRms, texturePreset(TexturePreset::Dense).fieldRms);
+    EXPECT_EQ(sp.manholes.size() + sp.markings.size(), 1u);
+    std::map<PointClass, int> counts;
+    for (const DistressTruth& t : s.distresses) {
+      ++counts[t.cls];
+      if (t.cls == PointClass::Rut) {
+        EXPECT_GE(t.maxDepth, 0.003 - 1e-9);
+        EXPECT_LE(t.maxDepth, 0.015 + 1e-9);
+      } else { // between the wheel paths
+        EXPECT_GT(t.centroid.x(), p.width / 2 - 0.9);
+        EXPECT_LT(t.centroid.x(), p.width / 2 + 0.9);
+      }
+    }
+    EXPECT_EQ(counts[PointClass::Rut], 2);
+    EXPECT_EQ(counts[PointClass::Pothole], 1);
+    EXPECT_EQ(counts[PointClass::Crack], 1);
+  }
+}
+
+TEST(SynthSection, VarietyDrawsEveryPresetCrownCoversAndMarkings) {
+  std::set<TexturePreset> textures;
+  int crowned = 0, manholes = 0, markings = 0, noRuts = 0, threeCracks = 0;
+  for (std::uint64_t seed = 1; seed <= 80; ++seed) {
+    const SectionDraw d = drawSection(smallSection(seed, true));
+    textures.insert(d.texture);
+    crowned += d.crown;
+    manholes += d.manhole;
+    markings += d.marking;
+    noRuts += d.ruts == 0;
+    threeCracks += d.cracks == 3;
+    EXPECT_LE(d.crossFall, 0.04);
+    EXPECT_LE(d.sag, 0.005);
+    EXPECT_GE(d.noise, 0.0001);
+    EXPECT_LE(d.noise, 0.0003);
+    EXPECT_LE(d.ranges.rutDepthMax, 0.04);
+  }
+  EXPECT_EQ(textures.size(), kTexturePresets.size());
+  EXPECT_GT(crowned, 10);
+  EXPECT_GT(manholes, 10);
+  EXPECT_GT(markings, 10);
+  EXPECT_GT(noRuts, 10);
+  EXPECT_GT(threeCracks, 10);
+}

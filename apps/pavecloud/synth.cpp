@@ -1,4 +1,5 @@
-// pavecloud synth frames|road|patch: synthetic pavements with exact ground truth (issue 3, docs/synth.md).
+// pavecloud synth frames|road|patch|section: synthetic pavements with exact ground truth (issue 3,
+// docs/synth.md).
 #include "commands.hpp"
 
 #include "pave/synth.hpp"
@@ -34,6 +35,12 @@ struct PatchOptions {
   synth::PatchParams params;
   std::string output, sensor = std::string(synth::patchSensorName(params.sensor)), texture;
   std::optional<double> spacing, noise;
+};
+
+struct SectionOptions {
+  synth::SectionParams params;
+  std::string output, texture;
+  std::optional<double> noise, dropout;
 };
 
 double seconds(std::chrono::steady_clock::time_point since) {
@@ -193,6 +200,41 @@ void addPatch(CLI::App& synthCmd, const Globals& globals) {
   });
 }
 
+void addSection(CLI::App& synthCmd, const Globals& globals) {
+  auto o = std::make_shared<SectionOptions>();
+  synth::SectionParams& p = o->params;
+  CLI::App* c = synthCmd.add_subcommand(
+      "section",
+      "a stitched-section-like z-up lane cloud at ~1 mm: section.ply, section_labels.ply, truth.json");
+  c->add_option("-o,--output", o->output, "output directory (created)")->required();
+  c->add_option("--seed", p.seed, "random seed; the same seed gives the same bytes")->capture_default_str();
+  c->add_flag(
+      "--variety", p.variety,
+      "draw everything from the seed: texture, cross fall or crown, sag, swell, ruts, potholes, cracks, "
+      "a manhole, a marking, noise, dropouts");
+  c->add_option("--texture", o->texture, kTextures + " (default: dense, or drawn with --variety)")
+      ->check(CLI::IsMember(synth::texturePresetNames()));
+  c->add_option("--width", p.width, "lane width, across (m)")->capture_default_str();
+  c->add_option("--length", p.length, "section length, along (m)")->capture_default_str();
+  c->add_option("--spacing", p.spacing, "spacing of the jittered grid (m)")->capture_default_str();
+  c->add_option("--noise", o->noise, "σ of z (m; default 0.0002, drawn 0.0001–0.0003 with --variety)");
+  c->add_option("--dropout", o->dropout,
+                "fraction of points lost (default 0.02, drawn 0.005–0.05 with --variety)");
+  c->add_option("--texture-cell", p.textureCell, "texture raster cell (m)")->capture_default_str();
+  c->callback([o, &globals] {
+    const auto start = std::chrono::steady_clock::now();
+    synth::SectionParams params = o->params;
+    if (!o->texture.empty()) params.texture = synth::parseTexturePreset(o->texture);
+    if (o->noise) params.noise = *o->noise;
+    if (o->dropout) params.dropout = *o->dropout;
+    const synth::Section section = synth::makeSection(params);
+    synth::writeSection(section, o->output);
+    globals.log() << "synth section: " << section.cloud.size() << " points, " << section.distresses.size()
+                  << " distresses, " << synth::texturePresetName(section.draw.texture) << " -> " << o->output
+                  << " in " << seconds(start) << " s\n";
+  });
+}
+
 } // namespace
 
 void addSynth(CLI::App& app, const Globals& globals) {
@@ -202,6 +244,7 @@ void addSynth(CLI::App& app, const Globals& globals) {
   addFrames(*s, globals);
   addRoad(*s, globals);
   addPatch(*s, globals);
+  addSection(*s, globals);
 }
 
 } // namespace pave::cli

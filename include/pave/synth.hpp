@@ -136,20 +136,27 @@ struct Crack {
   double taper = 0.04;  // m, width and depth grow from 0 over this length at each free end
 };
 
+// A manhole cover's outline (a square one's sides along the pattern's axes) and its anti-slip pattern:
+// a grid of ribs, raised squares of half the period in a chequerboard, or none.
+enum class CoverShape : std::uint8_t { Round, Square };
+enum class CoverPattern : std::uint8_t { Ribbed, Chequered, Plain };
+
 // A manhole: a cover with a raised anti-slip pattern, a deep gap ring, a steel frame (sharp edges).
 struct Manhole {
-  Eigen::Vector2d centre{1.9, 0.3}; // m
-  double coverDiameter = 0.6;       // m
-  double gap = 0.005;               // m, width of the ring gap between the cover and the frame
-  double gapDepth = 0.03;           // m, below the road
-  double frameWidth = 0.05;         // m, of the steel frame ring outside the gap
-  double coverOffset = -0.004;      // m, cover top relative to the road (negative: sunk)
-  double frameOffset = -0.001;      // m, frame top relative to the road
-  double patternHeight = 0.003;     // m, height of the pattern ribs on the cover
-  double patternPeriod = 0.04;      // m, rib spacing
-  double patternLine = 0.008;       // m, rib width
-  double patternAngle = 0.0;        // rad, rib grid orientation
-  double reflectance = 0.35;        // cast iron, 0..1
+  Eigen::Vector2d centre{1.9, 0.3};     // m
+  double coverDiameter = 0.6;           // m
+  double gap = 0.005;                   // m, width of the ring gap between the cover and the frame
+  double gapDepth = 0.03;               // m, below the road
+  double frameWidth = 0.05;             // m, of the steel frame ring outside the gap
+  double coverOffset = -0.004;          // m, cover top relative to the road (negative: sunk)
+  double frameOffset = -0.001;          // m, frame top relative to the road
+  double patternHeight = 0.003;         // m, height of the pattern ribs on the cover
+  double patternPeriod = 0.04;          // m, rib spacing
+  double patternLine = 0.008;           // m, rib width
+  double patternAngle = 0.0;            // rad, rib grid orientation (and a square cover's)
+  double reflectance = 0.35;            // cast iron, 0..1
+  CoverShape shape = CoverShape::Round; // coverDiameter: a square cover's side
+  CoverPattern pattern = CoverPattern::Ribbed;
 };
 
 // A painted lane marking: a rectangle raised 1–3 mm, smoother than the asphalt, bright.
@@ -481,6 +488,64 @@ std::string roadTruthJson(const RoadSurvey& road, RoadFormat format = RoadFormat
 // DIR/road.ply (x y z float64 and every attribute), DIR/road_labels.ply (LABELS.ply of CONTRACT.md)
 // and DIR/truth.json. Creates DIR.
 void writeRoad(const RoadSurvey& road, const std::filesystem::path& dir, RoadFormat format = RoadFormat::Las);
+
+// ---------------------------------------------------------------------------------------------
+// A stitched lane section by another model (`synth section`): a z-up cloud of a lane, as a
+// structured-light survey's stitched section, sampled from the surface directly
+
+struct SectionParams {
+  std::uint64_t seed = 1;
+  double width = 3.75;                    // m, across the lane (x)
+  double length = 2.0;                    // m, along it (y)
+  double spacing = 0.001;                 // m, of the jittered sampling grid
+  std::optional<double> noise{};          // m, σ of z; default 0.2 mm (variety: drawn 0.1–0.3 mm)
+  std::optional<double> dropout{};        // fraction of points lost; default 2 % (variety: 0.5–5 %)
+  std::optional<TexturePreset> texture{}; // default: dense (variety: drawn from all six)
+  double textureCell = 0.001;             // m (the sampling spacing: finer texture would only alias)
+  bool variety = false;                   // draw everything from the seed (else the fixed scene below)
+  TruthParams truth;
+};
+
+// What a section draws. Without variety: 2 % cross fall, a 3 mm sag, two ruts of 3–15 mm, a pothole
+// and a crack between the wheel paths, a manhole or a marking. With it, every value from the ranges in
+// docs/synth.md.
+struct SectionDraw {
+  TexturePreset texture = TexturePreset::Dense;
+  double crossFall = 0.02; // m/m
+  bool crown = false;      // the cross fall both ways from the lane's middle
+  double sag = 0.003;      // m
+  double swell = 0;        // m, amplitude (drawSwell)
+  double noise = 0.0002;   // m
+  double dropout = 0.02;   // fraction
+  double trackWidth = 1.8; // m, between the wheel paths' centres
+  int ruts = 2;            // 0–2 (drawn; the placed ones are in the truth)
+  int potholes = 1;        // 0–2
+  int cracks = 1;          // 0–3
+  bool manhole = false;    // round or square, ribbed, chequered or plain
+  bool marking = false;    // 0.1–0.3 m wide, raised 0.5–3 mm, soft edges
+  DistressRanges ranges;   // the distresses' sizes
+};
+SectionDraw drawSection(const SectionParams& params);
+
+struct Section {
+  SectionParams params;
+  SectionDraw draw;
+  Surface surface;                       // lane frame
+  PointCloud cloud;                      // lane frame, z up, float32 values, row by row
+  std::vector<PointClass> cls;           // per point
+  std::vector<std::int32_t> distress;    // per point, 0 none
+  std::vector<Feature> feature;          // per point
+  std::vector<DistressTruth> distresses; // lane frame
+};
+// Samples Surface::sample at every node of a jittered grid (±0.4 spacing), a point lost with the
+// dropout probability, z + σ noise: each node's draws from (seed, node), in parallel.
+Section makeSection(const SectionParams& params = {});
+
+// The truth document (schema "pavecloud.synth.section/1", see docs/synth.md).
+std::string sectionTruthJson(const Section& section);
+// Writes DIR/section.ply (float x y z), DIR/section_labels.ply (the same points: x y z, int class,
+// int distress, uchar feature) and DIR/truth.json. Creates DIR.
+void writeSection(const Section& section, const std::filesystem::path& dir);
 
 // ---------------------------------------------------------------------------------------------
 // Sensor (c): one small scan of a patch of road, as a real sensor writes it (`synth patch`)

@@ -3,6 +3,8 @@
 
 #include "pave/synth.hpp"
 
+#include <tbb/parallel_for.h>
+
 #include <cmath>
 #include <cstdint>
 #include <numbers>
@@ -33,6 +35,7 @@ public:
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; } // [0, 1)
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
   bool chance(double p) { return uniform() < p; }
+  void discard(std::uint64_t n) { state_ += n * 0x9e3779b97f4a7c15ULL; } // as n calls of next()
   // Uniform integer in [0, n): the high word of next() · n (Lemire), unbiased enough for n ≪ 2^64.
   std::uint64_t below(std::uint64_t n) {
     const std::uint64_t a = next(), aLo = a & 0xffffffffULL, aHi = a >> 32, nLo = n & 0xffffffffULL,
@@ -146,6 +149,7 @@ struct SurfaceData {
 };
 
 double baseHeight(const SurfaceParams& p, double x, double y);
+double manholeReach(const Manhole& m); // m, from the centre to the farthest point of the frame
 double swellHeight(const Swell& s, double x, double y); // m
 double swellCurvature(const Swell& s); // 1/m, bound on the swell's second derivative along any direction
 // Own depth (≥ 0) of a pothole / crack segment / rut, and a rut's signed change (heave > 0).
@@ -178,10 +182,20 @@ DistressRef findDistress(const SurfaceParams& p, int id);
 
 // A rut on `wheelPath` from y = start to end, its size drawn from the ranges.
 Rut drawRut(Rng& rng, const DistressRanges& r, int id, double wheelPath, double start, double end);
+// A manhole cover's size, gap, frame, offsets and pattern angle (round, ribbed, default pattern sizes).
+struct CoverRanges {
+  double diameterMin = 0.55, diameterMax = 0.65;        // m
+  double coverOffsetMin = -0.008, coverOffsetMax = 0.0; // m
+  double frameOffsetMin = -0.003, frameOffsetMax = 0.0; // m
+  double frameWidthMin = 0.04, frameWidthMax = 0.07;    // m
+};
+Manhole drawManhole(Rng& rng, const CoverRanges& r);
 // A pothole centred at the origin.
 Pothole drawPothole(Rng& rng, const DistressRanges& r, int id);
 // A crack whose main branch starts at the origin, straight or meandering, branching with the chance.
 Crack drawCrack(Rng& rng, const DistressRanges& r, int id);
+// A crack in 2–5 pieces along one line from the origin, with gaps of 10–60 mm between them.
+Crack drawPiecedCrack(Rng& rng, const DistressRanges& r, int id);
 // Bounding box of what a shape can touch (m).
 Eigen::AlignedBox2d reach(const Pothole& h);
 Eigen::AlignedBox2d reach(const Crack& c);
@@ -209,6 +223,38 @@ auto placeShape(Draw&& draw, Place&& place, std::vector<Eigen::AlignedBox2d>& ta
     }
   }
   return std::nullopt;
+}
+
+// The nodes (i, j) of an nx × ny grid, each with its own Rng from (seed, j, i): `keep(i, j, rng, at)`
+// says whether the node gives a point (and where, m); keptPerRow counts them per row (in parallel) as
+// offsets, the last one the total; writeKept calls `write(k, at, rng)` for each kept node, k its offset
+// (the rng continuing where keep left it). Points in row-major order, on any thread count.
+template <class Keep>
+std::vector<std::size_t> keptPerRow(long nx, long ny, std::uint64_t seed, const Keep& keep) {
+  std::vector<std::size_t> rowStart(static_cast<std::size_t>(ny) + 1, 0);
+  tbb::parallel_for(0L, ny, [&](long j) {
+    std::size_t n = 0;
+    Eigen::Vector2d at;
+    for (long i = 0; i < nx; ++i) {
+      Rng r(key(seed, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
+      n += keep(i, j, r, at) ? 1 : 0;
+    }
+    rowStart[static_cast<std::size_t>(j) + 1] = n;
+  });
+  for (std::size_t j = 0; j < static_cast<std::size_t>(ny); ++j) rowStart[j + 1] += rowStart[j];
+  return rowStart;
+}
+template <class Keep, class Write>
+void writeKept(long nx, long ny, std::uint64_t seed, const std::vector<std::size_t>& rowStart,
+               const Keep& keep, const Write& write) {
+  tbb::parallel_for(0L, ny, [&](long j) {
+    std::size_t k = rowStart[static_cast<std::size_t>(j)];
+    Eigen::Vector2d at;
+    for (long i = 0; i < nx; ++i) {
+      Rng r(key(seed, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
+      if (keep(i, j, r, at)) write(k++, at, r);
+    }
+  });
 }
 
 // `potholes` potholes (one draw each, 200 places tried) then `cracks` cracks (up to 5 draws, 100

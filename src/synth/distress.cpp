@@ -83,14 +83,37 @@ std::vector<Eigen::Vector2d> meander(Rng& rng, Eigen::Vector2d from, double angl
 
 } // namespace
 
-Crack drawCrack(Rng& rng, const DistressRanges& r, int id) {
+namespace {
+
+// A crack's width, depth, length and heading (rad), drawn in that order; no branches yet.
+Crack crackSize(Rng& rng, const DistressRanges& r, int id, double& length, double& heading) {
   Crack c;
   c.id = id;
   c.width = rng.uniform(r.crackWidthMin, r.crackWidthMax);
   c.depth = rng.uniform(r.crackDepthMin, r.crackDepthMax);
-  const double length = rng.uniform(r.crackLengthMin, r.crackLengthMax);
+  length = rng.uniform(r.crackLengthMin, r.crackLengthMax);
+  heading = rng.uniform(0, std::numbers::pi);
+  return c;
+}
+
+} // namespace
+
+Manhole drawManhole(Rng& rng, const CoverRanges& r) {
+  Manhole m;
+  m.coverDiameter = rng.uniform(r.diameterMin, r.diameterMax);
+  m.gap = rng.uniform(0.003, 0.008);
+  m.gapDepth = rng.uniform(0.02, 0.04);
+  m.frameWidth = rng.uniform(r.frameWidthMin, r.frameWidthMax);
+  m.coverOffset = rng.uniform(r.coverOffsetMin, r.coverOffsetMax);
+  m.frameOffset = rng.uniform(r.frameOffsetMin, r.frameOffsetMax);
+  m.patternAngle = rng.uniform(0, std::numbers::pi / 2);
+  return m;
+}
+
+Crack drawCrack(Rng& rng, const DistressRanges& r, int id) {
+  double length = 0, heading = 0;
+  Crack c = crackSize(rng, r, id, length, heading);
   c.taper = std::min(0.05, length / 6);
-  const double heading = rng.uniform(0, std::numbers::pi);
   const bool straight = rng.chance(0.4);
   c.branches.push_back(
       {meander(rng, Eigen::Vector2d::Zero(), heading, length, straight ? 0.01 : 0.12), 1.0, true});
@@ -105,6 +128,21 @@ Crack drawCrack(Rng& rng, const DistressRanges& r, int id) {
       c.branches.push_back({meander(rng, main[at], angle, length * rng.uniform(0.25, 0.5), 0.12),
                             rng.uniform(0.5, 0.8), false});
     }
+  }
+  return c;
+}
+
+Crack drawPiecedCrack(Rng& rng, const DistressRanges& r, int id) {
+  double length = 0, heading = 0;
+  Crack c = crackSize(rng, r, id, length, heading);
+  const int pieces = 2 + static_cast<int>(rng.below(4));
+  c.taper = std::min(0.03, length / pieces / 6);
+  const Eigen::Vector2d along(std::cos(heading), std::sin(heading));
+  double at = 0;
+  for (int k = 0; k < pieces; ++k) {
+    const double piece = length / pieces * rng.uniform(0.6, 1.0);
+    c.branches.push_back({meander(rng, at * along, heading, piece, 0.05), rng.uniform(0.8, 1.0), true});
+    at += piece + rng.uniform(0.01, 0.06);
   }
   return c;
 }
@@ -244,14 +282,7 @@ SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
     p.ruts.push_back(r);
   }
   if (lane.scenario == Scenario::Manhole) {
-    Manhole m;
-    m.coverDiameter = rng.uniform(0.55, 0.65);
-    m.gap = rng.uniform(0.003, 0.008);
-    m.gapDepth = rng.uniform(0.02, 0.04);
-    m.frameWidth = rng.uniform(0.04, 0.07);
-    m.coverOffset = rng.uniform(-0.008, 0.0);
-    m.frameOffset = rng.uniform(-0.003, 0.0);
-    m.patternAngle = rng.uniform(0, std::numbers::pi / 2);
+    Manhole m = drawManhole(rng, CoverRanges{});
     const double outer = m.coverDiameter / 2 + m.gap + m.frameWidth;
     const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
     // Between the wheel paths if there is room, else at the lane centre over the ruts' edges.

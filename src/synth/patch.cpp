@@ -628,14 +628,6 @@ std::string patchTruthJson(const Patch& patch) {
                           : sensor == PatchSensor::PhoneLidar ? "unordered"
                                                               : "row-major, every pixel"}};
   if (sensor != PatchSensor::PhoneLidar) cloud["grid"] = {{"columns", patch.columns}, {"rows", patch.rows}};
-  json swell = {{"waves", json::array()}, {"bumps", json::array()}};
-  for (const SwellWave& w : sp.swell.waves)
-    swell["waves"].push_back({{"amplitude_m", w.amplitude},
-                              {"wavelength_m", w.wavelength},
-                              {"angle_rad", w.angle},
-                              {"phase_rad", w.phase}});
-  for (const SwellBump& b : sp.swell.bumps)
-    swell["bumps"].push_back({{"centre", vec(b.centre)}, {"height_m", b.height}, {"radius_m", b.radius}});
   json distresses = json::array();
   for (const PatchDistress& t : patch.distresses) {
     json j = distressJson(sp, t.truth, RigidTransform::Identity());
@@ -657,17 +649,10 @@ std::string patchTruthJson(const Patch& patch) {
               {"files", {{"cloud", cloud["file"]}, {"truth", "truth.ply"}}},
               {"cloud", cloud},
               {"drawn", drawn},
-              {"surface",
-               {{"width_m", sp.width},
-                {"length_m", sp.length},
-                {"cross_slope", sp.crossSlope},
-                {"grade", sp.grade},
-                {"sag_m", sp.sag},
-                {"swell", swell},
-                {"footprint_depth_m", sp.footprintDepth},
-                {"texture", textureJson(sp.texture)}}},
+              {"surface", surfaceJson(sp)},
               {"class_counts", classCounts(patch.cls)},
-              {"distresses", distresses}};
+              {"distresses", distresses},
+              {"features", featuresJson(sp, RigidTransform::Identity(), true)}};
   if (camera) {
     const PatchCamera& c = patch.camera;
     doc["camera"] = {{"columns", c.columns}, {"rows", c.rows}, {"f_px", c.f},

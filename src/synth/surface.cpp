@@ -181,20 +181,32 @@ double segmentDepth(const SurfaceParams& p, const CrackSegment& s, double x, dou
   return c.depth * s.scale * f * (1 - r * r);
 }
 
+double manholeReach(const Manhole& m) {
+  const double outer = m.coverDiameter / 2 + m.gap + m.frameWidth;
+  return m.shape == CoverShape::Square ? outer * std::sqrt(2.0) : outer;
+}
+
 namespace {
 
 // Relative height and reflectance inside a manhole's outer ring; false outside it.
 bool manholeAt(const Manhole& m, const Eigen::Vector2d& sinCos, double x, double y, double* rel,
                double* reflectance) {
   const double dx = x - m.centre.x(), dy = y - m.centre.y();
-  const double r = std::sqrt(dx * dx + dy * dy), R = m.coverDiameter / 2;
+  const double s = sinCos.x(), c = sinCos.y();
+  // A square casting's rings are squares along the pattern's axes: the distance is the larger axis one.
+  const double r = m.shape == CoverShape::Square
+                       ? std::max(std::abs(dx * c + dy * s), std::abs(-dx * s + dy * c))
+                       : std::sqrt(dx * dx + dy * dy);
+  const double R = m.coverDiameter / 2;
   if (r >= R + m.gap + m.frameWidth) return false;
   if (r < R) {
-    const double s = sinCos.x(), c = sinCos.y();
     const double u = dx * c + dy * s, v = -dx * s + dy * c;
     const double P = m.patternPeriod;
     const double mu = u / P - std::floor(u / P), mv = v / P - std::floor(v / P);
-    const bool rib = P > 0 && (mu * P < m.patternLine || mv * P < m.patternLine);
+    bool rib = false;
+    if (P > 0 && m.pattern == CoverPattern::Ribbed) rib = mu * P < m.patternLine || mv * P < m.patternLine;
+    if (P > 0 && m.pattern == CoverPattern::Chequered)
+      rib = (mu < 0.5) != (mv < 0.5); // raised squares of P/2
     *rel = m.coverOffset + (rib ? m.patternHeight : 0);
     *reflectance = m.reflectance * (rib ? 1.3 : 1.0);
   } else if (r < R + m.gap) {
@@ -263,7 +275,9 @@ std::pair<double, double> boundsIn(const SurfaceData& d, const Primitive& q, con
     for (double x : {box.min().x(), box.max().x()})
       for (double y : {box.min().y(), box.max().y()})
         rMax = std::max(rMax, (Eigen::Vector2d(x, y) - m.centre).norm());
-    const double rMin = (near - m.centre).norm(), R = m.coverDiameter / 2;
+    // A square's ring distance (the larger axis one) lies in [euclidean/√2, euclidean].
+    const double rMin = (near - m.centre).norm() / (m.shape == CoverShape::Square ? std::sqrt(2.0) : 1.0);
+    const double R = m.coverDiameter / 2;
     const bool gap = rMin < R + m.gap && rMax >= R;
     return {gap ? q.lo : std::min({m.coverOffset, m.frameOffset, 0.0}), q.hi};
   }
@@ -551,7 +565,7 @@ Surface makeSurface(const SurfaceParams& params) {
   for (const Marking& m : p.markings) d->markingSinCos.emplace_back(std::sin(m.angle), std::cos(m.angle));
   for (std::uint32_t i = 0; i < p.manholes.size(); ++i) {
     const Manhole& m = p.manholes[i];
-    const Eigen::Vector2d e = Eigen::Vector2d::Constant(m.coverDiameter / 2 + m.gap + m.frameWidth);
+    const Eigen::Vector2d e = Eigen::Vector2d::Constant(manholeReach(m));
     d->primitives.push_back({Kind::Manhole, i, Eigen::AlignedBox2d(m.centre - e, m.centre + e),
                              std::min({-m.gapDepth, m.coverOffset, m.frameOffset, 0.0}),
                              std::max({m.coverOffset + m.patternHeight, m.frameOffset, 0.0})});

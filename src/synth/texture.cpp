@@ -172,13 +172,22 @@ std::pair<double, double> moments(const Raster& r) {
   return {a / n, b / n};
 }
 
-// One stone (or void): an elliptical cap on the binder level at its centre; or, with facets, a chip:
-// the convex polygon {ρ < 1}, ρ(dx, dy) = max over the sides k of gx[k]·dx + gy[k]·dy.
+// One stone (or void): an elliptical cap on the binder level at its centre; or a chip (Chips::shapes).
 struct Blob {
   double cx, cy, a, b, cosA, sinA, height, base;
+  int chip = -1; // index into Chips::shapes, −1 for a cap
+};
+
+// A chip's outline, the convex polygon {ρ < 1}, ρ(dx, dy) = max over the sides k of gx[k]·dx + gy[k]·dy.
+struct ChipShape {
   int facets = 0;
   std::array<double, 8> gx{}, gy{}; // 1/m, each side's outward normal over its distance from the centre
-  double tiltX = 0, tiltY = 0;      // 1/m, the chip's flat top rises by height·(tiltX·dx + tiltY·dy)
+  double tiltX = 0, tiltY = 0;      // 1/m, the flat top rises by height·(tiltX·dx + tiltY·dy)
+};
+
+struct Chips {
+  std::vector<Blob> blobs;
+  std::vector<ChipShape> shapes;
 };
 
 // Draws blobs with sizes ∝ d^-3 (each size class covers a similar share of the area) until `cover`
@@ -192,68 +201,85 @@ std::vector<Blob> drawBlobs(const Raster& r, double dMin, double dMax, double co
   const double area = (r.nx - 1) * r.cell * (r.ny - 1) * r.cell;
   const double target = cover * share * area;
   const double ilo = 1 / (lo * lo), ihi = 1 / (dMax * dMax);
-  Rng rng(seed);
+  // Blob q takes draws 6q … 6q + 5 of the stream: batches are drawn in parallel, then kept in order
+  // until the cover is reached, which gives the blobs of one serial loop over the stream.
+  constexpr std::uint64_t kDraws = 6;
+  constexpr std::size_t kBatch = 1 << 15;
+  std::vector<Blob> batch(kBatch);
+  std::vector<double> blobArea(kBatch);
   double covered = 0;
-  while (covered < target) {
-    const double d = 1 / std::sqrt(ilo - rng.uniform() * (ilo - ihi));
-    Blob s{};
-    s.cx = r.x0 + rng.uniform() * (r.nx - 1) * r.cell;
-    s.cy = r.y0 + rng.uniform() * (r.ny - 1) * r.cell;
-    s.a = d / 2;
-    s.b = s.a * rng.uniform(0.55, 1.0);
-    const double angle = rng.uniform(0, std::numbers::pi);
-    s.cosA = std::cos(angle);
-    s.sinA = std::sin(angle);
-    s.height = relHeight * d * rng.uniform(0.7, 1.3);
-    s.base = r.bilinear(s.cx, s.cy);
-    covered += std::numbers::pi * s.a * s.b;
-    out.push_back(s);
+  for (std::size_t first = 0; covered < target; first += kBatch) {
+    tbb::parallel_for(std::size_t{0}, kBatch, [&](std::size_t q) {
+      Rng rng(seed);
+      rng.discard((first + q) * kDraws);
+      const double d = 1 / std::sqrt(ilo - rng.uniform() * (ilo - ihi));
+      Blob s{};
+      s.cx = r.x0 + rng.uniform() * (r.nx - 1) * r.cell;
+      s.cy = r.y0 + rng.uniform() * (r.ny - 1) * r.cell;
+      s.a = d / 2;
+      s.b = s.a * rng.uniform(0.55, 1.0);
+      const double angle = rng.uniform(0, std::numbers::pi);
+      s.cosA = std::cos(angle);
+      s.sinA = std::sin(angle);
+      s.height = relHeight * d * rng.uniform(0.7, 1.3);
+      s.base = r.bilinear(s.cx, s.cy);
+      batch[q] = s;
+      blobArea[q] = std::numbers::pi * s.a * s.b;
+    });
+    for (std::size_t q = 0; q < kBatch && covered < target; ++q) {
+      covered += blobArea[q];
+      out.push_back(batch[q]);
+    }
   }
   return out;
 }
 
 // Chips of one size class (sizes uniform in [dMin, dMax]) until the drawn area is `cover` times the
 // domain's (above 1 they touch and overlap): convex polygons of 5–8 sides on an ellipse of axis ratio
-// 0.6–1, standing relHeight · d proud of the binder, with flat, slightly tilted tops.
-std::vector<Blob> drawChips(const Raster& r, double dMin, double dMax, double cover, double relHeight,
-                            std::uint64_t seed) {
-  std::vector<Blob> out;
+// 0.6–1, standing relHeight · d proud of the binder, with flat, slightly tilted tops. Chip q's draws
+// come from its own key.
+Chips drawChips(const Raster& r, double dMin, double dMax, double cover, double relHeight,
+                std::uint64_t seed) {
+  Chips out;
   const double lo = std::max(dMin, 2 * r.cell);
   if (!(cover > 0) || lo >= dMax) return out;
   const double target = cover * (r.nx - 1) * r.cell * (r.ny - 1) * r.cell;
-  Rng rng(seed);
   double covered = 0;
   while (covered < target) {
+    Rng rng(key(seed, out.blobs.size()));
     const double d = rng.uniform(lo, dMax);
     Blob s{};
     s.cx = r.x0 + rng.uniform() * (r.nx - 1) * r.cell;
     s.cy = r.y0 + rng.uniform() * (r.ny - 1) * r.cell;
     s.a = s.b = d / 2;
-    s.facets = 5 + static_cast<int>(rng.below(4));
+    s.chip = static_cast<int>(out.shapes.size());
+    ChipShape c;
+    c.facets = 5 + static_cast<int>(rng.below(4));
     const double turn = rng.uniform(0, 2 * std::numbers::pi), squash = rng.uniform(0.6, 1.0);
     std::array<Eigen::Vector2d, 8> v;
-    for (int k = 0; k < s.facets; ++k) {
-      const double theta = 2 * std::numbers::pi * (k + rng.uniform(-0.3, 0.3)) / s.facets;
+    for (int k = 0; k < c.facets; ++k) {
+      const double theta = 2 * std::numbers::pi * (k + rng.uniform(-0.3, 0.3)) / c.facets;
       const double rad = s.a * rng.uniform(0.8, 1.0);
-      const Eigen::Vector2d q(rad * std::cos(theta), squash * rad * std::sin(theta));
-      v[static_cast<std::size_t>(k)] = Eigen::Rotation2Dd(turn) * q;
+      v[static_cast<std::size_t>(k)] =
+          Eigen::Rotation2Dd(turn) * Eigen::Vector2d(rad * std::cos(theta), squash * rad * std::sin(theta));
     }
     double area = 0;
-    for (int k = 0; k < s.facets; ++k) {
+    for (int k = 0; k < c.facets; ++k) {
       const Eigen::Vector2d& p = v[static_cast<std::size_t>(k)];
-      const Eigen::Vector2d& q = v[static_cast<std::size_t>((k + 1) % s.facets)];
+      const Eigen::Vector2d& q = v[static_cast<std::size_t>((k + 1) % c.facets)];
       const Eigen::Vector2d n(q.y() - p.y(), p.x() - q.x()); // outward: the vertices run counter-clockwise
-      const double c = n.dot(p);
-      s.gx[static_cast<std::size_t>(k)] = n.x() / c;
-      s.gy[static_cast<std::size_t>(k)] = n.y() / c;
+      const double dist = n.dot(p);
+      c.gx[static_cast<std::size_t>(k)] = n.x() / dist;
+      c.gy[static_cast<std::size_t>(k)] = n.y() / dist;
       area += 0.5 * (p.x() * q.y() - q.x() * p.y());
     }
-    s.tiltX = rng.uniform(-0.15, 0.15) / s.a;
-    s.tiltY = rng.uniform(-0.15, 0.15) / s.a;
+    c.tiltX = rng.uniform(-0.15, 0.15) / s.a;
+    c.tiltY = rng.uniform(-0.15, 0.15) / s.a;
     s.height = relHeight * d * rng.uniform(0.7, 1.3);
     s.base = r.bilinear(s.cx, s.cy);
     covered += area;
-    out.push_back(s);
+    out.blobs.push_back(s);
+    out.shapes.push_back(c);
   }
   return out;
 }
@@ -303,7 +329,7 @@ void carveGrooves(Raster& r, const TextureParams& p, std::uint64_t seed) {
 
 // Splats blobs into row bands in parallel; `raise` keeps the max (stones), else the min (voids), so
 // the result does not depend on the order of the blobs.
-void splat(Raster& r, const std::vector<Blob>& blobs, bool raise) {
+void splat(Raster& r, const std::vector<Blob>& blobs, bool raise, const std::vector<ChipShape>& chips = {}) {
   constexpr int band = 64;
   const int bands = (r.ny + band - 1) / band;
   std::vector<std::vector<std::uint32_t>> inBand(static_cast<std::size_t>(bands));
@@ -327,13 +353,14 @@ void splat(Raster& r, const std::vector<Blob>& blobs, bool raise) {
         const double dy = r.y0 + j * r.cell - s.cy;
         for (int i = i0; i <= i1; ++i) {
           const double dx = r.x0 + i * r.cell - s.cx;
-          if (s.facets > 0) { // a chip: flat top, sides falling over the outer fifth of its radius
+          if (s.chip >= 0) { // a chip: flat top, sides falling over the outer fifth of its radius
+            const ChipShape& c = chips[static_cast<std::size_t>(s.chip)];
             double rho = 0;
-            for (int f = 0; f < s.facets; ++f)
+            for (int f = 0; f < c.facets; ++f)
               rho = std::max(rho,
-                             s.gx[static_cast<std::size_t>(f)] * dx + s.gy[static_cast<std::size_t>(f)] * dy);
+                             c.gx[static_cast<std::size_t>(f)] * dx + c.gy[static_cast<std::size_t>(f)] * dy);
             if (rho >= 1) continue;
-            const double top = s.height * (1 + s.tiltX * dx + s.tiltY * dy);
+            const double top = s.height * (1 + c.tiltX * dx + c.tiltY * dy);
             row[i] = std::max(row[i], static_cast<float>(s.base + top * std::min(1.0, (1 - rho) / 0.2)));
             continue;
           }
@@ -395,10 +422,13 @@ Raster renderTexture(const TextureParams& p, const Eigen::AlignedBox2d& domain, 
     std::fill(r.v.begin(), r.v.end(), 0.0f);
   }
 
-  if (p.stoneShape == StoneShape::Chip)
-    splat(r, drawChips(r, p.stoneMin, p.stoneMax, p.stoneCover, p.stoneExposure, key(seed, 0x570e)), true);
-  else
+  if (p.stoneShape == StoneShape::Chip) {
+    const Chips chips =
+        drawChips(r, p.stoneMin, p.stoneMax, p.stoneCover, p.stoneExposure, key(seed, 0x570e));
+    splat(r, chips.blobs, true, chips.shapes);
+  } else {
     splat(r, drawBlobs(r, p.stoneMin, p.stoneMax, p.stoneCover, p.stoneExposure, key(seed, 0x570e)), true);
+  }
   splat(r, drawBlobs(r, p.stoneMin, p.stoneMax, p.voidCover, p.voidDepth, key(seed, 0x701d)), false);
   if (p.grooveDepth > 0 && p.grooveWidth > 0) carveGrooves(r, p, key(seed, 0x6007e));
 

@@ -419,7 +419,7 @@ json distressJson(const SurfaceParams& p, const DistressTruth& t, const RigidTra
           {"shape", shapeJson(p, t)}};
 }
 
-json featuresJson(const SurfaceParams& p, const RigidTransform& T) {
+json featuresJson(const SurfaceParams& p, const RigidTransform& T, bool every) {
   auto xy = [&](const Eigen::Vector2d& v) {
     return vec(Eigen::Vector2d((T * Eigen::Vector3d(v.x(), v.y(), 0)).head<2>()));
   };
@@ -443,6 +443,20 @@ json featuresJson(const SurfaceParams& p, const RigidTransform& T) {
                  {"angle_rad", m.angle},
                  {"thickness_m", m.thickness},
                  {"reflectance", m.reflectance}});
+  if (!every) return f;
+  for (std::size_t k = 0; k < p.manholes.size(); ++k) {
+    const Manhole& m = p.manholes[k];
+    f[k]["shape"] = m.shape == CoverShape::Square ? "square" : "round";
+    f[k]["pattern"] = m.pattern == CoverPattern::Plain       ? "plain"
+                      : m.pattern == CoverPattern::Chequered ? "chequered"
+                                                             : "ribbed";
+    f[k]["pattern_line_m"] = m.patternLine;
+    f[k]["pattern_angle_rad"] = m.patternAngle;
+  }
+  for (std::size_t k = 0; k < p.markings.size(); ++k) {
+    f[p.manholes.size() + k]["edge_m"] = p.markings[k].edge;
+    f[p.manholes.size() + k]["smoothing"] = p.markings[k].smoothing;
+  }
   return f;
 }
 
@@ -466,6 +480,26 @@ json textureJson(const TextureParams& t) {
     j["groove_spacing_max_m"] = t.grooveSpacingMax;
   }
   return j;
+}
+
+json surfaceJson(const SurfaceParams& p) {
+  json swell = {{"waves", json::array()}, {"bumps", json::array()}};
+  for (const SwellWave& w : p.swell.waves)
+    swell["waves"].push_back({{"amplitude_m", w.amplitude},
+                              {"wavelength_m", w.wavelength},
+                              {"angle_rad", w.angle},
+                              {"phase_rad", w.phase}});
+  for (const SwellBump& b : p.swell.bumps)
+    swell["bumps"].push_back({{"centre", vec(b.centre)}, {"height_m", b.height}, {"radius_m", b.radius}});
+  return {{"width_m", p.width},
+          {"length_m", p.length},
+          {"cross_slope", p.crossSlope},
+          {"crown", p.crown},
+          {"grade", p.grade},
+          {"sag_m", p.sag},
+          {"swell", swell},
+          {"footprint_depth_m", p.footprintDepth},
+          {"texture", textureJson(p.texture)}};
 }
 
 namespace {

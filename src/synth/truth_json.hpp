@@ -18,7 +18,11 @@ nlohmann::json polyline(const std::vector<Eigen::Vector2d>& pts);
 // A distress's measures, positions mapped by `T` (identity for the lane frame; road → CRS for a road),
 // with its shape's parameters (in the surface's own frame).
 nlohmann::json distressJson(const SurfaceParams& p, const DistressTruth& t, const RigidTransform& T);
-nlohmann::json featuresJson(const SurfaceParams& p, const RigidTransform& T); // manholes and markings
+// Manholes and markings; `every` adds what the frames' and roads' documents do not hold (cover shape
+// and pattern, rib line and angle, a marking's edge and smoothing).
+nlohmann::json featuresJson(const SurfaceParams& p, const RigidTransform& T, bool every = false);
+// The surface's slopes, sag, swell (waves and bumps), footprint depth and texture.
+nlohmann::json surfaceJson(const SurfaceParams& p);
 nlohmann::json textureJson(const TextureParams& t);
 // {"intact": n, "rut": n, ...} over per-point classes.
 nlohmann::json classCounts(const std::vector<double>& cls);

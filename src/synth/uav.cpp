@@ -199,10 +199,10 @@ RoadSurvey makeRoad(const RoadParams& P) {
   // Ground: a jittered grid; a point is kept with a probability that varies smoothly (SfM density).
   const long nx = static_cast<long>(std::ceil((xMax - xMin) / s)),
              ny = static_cast<long>(std::ceil(P.length / s));
-  auto groundCandidate = [&](long i, long j, Rng& r, Eigen::Vector2d* at) {
+  auto groundCandidate = [&](long i, long j, Rng& r, Eigen::Vector2d& at) {
     const double x = xMin + (i + 0.5 + 0.8 * (r.uniform() - 0.5)) * s;
     const double y = (j + 0.5 + 0.8 * (r.uniform() - 0.5)) * s;
-    *at = {x, y};
+    at = {x, y};
     const double keep = 1 - P.densityVariation * valueNoise(seedDensity, x, y, 3.0);
     return r.uniform() < keep && x < xMax && y < P.length;
   };
@@ -245,17 +245,7 @@ RoadSurvey makeRoad(const RoadParams& P) {
   };
   // Pass 1 counts the kept points of every row, pass 2 writes them at their offsets (no per-point
   // allocation).
-  std::vector<std::size_t> rowStart(static_cast<std::size_t>(ny) + 1, 0);
-  tbb::parallel_for(0L, ny, [&](long j) {
-    std::size_t n = 0;
-    Eigen::Vector2d at;
-    for (long i = 0; i < nx; ++i) {
-      Rng r(key(seedGround, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
-      n += groundCandidate(i, j, r, &at) ? 1 : 0;
-    }
-    rowStart[static_cast<std::size_t>(j) + 1] = n;
-  });
-  for (std::size_t j = 0; j < static_cast<std::size_t>(ny); ++j) rowStart[j + 1] += rowStart[j];
+  const std::vector<std::size_t> rowStart = keptPerRow(nx, ny, seedGround, groundCandidate);
   const std::size_t nGround = rowStart.back();
 
   // Vertical faces (kerbs, wall) and objects (shrubs, trees, poles), drawn serially, sampled per object.
@@ -371,16 +361,11 @@ RoadSurvey makeRoad(const RoadParams& P) {
     col.cls[at] = static_cast<double>(pt.cls);
     col.distress[at] = pt.distress;
   };
-  tbb::parallel_for(0L, ny, [&](long j) {
-    std::size_t at = rowStart[static_cast<std::size_t>(j)];
-    Eigen::Vector2d xy;
-    for (long i = 0; i < nx; ++i) {
-      Rng r(key(seedGround, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
-      if (!groundCandidate(i, j, r, &xy)) continue;
-      const Point pt = addNoise(groundPoint(xy, r), r, 1);
-      store(at++, pt, r.normal());
-    }
-  });
+  writeKept(nx, ny, seedGround, rowStart, groundCandidate,
+            [&](std::size_t k, const Eigen::Vector2d& xy, Rng& r) {
+              const Point pt = addNoise(groundPoint(xy, r), r, 1);
+              store(k, pt, r.normal());
+            });
   tbb::parallel_for(std::size_t{0}, extra.size(), [&](std::size_t q) {
     Rng r(key(P.seed, 0x1e7, q));
     store(nGround + q, extra[q], r.normal());
