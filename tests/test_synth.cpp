@@ -8,6 +8,7 @@
 #include "synth/detail.hpp"
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 #include <tbb/global_control.h>
 
 #include <algorithm>
@@ -17,6 +18,7 @@
 #include <iterator>
 #include <numbers>
 #include <random>
+#include <set>
 
 namespace fs = std::filesystem;
 using namespace pave;
@@ -701,4 +703,111 @@ TEST(SynthTruth, PiecedCrackLengthLeavesOutTheGaps) {
   EXPECT_GT(truth[0].length,
             pieces - 2.0 * 0.03 * static_cast<double>(c.branches.size())); // ≤ one taper each end
   EXPECT_LT(truth[0].length, truth[0].diameter);
+}
+
+// A road in a US state plane: the same road as in metres, every coordinate (x, y and z) over the foot
+// (international or US survey), the CRS from GDAL, the truth's positions in feet and measures in metres.
+TEST(SynthRoad, FeetCoordinatesAreMetresOverTheFoot) {
+  for (LengthUnit units : {LengthUnit::Foot, LengthUnit::UsSurveyFoot}) {
+    const double foot = units == LengthUnit::Foot ? 0.3048 : 1200.0 / 3937.0;
+    EXPECT_EQ(metresPerUnit(units), foot);
+    RoadParams feet = statePlaneRoad(units);
+    feet.length = 3;
+    feet.spacing = 0.03;
+    feet.potholesPer100m = feet.cracksPer100m = 70;
+    RoadParams metres = feet;
+    metres.units = LengthUnit::Metre;
+    metres.easting = feet.easting * foot;
+    metres.northing = feet.northing * foot;
+    metres.elevation = feet.elevation * foot;
+    const RoadSurvey f = makeRoad(feet), m = makeRoad(metres);
+    EXPECT_EQ(f.cloud.crs.epsg, units == LengthUnit::Foot ? 2994 : 2903);
+    EXPECT_NE(f.cloud.crs.wkt.find(units == LengthUnit::Foot ? "Oregon GIC Lambert (ft)" : "(ftUS)"),
+              std::string::npos);
+    EXPECT_NE(f.cloud.crs.wkt.find(units == LengthUnit::Foot ? "\"foot\",0.3048" : "\"US survey foot\""),
+              std::string::npos);
+    ASSERT_EQ(f.cloud.size(), m.cloud.size());
+    for (std::size_t i = 0; i < f.cloud.size(); i += 101)
+      ASSERT_LT((f.cloud.world(i) - m.cloud.world(i) / foot).cwiseAbs().maxCoeff(), 1e-6) << i;
+    EXPECT_EQ(f.cloud.attribute("class")->values, m.cloud.attribute("class")->values);
+    ASSERT_EQ(f.distresses.size(), m.distresses.size());
+    ASSERT_FALSE(f.distresses.empty());
+    for (std::size_t k = 0; k < f.distresses.size(); ++k) {
+      EXPECT_LT((f.distresses[k].centroid - m.distresses[k].centroid / foot).norm(), 1e-6);
+      EXPECT_EQ(f.distresses[k].area, m.distresses[k].area); // m²
+      EXPECT_EQ(f.distresses[k].volume, m.distresses[k].volume);
+    }
+    // The truth says so, and its road_to_crs maps the road frame onto the cloud's coordinates.
+    const auto doc = nlohmann::json::parse(roadTruthJson(f));
+    EXPECT_EQ(doc["units"]["coordinates"], lengthUnitName(units));
+    EXPECT_EQ(doc["units"]["metres_per_unit"].get<double>(), foot);
+    EXPECT_NE(doc["frame"].get<std::string>().find("in metres"), std::string::npos);
+    Eigen::Matrix4d toCrs;
+    for (int r = 0; r < 4; ++r)
+      for (int c = 0; c < 4; ++c) toCrs(r, c) = doc["road_to_crs"][r][c].get<double>();
+    const Eigen::Vector3d corner = (toCrs * Eigen::Vector4d(0, 0, 0, 1)).head<3>();
+    EXPECT_NEAR(corner.x(), feet.easting, 1e-6);
+    EXPECT_NEAR(corner.z(), feet.elevation, 1e-6);
+  }
+  EXPECT_EQ(parseLengthUnit("us-ft"), LengthUnit::UsSurveyFoot);
+  EXPECT_THROW(parseLengthUnit("yard"), Error);
+}
+
+TEST(SynthRoad, FeetRoadFilesCarryTheStatePlaneCrs) {
+  RoadParams p = statePlaneRoad(LengthUnit::Foot);
+  p.length = 2;
+  p.spacing = 0.04;
+  test::Scratch dir;
+  writeRoad(makeRoad(p), dir / "ft");
+  const PointCloud las = readCloud(dir / "ft" / "road.las");
+  EXPECT_EQ(las.crs.epsg, 2994);
+  EXPECT_NEAR(bounds(las).min.x(), p.easting, 60); // 18 m of road and verge, in feet
+  EXPECT_NEAR(bounds(las).min.z(), p.elevation, 30);
+}
+
+// --variety: roads that differ in everything the paper's road holds fixed.
+TEST(SynthRoad, VarietyDrawsGradesSurfacesSidesAndCounts) {
+  std::set<TexturePreset> textures;
+  int walls = 0, kerbs = 0, verges = 0;
+  double gradeLo = 1, gradeHi = -1;
+  for (std::uint64_t seed = 1; seed <= 60; ++seed) {
+    RoadParams base;
+    base.seed = seed;
+    const RoadParams p = drawRoad(base);
+    EXPECT_TRUE(p.variety);
+    EXPECT_EQ(p.length, base.length);
+    EXPECT_EQ(p.easting, base.easting);
+    EXPECT_GE(p.noise, 0.002);
+    EXPECT_LE(p.noise, 0.005);
+    EXPECT_GE(p.spacing, 0.005);
+    EXPECT_LE(p.spacing, 0.02);
+    EXPECT_LE(std::abs(p.grade), 0.13);
+    EXPECT_LE(std::abs(p.gradeEnd), 0.13);
+    textures.insert(p.texture);
+    walls += p.wall;
+    kerbs += p.kerbHeight > 0;
+    verges += p.treesPer100m > 0;
+    gradeLo = std::min(gradeLo, p.grade);
+    gradeHi = std::max(gradeHi, p.grade);
+  }
+  EXPECT_GE(textures.size(), 5u);
+  EXPECT_GT(walls, 15);
+  EXPECT_LT(walls, 45);
+  EXPECT_GT(kerbs, 25);
+  EXPECT_LT(kerbs, 60);
+  EXPECT_GT(verges, 15);
+  EXPECT_LT(gradeLo, -0.08);
+  EXPECT_GT(gradeHi, 0.08);
+  // A road without a wall has no building points; one with a wall has them.
+  for (bool wall : {false, true}) {
+    RoadParams p;
+    p.length = 3;
+    p.spacing = 0.04;
+    p.wall = wall;
+    p.wallHeight = wall ? 1.0 : 0.0;
+    const RoadSurvey road = makeRoad(p);
+    std::size_t building = 0;
+    for (double c : road.cloud.attribute("classification")->values) building += c == 6;
+    EXPECT_EQ(building > 0, wall);
+  }
 }

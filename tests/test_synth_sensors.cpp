@@ -460,3 +460,23 @@ TEST(SynthSection, VarietyDrawsEveryPresetCrownCoversAndMarkings) {
   EXPECT_GT(noRuts, 10);
   EXPECT_GT(threeCracks, 10);
 }
+
+TEST(SynthCli, RoadInFeetWithVarietyAndSectionCommands) {
+  test::Scratch dir;
+  const std::string cli = std::string(PAVE_CLI) + " -q synth ";
+  ASSERT_EQ(std::system((cli + "road --units us-ft --variety --seed 4 --length 3 --spacing 0.04 -o " +
+                         (dir / "road").string())
+                            .c_str()),
+            0);
+  const std::string road = readBytes(dir / "road" / "truth.json");
+  EXPECT_NE(road.find("\"us-ft\""), std::string::npos);
+  EXPECT_NE(road.find("\"drawn\""), std::string::npos);
+  EXPECT_NE(road.find("\"spacing_m\": 0.04"), std::string::npos); // an option given wins over the draw
+  EXPECT_EQ(readCloud(dir / "road" / "road.las").crs.epsg, 2903);
+  ASSERT_EQ(std::system((cli + "section --variety --seed 2 --width 1.5 --length 0.6 --spacing 0.004 -o " +
+                         (dir / "section").string())
+                            .c_str()),
+            0);
+  EXPECT_TRUE(fs::exists(dir / "section" / "section_labels.ply"));
+  EXPECT_NE(readBytes(dir / "section" / "truth.json").find("pavecloud.synth.section/1"), std::string::npos);
+}

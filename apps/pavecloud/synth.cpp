@@ -21,7 +21,9 @@ struct FramesOptions {
 
 struct RoadOptions {
   synth::RoadParams params;
-  std::string output, format = "las", texture = std::string(synth::texturePresetName(params.texture));
+  std::string output, format = "las", texture = std::string(synth::texturePresetName(params.texture)),
+                      units = "m";
+  bool variety = false;
 };
 
 // "smooth | dense | ... | worn", for the --texture options' help.
@@ -118,8 +120,9 @@ void addFrames(CLI::App& synthCmd, const Globals& globals) {
 void addRoad(CLI::App& synthCmd, const Globals& globals) {
   auto o = std::make_shared<RoadOptions>();
   synth::RoadParams& p = o->params;
-  CLI::App* c = synthCmd.add_subcommand(
-      "road", "a UAV/SfM road cloud in WGS 84 / UTM: road.las (or .ply), road_labels.ply, truth.json");
+  CLI::App* c = synthCmd.add_subcommand("road", "a UAV/SfM road cloud in WGS 84 / UTM or a US state plane in "
+                                                "feet: road.las (or .ply), road_labels.ply, "
+                                                "truth.json");
   c->add_option("-o,--output", o->output, "output directory (created)")->required();
   c->add_option("--seed", p.seed, "random seed; the same seed gives the same bytes")->capture_default_str();
   c->add_option("--format", o->format, "las | ply")
@@ -149,10 +152,44 @@ void addRoad(CLI::App& synthCmd, const Globals& globals) {
   c->add_option("--utm-zone", p.utmZone, "WGS 84 / UTM zone, north (EPSG 32600 + zone)")
       ->capture_default_str()
       ->check(CLI::Range(1, 60));
-  c->callback([o, &globals] {
+  c->add_option(
+       "--units", o->units,
+       "m (WGS 84 / UTM) | ft (EPSG 2994, Oregon, international feet) | us-ft (EPSG 2903, New Mexico, US "
+       "survey feet): the unit of x, y and z; measures stay in metres")
+      ->check(CLI::IsMember({"m", "ft", "us-ft"}))
+      ->capture_default_str();
+  c->add_flag(
+      "--variety", o->variety,
+      "draw the road from the seed: grades, superelevation, noise, spacing, texture, kerbs, wall, verge, "
+      "distress counts (options given explicitly still win)");
+  c->callback([o, c, &globals] {
     const auto start = std::chrono::steady_clock::now();
     synth::RoadParams params = o->params;
+    params.units = synth::parseLengthUnit(o->units);
+    if (params.units != synth::LengthUnit::Metre) { // the state plane's start unless one is given
+      const synth::RoadParams plane = synth::statePlaneRoad(params.units);
+      if (c->count("--easting") == 0) params.easting = plane.easting;
+      if (c->count("--northing") == 0) params.northing = plane.northing;
+      if (c->count("--elevation") == 0) params.elevation = plane.elevation;
+    }
     params.texture = synth::parseTexturePreset(o->texture);
+    if (o->variety) { // every drawn value, except where an option was given
+      synth::RoadParams drawn = synth::drawRoad(params);
+      auto given = [&](const char* option, auto member) {
+        if (c->count(option) > 0) drawn.*member = params.*member;
+      };
+      given("--spacing", &synth::RoadParams::spacing);
+      given("--noise", &synth::RoadParams::noise);
+      given("--grade", &synth::RoadParams::grade);
+      given("--grade-end", &synth::RoadParams::gradeEnd);
+      given("--superelevation", &synth::RoadParams::superelevation);
+      given("--potholes-per-100m", &synth::RoadParams::potholesPer100m);
+      given("--ruts-per-100m", &synth::RoadParams::rutsPer100m);
+      given("--cracks-per-100m", &synth::RoadParams::cracksPer100m);
+      given("--azimuth", &synth::RoadParams::azimuth);
+      given("--texture", &synth::RoadParams::texture);
+      params = drawn;
+    }
     const synth::RoadSurvey road = synth::makeRoad(params);
     synth::writeRoad(road, o->output, o->format == "ply" ? synth::RoadFormat::Ply : synth::RoadFormat::Las);
     globals.log() << "synth road: " << road.cloud.size() << " points, " << road.distresses.size()

@@ -421,25 +421,36 @@ void writeFrameSweep(const FrameSweep& sweep, const std::filesystem::path& dir);
 // ---------------------------------------------------------------------------------------------
 // Sensor (b): a UAV/SfM-like road cloud in a projected CRS (the second paper, §2–3)
 
+// The unit of a road's CRS coordinates (x, y and z): metres in WGS 84 / UTM, or feet in a US state
+// plane: international feet in EPSG 2994 (NAD83(HARN) / Oregon GIC Lambert (ft)), US survey feet in
+// EPSG 2903 (NAD83(HARN) / New Mexico Central (ftUS)). Measures (depths, areas, ...) stay in metres.
+enum class LengthUnit { Metre, Foot, UsSurveyFoot };
+std::string_view lengthUnitName(LengthUnit u);     // "m", "ft", "us-ft"
+LengthUnit parseLengthUnit(std::string_view name); // throws pave::Error on an unknown name
+double metresPerUnit(LengthUnit u);                // 1, 0.3048, 1200/3937
+
 struct RoadParams {
   std::uint64_t seed = 1;
-  double length = 30.0;         // m, along the road
-  double width = 7.0;           // m, carriageway (two lanes)
-  double spacing = 0.01;        // m, mean point spacing, 5–20 mm
-  double noise = 0.003;         // m, σ of each coordinate, 2–5 mm
-  double grade = 0.07;          // m/m at the start (the paper's road: ~7 %, up to 13 %)
-  double gradeEnd = 0.09;       // m/m at the end (a vertical curve)
-  double superelevation = 0.03; // m/m, one-sided cross slope, falling toward x = width
-  double kerbHeight = 0.15;     // m
-  double kerbWidth = 0.15;      // m
-  double sidewalkWidth = 1.5;   // m, on the left, with a retaining wall behind it
-  double wallHeight = 2.0;      // m
-  double vergeWidth = 2.0;      // m, grass on the right, with shrubs, trees and poles
-  double easting = 734800.0;    // m, road start in the CRS (Artvin, the paper's site)
-  double northing = 4563000.0;  // m
-  double elevation = 420.0;     // m
-  double azimuth = 0.6;         // rad, road direction clockwise from grid north
-  int utmZone = 37;             // WGS 84 / UTM zone (north), EPSG 32600 + zone
+  double length = 30.0;                 // m, along the road
+  double width = 7.0;                   // m, carriageway (two lanes)
+  double spacing = 0.01;                // m, mean point spacing, 5–20 mm
+  double noise = 0.003;                 // m, σ of each coordinate, 2–5 mm
+  double grade = 0.07;                  // m/m at the start (the paper's road: ~7 %, up to 13 %)
+  double gradeEnd = 0.09;               // m/m at the end (a vertical curve)
+  double superelevation = 0.03;         // m/m, one-sided cross slope, falling toward x = width
+  double kerbHeight = 0.15;             // m
+  double kerbWidth = 0.15;              // m
+  double sidewalkWidth = 1.5;           // m, on the left, with a retaining wall behind it
+  double wallHeight = 2.0;              // m
+  double vergeWidth = 2.0;              // m, grass on the right, with shrubs, trees and poles
+  double easting = 734800.0;            // road start in the CRS, in its unit (Artvin, the paper's site)
+  double northing = 4563000.0;          // CRS unit
+  double elevation = 420.0;             // CRS unit
+  double azimuth = 0.6;                 // rad, road direction clockwise from grid north
+  int utmZone = 37;                     // WGS 84 / UTM zone (north), EPSG 32600 + zone (metres only)
+  LengthUnit units = LengthUnit::Metre; // feet: the state-plane CRS of LengthUnit (see statePlaneRoad)
+  bool wall = true;                     // false: no retaining wall, the sidewalk runs on to the cloud's edge
+  bool variety = false; // the parameters were drawn from the seed (drawRoad sets it; truth.json says so)
   TexturePreset texture = TexturePreset::Dense;
   double textureCell = 0.004;    // m
   double potholesPer100m = 10;   // count per 100 m of road
@@ -470,16 +481,29 @@ enum class LasClass : std::uint8_t {
 struct RoadSurvey {
   RoadParams params;
   Surface surface;            // the carriageway in the road frame (x across from the left kerb, y along)
-  RigidTransform roadToWorld; // road frame → CRS coordinates (a turn about z and a shift)
+  RigidTransform roadToWorld; // road frame → CRS coordinates in metres (a turn about z and a shift)
+  double metresPerUnit = 1;   // CRS coordinates = roadToWorld · p / metresPerUnit
   // World coordinates split as origin + local (whole kilometres). Attributes: "intensity" (UInt16),
   // "classification" (UInt8, LasClass), "class" (Int32, CONTRACT.md), "distress" (Int32).
   PointCloud cloud;
-  std::vector<DistressTruth> distresses; // in CRS coordinates
+  std::vector<DistressTruth> distresses; // positions in CRS coordinates (its unit), measures in metres
 };
 RoadSurvey makeRoad(const RoadParams& params = {});
 
+// RoadParams' defaults with `units`, starting at Portland, Oregon (EPSG 2994, ft) or Albuquerque, New
+// Mexico (EPSG 2903, US ft): easting, northing and elevation in that CRS's feet. Metre: the defaults.
+RoadParams statePlaneRoad(LengthUnit units);
+
+// `params` with the road drawn from params.seed (variety set): grade and vertical curve (±13 %),
+// superelevation 0–6 %, noise 2–5 mm, spacing 5–20 mm, texture preset, kerbs or none, a wall or none, a
+// verge with vegetation or a bare strip, distress, manhole and marking counts, azimuth, density
+// variation. Length, width, units and the start are kept.
+RoadParams drawRoad(const RoadParams& params);
+
 // OGC WKT1 of "WGS 84 / UTM zone N" (north), with its EPSG authority.
 std::string utmWkt(int zone);
+// OGC WKT1 of an EPSG CRS, from GDAL's OGRSpatialReference::importFromEPSG (PROJ's database, offline).
+std::string epsgWkt(int epsg);
 
 enum class RoadFormat { Las, Ply };
 // The truth document (schema "pavecloud.synth.road/1", see docs/synth.md), naming the files of `format`.

@@ -335,7 +335,8 @@ namespace detail {
 
 json vec(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
 json vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-json matrix(const RigidTransform& T) {
+json matrix(const RigidTransform& T) { return matrix(Eigen::Affine3d(T)); }
+json matrix(const Eigen::Affine3d& T) {
   json m = json::array();
   for (int r = 0; r < 4; ++r)
     m.push_back(json::array({T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2), T.matrix()(r, 3)}));
@@ -419,7 +420,7 @@ json distressJson(const SurfaceParams& p, const DistressTruth& t, const RigidTra
           {"shape", shapeJson(p, t)}};
 }
 
-json featuresJson(const SurfaceParams& p, const RigidTransform& T, bool every) {
+json featuresJson(const SurfaceParams& p, const Eigen::Affine3d& T, bool every) {
   auto xy = [&](const Eigen::Vector2d& v) {
     return vec(Eigen::Vector2d((T * Eigen::Vector3d(v.x(), v.y(), 0)).head<2>()));
   };
@@ -636,14 +637,23 @@ std::string roadTruthJson(const RoadSurvey& road, RoadFormat format) {
     json j = distressJson(sp, t, RigidTransform::Identity());
     distresses.push_back(j);
   }
+  // Road frame (m) → CRS coordinates (in its unit).
+  const bool metres = road.metresPerUnit == 1;
+  Eigen::Affine3d toCrs(road.roadToWorld);
+  if (!metres) toCrs = Eigen::Scaling(1 / road.metresPerUnit) * toCrs;
   json corners = json::array();
   for (auto [x, y] : {std::pair{0.0, 0.0}, {P.width, 0.0}, {P.width, P.length}, {0.0, P.length}})
-    corners.push_back(vec(Eigen::Vector2d((road.roadToWorld * Eigen::Vector3d(x, y, 0)).head<2>())));
+    corners.push_back(vec(Eigen::Vector2d((toCrs * Eigen::Vector3d(x, y, 0)).head<2>())));
   const Attribute* cls = road.cloud.attribute("class");
+  const std::string unit(lengthUnitName(P.units));
   json doc = {
       {"schema", "pavecloud.synth.road/1"},
       {"seed", P.seed},
-      {"frame", "CRS coordinates (m); the road frame has x across from the left kerb, y along, z up"},
+      {"frame", metres
+                    ? "CRS coordinates (m); the road frame has x across from the left kerb, y along, z up"
+                    : "CRS coordinates (x, y and z in " + unit +
+                          "); measures (depths, lengths, widths, perimeters, areas, volumes) in metres; the "
+                          "road frame has x across from the left kerb, y along, z up, in metres"},
       {"crs", {{"epsg", road.cloud.crs.epsg}, {"wkt", road.cloud.crs.wkt}}},
       {"origin", vec(road.cloud.origin)},
       {"road_to_world", matrix(road.roadToWorld)},
@@ -669,7 +679,26 @@ std::string roadTruthJson(const RoadSurvey& road, RoadFormat format) {
       {"points", road.cloud.size()},
       {"class_counts", cls ? classCounts(cls->values) : json::object()},
       {"distresses", distresses},
-      {"features", featuresJson(sp, road.roadToWorld)}};
+      {"features", featuresJson(sp, toCrs)}};
+  if (!metres) {
+    doc["units"] = {{"coordinates", unit},
+                    {"metres_per_unit", road.metresPerUnit},
+                    {"measures", "m, m², m³ (the *_m, *_m2, *_m3 fields)"}};
+    doc["road_to_crs"] = matrix(toCrs);
+  }
+  if (P.variety)
+    doc["drawn"] = {{"texture", texturePresetName(P.texture)},
+                    {"wall", P.wall},
+                    {"kerbs", P.kerbHeight > 0},
+                    {"potholes_per_100m", P.potholesPer100m},
+                    {"ruts_per_100m", P.rutsPer100m},
+                    {"cracks_per_100m", P.cracksPer100m},
+                    {"manholes_per_100m", P.manholesPer100m},
+                    {"trees_per_100m", P.treesPer100m},
+                    {"shrubs_per_100m", P.shrubsPer100m},
+                    {"poles_per_100m", P.polesPer100m},
+                    {"markings", P.markings},
+                    {"density_variation", P.densityVariation}};
   return doc.dump(1) + "\n";
 }
 

@@ -3,10 +3,14 @@
 // sidewalk and retaining wall, a grass verge with shrubs, trees and poles, potholes, ruts and cracks.
 #include "detail.hpp"
 
+#include <cpl_conv.h>
+#include <cpl_error.h>
+#include <ogr_spatialref.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 
 namespace pave::synth {
 
@@ -27,6 +31,99 @@ std::string utmWkt(int zone) {
          "PARAMETER[\"false_northing\",0],UNIT[\"metre\",1,AUTHORITY[\"EPSG\",\"9001\"]],"
          "AXIS[\"Easting\",EAST],AXIS[\"Northing\",NORTH],AUTHORITY[\"EPSG\",\"" +
          std::to_string(32600 + zone) + "\"]]";
+}
+
+std::string_view lengthUnitName(LengthUnit u) {
+  switch (u) {
+  case LengthUnit::Metre: return "m";
+  case LengthUnit::Foot: return "ft";
+  case LengthUnit::UsSurveyFoot: return "us-ft";
+  }
+  return "unknown";
+}
+
+LengthUnit parseLengthUnit(std::string_view name) {
+  for (auto u : {LengthUnit::Metre, LengthUnit::Foot, LengthUnit::UsSurveyFoot})
+    if (name == lengthUnitName(u)) return u;
+  throw Error("synth", {}, {}, "unknown unit '" + std::string(name) + "' (m, ft or us-ft)");
+}
+
+double metresPerUnit(LengthUnit u) {
+  switch (u) {
+  case LengthUnit::Metre: return 1.0;
+  case LengthUnit::Foot: return 0.3048;
+  case LengthUnit::UsSurveyFoot: return 1200.0 / 3937.0;
+  }
+  return 1.0;
+}
+
+std::string epsgWkt(int epsg) {
+  static std::mutex once; // GDAL's error handler stack is per thread; its PROJ context set-up is not
+  const std::lock_guard<std::mutex> lock(once);
+  CPLPushErrorHandler(CPLQuietErrorHandler);
+  OGRSpatialReference srs;
+  const OGRErr err = srs.importFromEPSG(epsg);
+  char* wkt = nullptr;
+  if (err == OGRERR_NONE) srs.exportToWkt(&wkt);
+  CPLPopErrorHandler();
+  std::string out = wkt ? wkt : "";
+  CPLFree(wkt);
+  if (out.empty()) throw Error("synth", {}, {}, "GDAL does not know EPSG:" + std::to_string(epsg));
+  return out;
+}
+
+namespace {
+
+// The state-plane CRS of a unit (feet), and where a road starts in it: Portland, Oregon and
+// Albuquerque, New Mexico (easting, northing, elevation in the CRS's feet).
+int statePlaneEpsg(LengthUnit u) { return u == LengthUnit::Foot ? 2994 : 2903; }
+
+} // namespace
+
+RoadParams statePlaneRoad(LengthUnit units) {
+  RoadParams p;
+  p.units = units;
+  if (units == LengthUnit::Foot) {
+    p.easting = 753594.0;
+    p.northing = 1381648.0;
+    p.elevation = 150.0;
+  } else if (units == LengthUnit::UsSurveyFoot) {
+    p.easting = 1520747.0;
+    p.northing = 1484646.0;
+    p.elevation = 5000.0;
+  }
+  return p;
+}
+
+RoadParams drawRoad(const RoadParams& params) {
+  RoadParams p = params;
+  p.variety = true;
+  Rng rng(key(params.seed, 0x7a91e7));
+  p.grade = rng.uniform(-0.13, 0.13);
+  p.gradeEnd = std::clamp(p.grade + rng.uniform(-0.03, 0.03), -0.13, 0.13);
+  p.superelevation = rng.uniform(0, 0.06);
+  p.noise = rng.uniform(0.002, 0.005);
+  p.spacing = std::exp(rng.uniform(std::log(0.005), std::log(0.02)));
+  p.texture = kTexturePresets[rng.below(kTexturePresets.size())];
+  const bool kerbs = rng.chance(0.7);
+  p.kerbHeight = kerbs ? rng.uniform(0.08, 0.2) : 0.0;
+  p.kerbWidth = rng.uniform(0.1, 0.3);
+  p.sidewalkWidth = rng.uniform(1.0, 3.0);
+  p.wall = rng.chance(0.5);
+  p.wallHeight = p.wall ? rng.uniform(0.5, 3.0) : 0.0;
+  const bool verge = rng.chance(0.6); // with grass, shrubs, trees and poles, or a bare 0.3 m strip
+  p.vergeWidth = verge ? rng.uniform(1.0, 4.0) : 0.3;
+  p.treesPer100m = verge ? rng.uniform(0, 8) : 0.0;
+  p.shrubsPer100m = verge ? rng.uniform(0, 16) : 0.0;
+  p.polesPer100m = verge ? rng.uniform(0, 5) : 0.0;
+  p.potholesPer100m = rng.uniform(0, 30);
+  p.rutsPer100m = rng.uniform(0, 20);
+  p.cracksPer100m = rng.uniform(0, 30);
+  p.manholesPer100m = rng.uniform(0, 6);
+  p.markings = rng.chance(0.8);
+  p.azimuth = rng.uniform(0, 2 * std::numbers::pi);
+  p.densityVariation = rng.uniform(0.1, 0.5);
+  return p;
 }
 
 namespace {
@@ -174,13 +271,22 @@ RoadSurvey makeRoad(const RoadParams& P) {
   const double ca = std::cos(P.azimuth), sa = std::sin(P.azimuth);
   road.roadToWorld = RigidTransform::Identity();
   road.roadToWorld.linear() << ca, sa, 0, -sa, ca, 0, 0, 0, 1;
-  road.roadToWorld.translation() = Eigen::Vector3d(P.easting, P.northing, P.elevation);
+  // In feet, the CRS coordinates are those in metres over the foot; the road frame stays in metres.
+  const double unit = metresPerUnit(P.units);
+  const bool metres = P.units == LengthUnit::Metre;
+  const Eigen::Vector3d start(P.easting, P.northing, P.elevation); // CRS unit
+  road.metresPerUnit = unit;
+  road.roadToWorld.translation() = metres ? start : Eigen::Vector3d(start * unit);
   PointCloud& cloud = road.cloud;
-  cloud.origin = suggestedOrigin(road.roadToWorld.translation());
-  cloud.crs.wkt = utmWkt(P.utmZone);
-  cloud.crs.epsg = 32600 + P.utmZone;
+  cloud.origin = suggestedOrigin(start);
+  cloud.crs.epsg = metres ? 32600 + P.utmZone : statePlaneEpsg(P.units);
+  cloud.crs.wkt = metres ? utmWkt(P.utmZone) : epsgWkt(cloud.crs.epsg);
   cloud.coordinateType = ScalarType::Float64;
-  const Eigen::Vector3d shiftToLocal = road.roadToWorld.translation() - cloud.origin;
+  const Eigen::Vector3d shiftToLocal = start - cloud.origin;
+  const Eigen::Matrix3d turn = road.roadToWorld.linear();
+  auto toCrs = [&](const Eigen::Vector3d& v) -> Eigen::Vector3d {
+    return metres ? Eigen::Vector3d(road.roadToWorld * v) : Eigen::Vector3d(turn * v / unit + start);
+  };
 
   // Cross-section (road frame x): wall top | wall face | sidewalk | kerb | carriageway | kerb | verge.
   const double s = P.spacing, kw = P.kerbWidth, kh = P.kerbHeight;
@@ -219,7 +325,7 @@ RoadSurvey makeRoad(const RoadParams& P) {
       pt.distress = sp2.distress;
       pt.reflectance = sp2.reflectance;
       pt.las = LasClass::RoadSurface;
-    } else if (x < xWall) {
+    } else if (x < xWall && P.wall) {
       z = sidewalkZ(xWall, y) + wallTop;
       pt.reflectance = 0.4;
       pt.las = LasClass::Building;
@@ -270,7 +376,9 @@ RoadSurvey makeRoad(const RoadParams& P) {
   face(0, 0, kh, 0.45, LasClass::Ground, 0xfa1);
   face(P.width, 0, kh, 0.45, LasClass::Ground, 0xfa2);
   // The wall face rises from the sidewalk's back edge.
-  face(xWall, kh + 0.02 * (-kw - xWall), kh + 0.02 * (-kw - xWall) + wallTop, 0.4, LasClass::Building, 0xfa3);
+  if (P.wall)
+    face(xWall, kh + 0.02 * (-kw - xWall), kh + 0.02 * (-kw - xWall) + wallTop, 0.4, LasClass::Building,
+         0xfa3);
 
   const double vergeMid = P.width + kw + P.vergeWidth / 2;
   const double vegSpacing = std::max(s, 0.01) * 1.5; // SfM reconstructs foliage sparsely
@@ -352,7 +460,8 @@ RoadSurvey makeRoad(const RoadParams& P) {
                     cloud.attributes[3].values.data()};
   const Eigen::Matrix3d R = road.roadToWorld.linear();
   auto store = [&](std::size_t at, const Point& pt, double nIntensity) {
-    const Eigen::Vector3d w = R * pt.p + shiftToLocal;
+    const Eigen::Vector3d w =
+        metres ? Eigen::Vector3d(R * pt.p + shiftToLocal) : Eigen::Vector3d(R * pt.p / unit + shiftToLocal);
     col.x[at] = w.x();
     col.y[at] = w.y();
     col.z[at] = w.z();
@@ -374,13 +483,11 @@ RoadSurvey makeRoad(const RoadParams& P) {
   TruthParams tp;
   tp.cell = 0.002;
   road.distresses = measureDistresses(surface, tp);
-  // Into CRS coordinates: horizontal measures are unchanged by the turn; positions move.
+  // Into CRS coordinates: horizontal measures are unchanged by the turn (and stay in metres); positions move.
   for (DistressTruth& t : road.distresses) {
-    t.centroid = road.roadToWorld * t.centroid;
-    t.deepest = road.roadToWorld * t.deepest;
-    auto toWorld = [&](Eigen::Vector2d& v) {
-      v = (road.roadToWorld * Eigen::Vector3d(v.x(), v.y(), 0)).head<2>();
-    };
+    t.centroid = toCrs(t.centroid);
+    t.deepest = toCrs(t.deepest);
+    auto toWorld = [&](Eigen::Vector2d& v) { v = toCrs(Eigen::Vector3d(v.x(), v.y(), 0)).head<2>(); };
     for (auto& v : t.polygon) toWorld(v);
     for (auto& line : t.centreLines)
       for (auto& v : line) toWorld(v);
