@@ -7,6 +7,7 @@
 #include "scratch.hpp"
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <Eigen/Eigenvalues>
 
@@ -75,6 +76,21 @@ TEST(SynthPatch, SameSeedSameBytesForEverySensor) {
     EXPECT_EQ(a.count(s == PatchSensor::PhoneLidar ? "patch.las" : "patch.ply"), 1u) << name;
     EXPECT_TRUE(a == b) << name;
     for (const auto& [file, bytes] : a) EXPECT_NE(bytes, c.at(file)) << name << " " << file;
+  }
+}
+
+// Every draw is keyed by what it draws for, so one thread gives the same scans as many.
+TEST(SynthPatch, ScansAreIndependentOfThreadCount) {
+  for (PatchSensor s : {PatchSensor::DepthCamera, PatchSensor::PhoneLidar}) {
+    const Patch many = smallPatch(s, 8);
+    tbb::global_control single(tbb::global_control::max_allowed_parallelism, 1);
+    const Patch one = smallPatch(s, 8);
+    EXPECT_EQ(many.cloud.x, one.cloud.x) << patchSensorName(s);
+    EXPECT_EQ(many.cloud.z, one.cloud.z) << patchSensorName(s);
+    EXPECT_EQ(many.distress, one.distress) << patchSensorName(s);
+    ASSERT_EQ(many.distresses.size(), one.distresses.size());
+    for (std::size_t k = 0; k < one.distresses.size(); ++k)
+      EXPECT_EQ(many.distresses[k].volumeInView, one.distresses[k].volumeInView) << patchSensorName(s);
   }
 }
 

@@ -266,11 +266,11 @@ bool inImage(const PatchCamera& c, const RigidTransform& sceneToCamera, const Ei
 // The hole rate of a sample: random, along the frame's border, more in potholes (deeper: darker
 // floors), on near-vertical walls (occluded).
 float holeRate(const PatchDraw& d, const Surface& s, const Sample& q, int i, int j, int nx, int ny,
-               const std::vector<double>& potholeDepth, bool wall) {
+               const std::vector<double>& deepestById, bool wall) {
   double r = d.randomHoles;
   if (std::min({i, j, nx - 1 - i, ny - 1 - j}) < d.edgeBand) r += d.edgeHoles;
   if (q.cls == PointClass::Pothole) {
-    const double deepest = potholeDepth[static_cast<std::size_t>(q.distress)];
+    const double deepest = deepestById[static_cast<std::size_t>(q.distress)];
     const double rel = deepest > 0 ? s.distressDepth(q.distress, q.scene.x(), q.scene.y()) / deepest : 0;
     r += d.potholeHoles * (0.5 + std::min(rel, 1.0));
   }
@@ -365,9 +365,9 @@ Patch makePatch(const PatchParams& P) {
     const Eigen::Vector2d at = look + by;
     out.camera = makeCamera(d, Eigen::Vector3d(at.x(), at.y(), surface.baseHeight(at.x(), at.y())));
   }
-  std::vector<double> potholeDepth(
+  std::vector<double> deepest(
       static_cast<std::size_t>(sp.potholes.size() + sp.ruts.size() + sp.cracks.size()) + 1);
-  for (const Pothole& h : sp.potholes) potholeDepth[static_cast<std::size_t>(h.id)] = h.depth;
+  for (const Pothole& h : sp.potholes) deepest[static_cast<std::size_t>(h.id)] = h.depth;
 
   // The sample grid: columns × rows, row-major from the grid's first row.
   const double s = d.spacing;
@@ -383,6 +383,7 @@ Patch makePatch(const PatchParams& P) {
            1;
   };
   const std::uint64_t seedSamples = key(P.seed, 0x5a3), seedAcross = key(P.seed, 0x5a4);
+  const RigidTransform sceneToCamera = out.camera.cameraToScene.inverse();
   std::vector<Sample> grid(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
   tbb::parallel_for(0, ny, [&](int j) {
     for (int i = 0; i < nx; ++i) {
@@ -409,11 +410,11 @@ Patch makePatch(const PatchParams& P) {
             castRay(surface, c.cameraToScene.translation(), pixelRay(c, i + 0.5, j + 0.5), 0.0005, &wall);
         if (!hit) continue;
         q.scene = *hit;
-        q.camera = c.cameraToScene.inverse() * *hit;
+        q.camera = sceneToCamera * *hit;
         q.ok = q.camera.z() > 0;
         setLabel(q, surface.sample(hit->x(), hit->y()));
       }
-      q.rate = holeRate(d, surface, q, i, j, nx, ny, potholeDepth, wall);
+      q.rate = holeRate(d, surface, q, i, j, nx, ny, deepest, wall);
     }
   });
 
@@ -550,9 +551,8 @@ Patch makePatch(const PatchParams& P) {
   const std::vector<DistressTruth> whole = measureDistresses(surface, P.truth);
   TruthParams inView = P.truth;
   if (camera) {
-    inView.region = [&surface, cam = out.camera, toCamera = out.camera.cameraToScene.inverse()](double x,
-                                                                                                double y) {
-      return inImage(cam, toCamera, Eigen::Vector3d(x, y, surface.height(x, y)));
+    inView.region = [&surface, cam = out.camera, sceneToCamera](double x, double y) {
+      return inImage(cam, sceneToCamera, Eigen::Vector3d(x, y, surface.height(x, y)));
     };
   } else if (P.sensor == PatchSensor::PhoneLidar) {
     inView.region = inOutline;
