@@ -83,8 +83,9 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
   const double same = screen.pyramid.front() * g.cell;
   for (const auto& [icp, h] : screened) {
     if (icp.overlap < p.minOverlap) continue;
+    const RigidTransform& fit = icp.transform; // clang 14 cannot capture a structured binding
     const auto found = std::find_if(starts.begin(), starts.end(), [&](const IcpStart& s) {
-      return cornerDisplacement(s.start, icp.transform, g) <= same;
+      return cornerDisplacement(s.start, fit, g) <= same;
     });
     if (found == starts.end() && static_cast<int>(starts.size()) < p.refineHypotheses)
       starts.push_back({h, icp.transform});
