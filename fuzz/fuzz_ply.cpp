@@ -21,6 +21,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const std::string bytes = out.str();
   std::istringstream again(bytes);
   const pave::PointCloud back = pave::readPly(again, "fuzz-again.ply", bytes.size());
-  if (back.size() != cloud.size() || back.attributes.size() != cloud.attributes.size()) std::abort();
+  // A point written exactly as read cannot turn invalid, but one far below the origin's precision
+  // can round onto (0, 0, 0) and be dropped again: the file's count is what must agree.
+  if (back.inputPoints() != cloud.size() || back.attributes.size() != cloud.attributes.size()) std::abort();
   return 0;
 }

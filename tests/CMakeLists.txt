@@ -8,6 +8,7 @@ add_executable(pavecloud-tests
   test_las.cpp
   test_io.cpp
   test_cli.cpp
+  test_invalid_points.cpp
   test_level.cpp
   test_raster.cpp
   test_registration.cpp

@@ -87,9 +87,10 @@ std::string record0(std::int32_t X, std::int32_t Y, std::int32_t Z, std::uint16_
   return b.s;
 }
 
-pave::PointCloud readBytes(const std::string& bytes, std::uint64_t size) {
+pave::PointCloud readBytes(const std::string& bytes, std::uint64_t size,
+                           const pave::ReadOptions& options = {}) {
   std::istringstream in(bytes);
-  return pave::readLas(in, kName, size);
+  return pave::readLas(in, kName, size, options);
 }
 pave::PointCloud readBytes(const std::string& bytes) { return readBytes(bytes, bytes.size()); }
 
@@ -382,7 +383,7 @@ TEST(LasRead, RecordLengthBeyondFormatSkipsExtraBytesAndKeepsDescribedOnes) {
     Bytes file = packHeader(h);
     file.s += vlr;
     for (int i = 0; i < 2; ++i) {
-      file.s += record0(100 * i, 0, 0, 0, 0x09, 0);
+      file.s += record0(100 * i, 0, 50, 0, 0x09, 0); // not at (0, 0, 0), which is dropped
       file.add<std::uint16_t>(0xFFFF).add<std::uint16_t>(3 + i).add<std::int16_t>(-25).add<std::uint8_t>(
           0xEE);
     }
@@ -470,6 +471,42 @@ TEST(LasCrs, EpsgOnlyIsWrittenAsGeoKeysAndReadBack) {
   }
 }
 
+// ------------------------------------------------------------------------------- invalid points
+
+// A depth camera's "no return" is world (0, 0, 0): after scale and offset, so with an offset it is
+// stored as the integers that encode 0.
+TEST(LasRead, PointsAtWorldZeroAreDroppedAfterScaleAndOffset) {
+  for (double offset : {0.0, 0.5, -731245.25}) {
+    SCOPED_TRACE(offset);
+    HeaderSpec h;
+    h.legacyCount = 5;
+    for (double& o : h.offset) o = offset;
+    const auto zero = static_cast<std::int32_t>(std::lround(-offset / 0.01));
+    std::string file = packHeader(h).s;
+    file += record0(zero, zero, zero, 1, 0x09, 2) + record0(zero + 100, zero + 200, zero + 300, 2, 0x09, 2);
+    file += record0(zero, zero, zero, 3, 0x09, 2) + record0(zero, zero, zero + 1, 4, 0x09, 2);
+    file += record0(zero + 1, zero, zero, 5, 0x09, 2);
+    const pave::PointCloud c = readBytes(file);
+    ASSERT_EQ(c.size(), 3u);
+    EXPECT_EQ(c.inputPoints(), 5u);
+    EXPECT_EQ(c.dropped.index, (std::vector<std::uint64_t>{0, 2}));
+    EXPECT_EQ(c.dropped.zero, 2u);
+    EXPECT_EQ(c.dropped.nonFinite, 0u);
+    EXPECT_LE(c.dropped.xyz[1].cwiseAbs().maxCoeff(), 1e-9);
+    EXPECT_EQ(c.attribute("intensity")->values, (std::vector<double>{2, 4, 5}));
+    EXPECT_NEAR(c.world(0).z(), 3.0, 1e-9);
+    EXPECT_NEAR(c.world(1).z(), 0.01, 1e-9);
+    try {
+      readBytes(file, file.size(), {.strict = true});
+      ADD_FAILURE() << "strict read";
+    } catch (const pave::Error& e) {
+      EXPECT_NE(std::string(e.what()).find("survey.las: byte 227: point 0 of 5 is at (0, 0, 0)"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+}
+
 // A valid 1.2 format 0 file of `n` points, with a 4-byte opaque VLR.
 std::string smallFile(std::uint32_t n = 3) {
   const std::string vlr = packVlr("someone", 1, "abcd");
@@ -478,7 +515,7 @@ std::string smallFile(std::uint32_t n = 3) {
   h.vlrCount = 1;
   h.vlrBytes = vlr.size();
   std::string s = packHeader(h).s + vlr;
-  for (std::uint32_t i = 0; i < n; ++i) s += record0(static_cast<std::int32_t>(i), 0, 0, 0, 0x09, 1);
+  for (std::uint32_t i = 0; i < n; ++i) s += record0(static_cast<std::int32_t>(i), 0, 50, 0, 0x09, 1);
   return s;
 }
 

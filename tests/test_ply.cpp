@@ -7,10 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <charconv>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <string>
@@ -24,9 +26,10 @@ using pave::ScalarType;
 
 const char* const kFormats[] = {"ascii", "binary_little_endian", "binary_big_endian"};
 
-PointCloud readString(const std::string& bytes, const std::string& name = "test.ply") {
+PointCloud readString(const std::string& bytes, const std::string& name = "test.ply",
+                      const pave::ReadOptions& options = {}) {
   std::istringstream in(bytes);
-  return pave::readPly(in, name, bytes.size());
+  return pave::readPly(in, name, bytes.size(), options);
 }
 
 std::string writeString(const PointCloud& cloud, const pave::PlyWriteOptions& options = {}) {
@@ -112,9 +115,10 @@ std::vector<Record> floatPoints(const std::vector<std::array<double, 3>>& pts) {
 }
 
 // The what() of the pave::Error that reading `bytes` raises, or "" when it reads.
+// The error of a strict read (which refuses invalid points; every other error is the same either way).
 std::string readError(const std::string& bytes, const std::string& name = "bad.ply") {
   try {
-    readString(bytes, name);
+    readString(bytes, name, {.strict = true});
   } catch (const pave::Error& e) {
     return e.what();
   }
@@ -557,8 +561,100 @@ TEST(PlyWrite, RefusesPropertyNamesThatWouldBreakTheHeaderAndLeavesNoFile) {
   }
 }
 
-TEST(PlyWrite, RefusesNonFiniteCoordinatesItCouldNotReadBack) {
+TEST(PlyWrite, RefusesNonFiniteCoordinatesUnlessAskedAndTheReaderDropsThem) {
   PointCloud cloud;
   cloud.push_back(1, NAN, 3);
+  cloud.push_back(4, 5, 6);
   EXPECT_THROW(writeString(cloud), pave::Error);
+  const PointCloud back = readString(writeString(cloud, {.nonFiniteCoordinates = true}));
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back.world(0), Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(back.dropped.index, std::vector<std::uint64_t>{0});
+}
+
+// Sensors write NaN (organised clouds) and (0, 0, 0) ("no return"); the reader drops them, in every
+// encoding and through both the fixed-record and the list-walking paths.
+TEST(PlyRead, InvalidPointsAreDroppedCountedAndIndexedInEveryFormat) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const std::vector<std::array<double, 4>> pts{{NAN, 1, 2, 10}, {1, 2, 3, 11},    {0, 0, 0, 12},
+                                               {4, 5, 6, 13},   {7, -inf, 8, 14}, {0, 0, 1, 15},
+                                               {-0.0, 0, 0, 16}};
+  for (const bool list : {false, true})
+    for (const char* format : kFormats) {
+      std::vector<Record> records;
+      for (const auto& p : pts) {
+        Record r{{ScalarType::Float32, p[0]},
+                 {ScalarType::Float32, p[1]},
+                 {ScalarType::Float32, p[2]},
+                 {ScalarType::UInt16, p[3]}};
+        if (list) r.push_back({ScalarType::UInt8, 0});
+        records.push_back(r);
+      }
+      const std::string props = kXyzFloat + "property ushort intensity\n" +
+                                (list ? "property list uchar int vertex_indices\n" : "");
+      const std::string file = header(format, "element vertex 7\n" + props) + body(format, records);
+      const PointCloud c = readString(file);
+      SCOPED_TRACE(std::string(format) + (list ? " with a list" : ""));
+      ASSERT_EQ(c.size(), 3u);
+      EXPECT_EQ(c.inputPoints(), 7u);
+      EXPECT_EQ(c.dropped.index, (std::vector<std::uint64_t>{0, 2, 4, 6}));
+      EXPECT_EQ(c.dropped.nonFinite, 2u);
+      EXPECT_EQ(c.dropped.zero, 2u);
+      ASSERT_EQ(c.dropped.xyz.size(), 4u);
+      EXPECT_TRUE(std::isnan(c.dropped.xyz[0].x()));
+      EXPECT_EQ(c.dropped.xyz[1], Eigen::Vector3d::Zero());
+      EXPECT_EQ(c.dropped.xyz[2].y(), -inf);
+      EXPECT_EQ(c.world(0), Eigen::Vector3d(1, 2, 3));
+      EXPECT_EQ(c.world(1), Eigen::Vector3d(4, 5, 6));
+      EXPECT_EQ(c.world(2), Eigen::Vector3d(0, 0, 1)); // one zero coordinate is a point
+      EXPECT_EQ(c.attribute("intensity")->values, (std::vector<double>{11, 13, 15}));
+      EXPECT_NO_THROW(c.validate());
+    }
+}
+
+// The fixed-record path drops in blocks: against a one-by-one oracle, invalid points across block
+// edges, a leading run of them (the origin comes from the first valid point) and UTM coordinates.
+TEST(PlyRead, InvalidPointsAcrossBlocksMatchAOneByOneOracle) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> u(0, 5);
+  std::vector<Record> records;
+  std::vector<std::uint64_t> dropped;
+  std::vector<Eigen::Vector3d> kept;
+  const std::uint64_t n = 200000; // 20-byte records: 52429 to a 1 MiB block
+  for (std::uint64_t i = 0; i < n; ++i) {
+    Eigen::Vector3d p(731245 + u(rng), 4561020 + u(rng), 312 + u(rng));
+    const bool nan = i < 3 || i % 997 == 0 || (i >= 52420 && i < 52440);
+    const bool zero = i % 1301 == 5 || i == n - 1;
+    if (nan) p.y() = NAN;
+    if (zero) p.setZero();
+    (nan || zero ? dropped.push_back(i) : kept.push_back(p));
+    records.push_back({{ScalarType::Float64, p.x()},
+                       {ScalarType::Float64, p.y()},
+                       {ScalarType::Float32, p.z()},
+                       {ScalarType::UInt32, static_cast<double>(i)}});
+    if (!nan && !zero) kept.back().z() = static_cast<float>(p.z());
+  }
+  const std::string props = "property double x\nproperty double y\nproperty float z\nproperty uint index\n";
+  const PointCloud c =
+      readString(header("binary_little_endian", "element vertex " + std::to_string(n) + "\n" + props) +
+                 body("binary_little_endian", records));
+  ASSERT_EQ(c.size(), kept.size());
+  EXPECT_EQ(c.dropped.index, dropped);
+  EXPECT_EQ(c.origin, Eigen::Vector3d(731000, 4561000, 0));
+  const pave::Attribute& index = *c.attribute("index");
+  for (std::size_t i = 0; i < c.size(); ++i) {
+    ASSERT_EQ(c.world(i), kept[i]) << i;
+    ASSERT_EQ(static_cast<std::uint64_t>(index.values[i]), pave::inputIndex(c, i)) << i;
+  }
+}
+
+TEST(PlyRead, StrictRefusesTheFirstInvalidPointNamingItsPlace) {
+  const std::string h = header("binary_little_endian", "element vertex 3\n" + kXyzFloat);
+  const std::string what =
+      readError(h + body("binary_little_endian", floatPoints({{1, 2, 3}, {0, 0, 0}, {4, 5, 6}})));
+  EXPECT_NE(what.find("byte " + std::to_string(h.size() + 12) + ": vertex 1 of 3 is at (0, 0, 0)"),
+            std::string::npos)
+      << what;
+  const std::string ascii = readError(header("ascii", "element vertex 2\n" + kXyzFloat) + "1 2 3\n0 0 0\n");
+  EXPECT_NE(ascii.find("line 9: vertex 1 of 2 is at (0, 0, 0)"), std::string::npos) << ascii;
 }

@@ -3,17 +3,19 @@
 #include <gtest/gtest.h>
 
 #include <sstream>
+#include <vector>
 
 namespace {
 
-pave::PointCloud readText(const std::string& text) {
+pave::PointCloud readText(const std::string& text, const pave::ReadOptions& options = {}) {
   std::istringstream in(text);
-  return pave::readXyz(in, "t.xyz", text.size());
+  return pave::readXyz(in, "t.xyz", text.size(), options);
 }
 
+// A strict read's error (strict refuses invalid points; every other error is the same either way).
 void expectError(const std::string& text, const std::string& place) {
   try {
-    readText(text);
+    readText(text, {.strict = true});
     ADD_FAILURE() << "no error for: " << text;
   } catch (const pave::Error& e) {
     EXPECT_NE(std::string(e.what()).find("t.xyz"), std::string::npos) << e.what();
@@ -46,11 +48,27 @@ TEST(Xyz, BadInputNamesTheLine) {
   expectError("1 2 3\n4 5\n", "line 2");
   expectError("1 2 3\n4 5 x\n", "line 2");
   expectError("1 2\n", "line 1");
-  expectError("1 2 3\n4 nan 6\n", "line 2");
+  expectError("1 2 3\n4 nan 6\n", "line 2: point 1 has a NaN or infinite coordinate");
   expectError("1 2 3\n4 inf 6\n", "line 2");
+  expectError("# c\n1 2 3\n0 0 0.0\n", "line 3: point 1 is at (0, 0, 0)");
   expectError("a b c d\n1 2 3\n", "line 2");
   expectError("   \n\n", "no data");
   expectError(std::string("1 2 3\n4 5\0 6", 12), "line 2");
+}
+
+TEST(Xyz, InvalidPointsAreDroppedCountedAndIndexed) {
+  const auto c = readText("x y z i\nnan 1 2 7\n731245.5 4561020.25 312 8\n0 0 0 9\n# note\n\n"
+                          "731246 4561021 -inf 10\n731247 4561022 313 11\n");
+  ASSERT_EQ(c.size(), 2u);
+  EXPECT_EQ(c.inputPoints(), 5u);
+  EXPECT_EQ(c.dropped.index, (std::vector<std::uint64_t>{0, 2, 3})); // data points, not lines
+  EXPECT_EQ(c.dropped.nonFinite, 2u);
+  EXPECT_EQ(c.dropped.zero, 1u);
+  EXPECT_EQ(c.dropped.xyz[1], Eigen::Vector3d::Zero());
+  EXPECT_EQ(c.origin, Eigen::Vector3d(731000, 4561000, 0)); // from the first valid point
+  EXPECT_EQ(c.world(0), Eigen::Vector3d(731245.5, 4561020.25, 312));
+  EXPECT_EQ(c.world(1), Eigen::Vector3d(731247, 4561022, 313));
+  EXPECT_EQ(c.attribute("i")->values, (std::vector<double>{8, 11}));
 }
 
 TEST(Xyz, RoundTripIsExactAtUtmCoordinates) {

@@ -3,6 +3,7 @@
 // one-line reason on stderr and exits non-zero.
 #pragma once
 
+#include "pave/io.hpp"
 #include "pave/stitch.hpp"
 
 #include <CLI/CLI.hpp>
@@ -18,6 +19,13 @@ struct Globals {
   int verbosity = 1;         // 0 with -q, 1 by default, 2 with -v
   std::ostream& log() const; // std::cerr when verbosity > 0, else a sink
 };
+
+// Adds --strict: refuse a cloud with invalid points instead of dropping them.
+void addStrictFlag(CLI::App& cmd, ReadOptions& options);
+
+// Reads a cloud as every command does: invalid points dropped (refused with --strict), saying on the
+// log how many in one line ("read: FILE: 12 invalid points dropped (...); 9988 kept").
+PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals);
 
 // The names of --method of `stitch` and `survey`.
 inline const std::map<std::string, RegistrationMethod> kRegistrationMethods{

@@ -16,6 +16,7 @@ namespace pave::cli {
 void addDetect(CLI::App& app, const Globals& globals) {
   struct Options {
     std::string cloud, output, labels, reportDir, method = "auto";
+    ReadOptions read;
     DetectParams params;
     VerticalityParams uav; // --method verticality
     std::optional<double> eps;
@@ -31,7 +32,9 @@ void addDetect(CLI::App& app, const Globals& globals) {
       "--report-dir", opt->reportDir,
       "write the whole report set into DIR: report.json, labels.ply, CSV tables, GeoJSON, GeoPackage, "
       "GeoTIFF grids, PNG pictures, report.html");
-  cmd->add_option("--labels", opt->labels, "LABELS.ply: every input point with int class and int distress");
+  cmd->add_option("--labels", opt->labels,
+                  "LABELS.ply: every input point with int class and int distress (invalid points: class -1)");
+  addStrictFlag(*cmd, opt->read);
   cmd->add_option(
          "--method", opt->method,
          "ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter), verticality "
@@ -71,7 +74,7 @@ void addDetect(CLI::App& app, const Globals& globals) {
   cmd->callback([opt, &globals] {
     if (opt->output.empty() && opt->reportDir.empty())
       throw Error("detect", {}, {}, "give -o REPORT.json or --report-dir DIR");
-    const PointCloud cloud = readCloud(opt->cloud);
+    const PointCloud cloud = readInput(opt->cloud, opt->read, globals);
     if (opt->eps) opt->params.ruts.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 10};
     if (opt->eps) opt->uav.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 50};
     const std::string method =

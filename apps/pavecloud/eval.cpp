@@ -11,6 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -166,6 +167,7 @@ void addRegistration(CLI::App& eval, const Globals& globals) {
     std::vector<std::string> frames;
     bool json = false;
     RegistrationEvalParams params;
+    ReadOptions read;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = eval.add_subcommand(
@@ -181,6 +183,7 @@ void addRegistration(CLI::App& eval, const Globals& globals) {
       ->check(CLI::ExistingPath);
   cmd->add_option("FRAME", opt->frames, "the frames, in sweep order (default: the \"file\"s of POSES.json)");
   cmd->add_flag("--json", opt->json, "print JSON instead of a table");
+  addStrictFlag(*cmd, opt->read);
   cmd->add_option("--overlap-radius", opt->params.overlapRadius,
                   "m, a point is in the overlap when the other frame has a point this near (by the truth)")
       ->capture_default_str();
@@ -212,7 +215,7 @@ void addRegistration(CLI::App& eval, const Globals& globals) {
     for (const std::string& f : files) {
       if (f.empty())
         throw Error("eval", opt->poses, {}, "a frame has no \"file\"; name the frames on the command line");
-      frames.push_back(readCloud(f));
+      frames.push_back(readInput(f, opt->read, globals));
       globals.log() << "eval: read " << f << " (" << frames.back().size() << " points)\n";
     }
     const RegistrationErrors r =
@@ -282,6 +285,21 @@ void printSegmentation(std::ostream& out, const SegmentationScores& s) {
       << " points\n";
 }
 
+// The two files' invalid points must be the same input points, or the kept points are not paired.
+void checkSameDropped(const PointCloud& labels, const PointCloud& truth, const std::string& labelsFile,
+                      const std::string& truthFile) {
+  const std::vector<std::uint64_t>& a = labels.dropped.index;
+  const std::vector<std::uint64_t>& b = truth.dropped.index;
+  if (a == b) return;
+  const auto [ia, ib] = std::mismatch(a.begin(), a.end(), b.begin(), b.end());
+  const std::uint64_t at =
+      std::min(ia == a.end() ? labels.inputPoints() : *ia, ib == b.end() ? truth.inputPoints() : *ib);
+  throw Error("eval", truthFile, "point " + std::to_string(at),
+              "the invalid points differ from " + labelsFile + "'s (" + std::to_string(b.size()) +
+                  " against " + std::to_string(a.size()) +
+                  " dropped; the first difference here): not the same points");
+}
+
 void addSegmentation(CLI::App& eval, const Globals& globals) {
   struct Options {
     std::string labels, truth, attribute = "class", truthAttribute;
@@ -315,10 +333,13 @@ void addSegmentation(CLI::App& eval, const Globals& globals) {
   cmd->add_flag("--ignore-xyz", opt->ignoreXyz,
                 "do not compare the coordinates (only the point order counts)");
   cmd->callback([opt, &globals] {
-    const PointCloud labels = readCloud(opt->labels);
-    const PointCloud truth = readCloud(opt->truth);
+    // Invalid input points (LABELS.ply keeps them, class -1) are dropped from both and not scored;
+    // both files must have them at the same places.
+    const PointCloud labels = readInput(opt->labels, {}, globals);
+    const PointCloud truth = readInput(opt->truth, {}, globals);
     globals.log() << "eval: read " << opt->labels << " (" << labels.size() << " points) and " << opt->truth
                   << " (" << truth.size() << " points)\n";
+    checkSameDropped(labels, truth, opt->labels, opt->truth);
     if (labels.size() != truth.size())
       throw Error("eval", opt->truth, {},
                   std::to_string(truth.size()) + " points for the " + std::to_string(labels.size()) + " of " +

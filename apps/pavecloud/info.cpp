@@ -1,4 +1,5 @@
-// pavecloud info CLOUD [--json]: point count, bounds, properties, density, CRS.
+// pavecloud info CLOUD [--json] [--strict]: point count, invalid points dropped, bounds, properties,
+// density, CRS.
 #include "commands.hpp"
 
 #include "pave/io.hpp"
@@ -17,6 +18,7 @@ nlohmann::json infoJson(const std::string& file, const PointCloud& cloud, const 
   nlohmann::json j;
   j["file"] = file;
   j["points"] = s.points;
+  j["dropped"] = {{"non_finite", cloud.dropped.nonFinite}, {"zero", cloud.dropped.zero}};
   j["coordinate_type"] = scalarTypeName(cloud.coordinateType);
   if (!s.bounds.empty()) {
     j["bounds"] = {{"min", {s.bounds.min.x(), s.bounds.min.y(), s.bounds.min.z()}},
@@ -36,8 +38,12 @@ nlohmann::json infoJson(const std::string& file, const PointCloud& cloud, const 
 
 void printInfo(std::ostream& out, const std::string& file, const PointCloud& cloud, const CloudStats& s) {
   char line[256];
+  const Crs& crs = cloud.crs;
   out << file << '\n';
   out << "  points       " << s.points << " (coordinates " << scalarTypeName(cloud.coordinateType) << ")\n";
+  if (const DroppedPoints& d = cloud.dropped; d.count() > 0)
+    out << "  dropped      " << d.count() << " invalid of " << cloud.inputPoints() << " in the file ("
+        << d.nonFinite << " NaN/inf, " << d.zero << " at (0, 0, 0))\n";
   if (!s.bounds.empty()) {
     std::snprintf(line, sizeof line, "  bounds x     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.x(),
                   s.bounds.max.x(), s.bounds.extent().x());
@@ -57,9 +63,9 @@ void printInfo(std::ostream& out, const std::string& file, const PointCloud& clo
   for (const auto& a : cloud.attributes) out << ' ' << a.name << ':' << scalarTypeName(a.type);
   out << '\n';
   out << "  crs          ";
-  if (!cloud.crs.known()) out << "unknown";
-  if (cloud.crs.epsg != 0) out << "EPSG:" << cloud.crs.epsg << ' ';
-  if (!cloud.crs.wkt.empty()) out << cloud.crs.wkt.substr(0, 80) << (cloud.crs.wkt.size() > 80 ? "..." : "");
+  if (!crs.known()) out << "unknown";
+  if (crs.epsg != 0) out << "EPSG:" << crs.epsg << ' ';
+  if (!crs.wkt.empty()) out << crs.wkt.substr(0, 80) << (crs.wkt.size() > 80 ? "..." : "");
   out << '\n';
 }
 
@@ -69,14 +75,17 @@ void addInfo(CLI::App& app, const Globals&) {
   struct Options {
     std::string file;
     bool json = false;
+    ReadOptions read;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd =
       app.add_subcommand("info", "Point count, bounds, properties with their types, density and CRS");
   cmd->add_option("CLOUD", opt->file, "point cloud (PLY, LAS or XYZ/TXT/CSV)")->required();
   cmd->add_flag("--json", opt->json, "print JSON instead of text");
+  addStrictFlag(*cmd, opt->read);
   cmd->callback([opt] {
-    const PointCloud cloud = readCloud(opt->file);
+    // The dropped points are part of what info prints, not said on stderr too.
+    const PointCloud cloud = readCloud(opt->file, opt->read);
     const CloudStats stats = cloudStats(cloud);
     if (opt->json)
       std::cout << infoJson(opt->file, cloud, stats).dump(2) << '\n';

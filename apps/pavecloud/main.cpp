@@ -24,6 +24,19 @@ std::ostream& Globals::log() const {
   return verbosity > 0 ? std::cerr : sink;
 }
 
+void addStrictFlag(CLI::App& cmd, ReadOptions& options) {
+  cmd.add_flag(
+      "--strict", options.strict,
+      "refuse a cloud holding invalid points (NaN, inf, exactly (0, 0, 0)) instead of dropping them");
+}
+
+PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals) {
+  PointCloud cloud = readCloud(file, options);
+  if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
+    globals.log() << "read: " << dropped << '\n';
+  return cloud;
+}
+
 } // namespace pave::cli
 
 // Interrupted: the temporary files of the outputs being written go, then the signal does its default.

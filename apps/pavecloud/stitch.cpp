@@ -30,6 +30,7 @@ void addStitch(CLI::App& app, const Globals& globals) {
     std::string output, poses;
     RegistrationMethod method = RegistrationMethod::Wavelet;
     StitchParams params;
+    ReadOptions read;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -46,6 +47,7 @@ void addStitch(CLI::App& app, const Globals& globals) {
       ->transform(CLI::CheckedTransformer(kRegistrationMethods, CLI::ignore_case))
       ->capture_default_str();
   cmd->add_option("--cell", opt->params.raster.cell, "raster cell, m")->capture_default_str();
+  addStrictFlag(*cmd, opt->read);
   cmd->add_option(
          "--fpfh-iterations", opt->params.fpfh.ransac.iterations,
          "RANSAC samples of --method fpfh (Open3D's tutorial value; 10 000 000 registers more pairs)")
@@ -53,7 +55,7 @@ void addStitch(CLI::App& app, const Globals& globals) {
   cmd->callback([opt, &globals] {
     std::vector<PointCloud> frames;
     for (const std::string& f : opt->frames) {
-      frames.push_back(readCloud(f));
+      frames.push_back(readInput(f, opt->read, globals));
       if (frames.back().size() < 100) throw Error("stitch", f, {}, "a frame needs at least 100 points");
     }
     opt->params.method = opt->method;

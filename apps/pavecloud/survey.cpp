@@ -22,6 +22,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
     std::string dir;
     StitchParams stitch;
     DetectParams detect;
+    ReadOptions read;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
@@ -34,6 +35,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
       ->default_str("wavelet");
   cmd->add_option("--interval", opt->detect.summary.interval, "m, length of the per-interval summaries")
       ->capture_default_str();
+  addStrictFlag(*cmd, opt->read);
   cmd->callback([opt, &globals] {
     namespace fs = std::filesystem;
     const auto start = std::chrono::steady_clock::now();
@@ -43,7 +45,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
     for (std::size_t i = 0; i < opt->frames.size(); ++i) {
       bar.show(0.1 * static_cast<double>(i) / static_cast<double>(opt->frames.size()),
                std::string("reading ").append(fs::path(opt->frames[i]).filename().string()));
-      frames.push_back(readCloud(opt->frames[i]));
+      frames.push_back(readInput(opt->frames[i], opt->read, globals));
       if (frames.back().size() < 100)
         throw Error("survey", opt->frames[i], {}, "a frame needs at least 100 points");
     }

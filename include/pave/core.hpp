@@ -71,6 +71,15 @@ struct Crs {
   bool known() const { return !wkt.empty() || epsg != 0; }
 };
 
+// Points a reader left out because their coordinates are invalid, as sensors write them.
+struct DroppedPoints {
+  std::uint64_t nonFinite = 0;      // a coordinate NaN or ±inf
+  std::uint64_t zero = 0;           // exactly (0, 0, 0): a depth camera's "no return"
+  std::vector<std::uint64_t> index; // ascending: each dropped point's index in the file
+  std::vector<Eigen::Vector3d> xyz; // its coordinates as read (world), same order
+  std::uint64_t count() const { return index.size(); }
+};
+
 // A point cloud as a structure of arrays.
 struct PointCloud {
   Eigen::Vector3d origin = Eigen::Vector3d::Zero(); // m, world = origin + (x, y, z)
@@ -80,8 +89,12 @@ struct PointCloud {
   // The on-disk type of the coordinates (PLY float/double; LAS: Int32 scaled). Readers set it and
   // writers honour it where they can, so that a double input is not silently narrowed.
   ScalarType coordinateType = ScalarType::Float64;
+  // The file's invalid points, left out of x, y, z and the attributes. A copy or a transformed cloud
+  // keeps them as read (they describe the file); a cloud built from others' points starts without.
+  DroppedPoints dropped;
 
   std::size_t size() const { return x.size(); }
+  std::uint64_t inputPoints() const { return size() + dropped.count(); } // points the file holds
   bool empty() const { return x.empty(); }
   void reserve(std::size_t n);
   void resize(std::size_t n);                      // resizes coordinates and every attribute
@@ -153,7 +166,12 @@ using RigidTransform = Eigen::Isometry3d;
 // local coordinates stay small enough for float arithmetic.
 Eigen::Vector3d suggestedOrigin(const Eigen::Vector3d& first);
 
-// Applies T to every point of the cloud in world coordinates (origin kept, locals rewritten).
+// The index in the file of the cloud's point `kept` (its index among the points kept), counting the
+// dropped points before it.
+std::uint64_t inputIndex(const PointCloud& cloud, std::size_t kept);
+
+// Applies T to every point of the cloud in world coordinates (origin kept, locals rewritten). The
+// dropped points stay as they were read.
 PointCloud transformed(const PointCloud& cloud, const RigidTransform& T);
 
 // Call once at the start of a program that processes many large grids (the pavecloud command,

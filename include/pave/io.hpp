@@ -1,7 +1,10 @@
 // Point-cloud readers and writers: PLY, LAS, XYZ/TXT/CSV. The format is chosen by content.
 //
 // Readers return world coordinates split as PointCloud::origin + local (see core.hpp), keep every
-// extra per-point property as an Attribute, and set the CRS when the file names one. On any bad
+// extra per-point property as an Attribute, and set the CRS when the file names one.
+// Points with a NaN or infinite coordinate, or exactly (0, 0, 0) in world coordinates, are what
+// sensors write for "no return": readers leave them out and record them in PointCloud::dropped
+// (ReadOptions::strict refuses them instead). On any bad
 // input they throw pave::Error naming the file and the place (line or byte offset); they never
 // allocate more than the file can back, and never crash or hang. Writers write to a temporary
 // file beside the target and rename it into place, so a failed write leaves no partial file.
@@ -25,19 +28,32 @@ std::string_view formatName(CloudFormat f); // "PLY", "LAS", "LAZ", "XYZ", "unkn
 // Format from the first bytes of a file (magic numbers; text that looks numeric is XYZ).
 CloudFormat detectFormat(std::string_view head);
 
+struct ReadOptions {
+  bool strict = false; // refuse the file at its first invalid point instead of dropping them
+};
+
 // Reads any supported file. Errors: missing file, a directory, an empty file, unknown format,
 // LAZ (with how to decompress it), and every format-specific error below.
-PointCloud readCloud(const std::filesystem::path& file);
+PointCloud readCloud(const std::filesystem::path& file, const ReadOptions& options = {});
 
 // Stream readers. `name` is used in error messages; `size` is the number of bytes the stream
 // holds from its current position (used to reject counts the data cannot back).
-PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size);
-PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size);
-PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size);
+PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options = {});
+PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options = {});
+PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options = {});
+// One line for a log, empty when no point was dropped: "NAME: 1234 invalid points dropped (1200
+// NaN/inf, 34 at (0, 0, 0)); 438000 kept".
+std::string droppedSummary(const PointCloud& cloud, const std::string& name);
 
 struct PlyWriteOptions {
   ScalarType coordinates = ScalarType::Float64; // Float32 or Float64; world coordinates are written
   bool ascii = false;                           // false: binary_little_endian
+  // Writes NaN and infinite coordinates as they are, for files that keep every input point (LABELS.ply);
+  // otherwise such a cloud is refused. PointCloud::dropped is never written.
+  bool nonFiniteCoordinates = false;
 };
 // Writes x, y, z and every attribute (as its own ScalarType) as vertex properties.
 void writePly(const PointCloud& cloud, std::ostream& out, const PlyWriteOptions& options = {});

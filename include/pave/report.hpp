@@ -31,7 +31,9 @@ void writeReport(const std::filesystem::path& file, const PointCloud& input, con
                  const std::string& inputName, const std::string& method);
 
 // LABELS.ply of CONTRACT.md: every input point in input order, x y z as read (double unless the
-// input was float), int class, int distress.
+// input was float), int class, int distress. The points the reader dropped (PointCloud::dropped) are
+// written at their input indices with their coordinates as read (NaN, inf or 0), class −1 (not road)
+// and distress 0.
 void writeLabels(const std::filesystem::path& file, const PointCloud& input, const Detection& detection);
 
 } // namespace pave

@@ -162,6 +162,20 @@ Eigen::Vector3d suggestedOrigin(const Eigen::Vector3d& first) {
   return o;
 }
 
+std::uint64_t inputIndex(const PointCloud& cloud, std::size_t kept) {
+  // The d-th dropped point has index[d] − d kept points before it, a non-decreasing count.
+  const std::vector<std::uint64_t>& index = cloud.dropped.index;
+  std::size_t lo = 0, hi = index.size();
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (index[mid] - mid <= kept)
+      lo = mid + 1;
+    else
+      hi = mid;
+  }
+  return kept + lo;
+}
+
 PointCloud transformed(const PointCloud& cloud, const RigidTransform& T) {
   PointCloud out = cloud;
   const Eigen::Matrix3d R = T.linear();

@@ -24,6 +24,30 @@ void checkRecordCount(std::uint64_t count, std::uint64_t recordBytes, std::uint6
                     std::to_string(memory >> 20) + " MiB of memory this machine has");
 }
 
+std::string invalidMessage(const std::string& what, Invalid kind) {
+  return what + (kind == Invalid::Zero ? " is at (0, 0, 0), a sensor's \"no return\""
+                                       : " has a NaN or infinite coordinate");
+}
+
+void recordDropped(DroppedPoints& dropped, std::uint64_t index, const Eigen::Vector3d& xyz, Invalid kind) {
+  ++(kind == Invalid::Zero ? dropped.zero : dropped.nonFinite);
+  dropped.index.push_back(index);
+  dropped.xyz.push_back(xyz);
+}
+
+std::size_t removeEntries(const std::vector<double*>& arrays, std::size_t n,
+                          const std::vector<std::size_t>& drop) {
+  if (drop.empty()) return n;
+  for (double* a : arrays) {
+    std::size_t out = drop.front();
+    for (std::size_t d = 0; d < drop.size(); ++d) {
+      const std::size_t end = d + 1 < drop.size() ? drop[d + 1] : n;
+      for (std::size_t i = drop[d] + 1; i < end; ++i) a[out++] = a[i];
+    }
+  }
+  return n - drop.size();
+}
+
 void readExactly(std::istream& in, char* dst, std::size_t n, const std::string& stage,
                  const std::string& name, std::uint64_t offset, const std::string& what) {
   in.read(dst, static_cast<std::streamsize>(n));

@@ -5,6 +5,7 @@
 #include "pave/io.hpp"
 
 #include <bit>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <istream>
@@ -15,6 +16,25 @@ namespace pave::io {
 
 inline std::string bytePlace(std::uint64_t offset) { return "byte " + std::to_string(offset); }
 inline std::string linePlace(std::uint64_t line) { return "line " + std::to_string(line); }
+
+// What makes a point invalid, as sensors write "no return" (see PointCloud::dropped).
+enum class Invalid { None, NonFinite, Zero };
+
+inline Invalid invalidPoint(double wx, double wy, double wz) {
+  if (!(std::isfinite(wx) && std::isfinite(wy) && std::isfinite(wz))) return Invalid::NonFinite;
+  return wx == 0 && wy == 0 && wz == 0 ? Invalid::Zero : Invalid::None;
+}
+
+// "<what> has a NaN or infinite coordinate" or "<what> is at (0, 0, 0), a sensor's "no return"".
+std::string invalidMessage(const std::string& what, Invalid kind);
+
+// Records point `index` of the file (world coordinates as read) as dropped; indices must ascend.
+void recordDropped(DroppedPoints& dropped, std::uint64_t index, const Eigen::Vector3d& xyz, Invalid kind);
+
+// Keeps the first n values of each array but those at the ascending positions `drop`, in order;
+// returns n − drop.size().
+std::size_t removeEntries(const std::vector<double*>& arrays, std::size_t n,
+                          const std::vector<std::size_t>& drop);
 
 // Refuses a declared record count that the remaining bytes cannot back or that would need more
 // memory than the machine has (`memoryPerRecord` bytes each once read).

@@ -45,7 +45,7 @@ CloudFormat detectFormat(std::string_view head) {
   return sawPrintable ? CloudFormat::Xyz : CloudFormat::Unknown;
 }
 
-PointCloud readCloud(const fs::path& file) {
+PointCloud readCloud(const fs::path& file, const ReadOptions& options) {
   const std::string name = file.string();
   std::error_code ec;
   const auto status = fs::status(file, ec);
@@ -63,9 +63,9 @@ PointCloud readCloud(const fs::path& file) {
   in.seekg(0);
   PointCloud cloud;
   switch (detectFormat(head)) {
-  case CloudFormat::Ply: cloud = readPly(in, name, size); break;
-  case CloudFormat::Las: cloud = readLas(in, name, size); break;
-  case CloudFormat::Xyz: cloud = readXyz(in, name, size); break;
+  case CloudFormat::Ply: cloud = readPly(in, name, size, options); break;
+  case CloudFormat::Las: cloud = readLas(in, name, size, options); break;
+  case CloudFormat::Xyz: cloud = readXyz(in, name, size, options); break;
   case CloudFormat::Laz:
     throw Error("las", name, {},
                 "LAZ (compressed LAS) is not read; decompress it first, e.g. `laszip -i in.laz -o out.las` "
@@ -74,6 +74,13 @@ PointCloud readCloud(const fs::path& file) {
     throw Error("read", name, io::bytePlace(0), "unknown format (expected PLY, LAS or XYZ/TXT/CSV text)");
   }
   return cloud;
+}
+
+std::string droppedSummary(const PointCloud& cloud, const std::string& name) {
+  const DroppedPoints& d = cloud.dropped;
+  if (d.count() == 0) return {};
+  return name + ": " + std::to_string(d.count()) + " invalid points dropped (" + std::to_string(d.nonFinite) +
+         " NaN/inf, " + std::to_string(d.zero) + " at (0, 0, 0)); " + std::to_string(cloud.size()) + " kept";
 }
 
 namespace {

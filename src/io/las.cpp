@@ -13,9 +13,6 @@
 #include <limits>
 #include <ostream>
 
-#if defined(__linux__)
-#endif
-
 namespace pave {
 
 namespace {
@@ -336,7 +333,8 @@ std::string geoKeyDirectory(int epsg) {
 
 } // namespace
 
-PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size) {
+PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options) {
   Source src{in, name, size};
   std::array<char, hdr::size14> h{};
   in.read(h.data(), static_cast<std::streamsize>(std::min<std::uint64_t>(size, hdr::size12)));
@@ -453,21 +451,58 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
   std::vector<char> block(static_cast<std::size_t>(std::min<std::uint64_t>(count, perBlock)) * recordLength);
   for (auto& c : columns) io::reserveForBulkFill(*c.values, static_cast<std::size_t>(count));
   const std::string what = "the point data (" + std::to_string(count) + " points declared)";
+  // The stored integers that encode world 0 on each axis (within half a scale step), where one does:
+  // a depth camera's (0, 0, 0) "no return" written through scale and offset.
+  std::array<std::int64_t, 3> zero{};
+  for (int k = 0; k < 3; ++k) {
+    const double q = std::round(-offset[k] / scale[k]);
+    const bool encodes =
+        std::abs(q) <= 2147483647.0 && std::abs(offset[k] + scale[k] * q) <= 0.5 * std::abs(scale[k]);
+    zero[k] = encodes ? static_cast<std::int64_t>(q) : std::numeric_limits<std::int64_t>::max();
+  }
+  const auto stored = [&](const char* record, int k) { return io::loadLE<std::int32_t>(record + 4 * k); };
+  const auto isZero = [&](const char* r) {
+    return stored(r, 0) == zero[0] && stored(r, 1) == zero[1] && stored(r, 2) == zero[2];
+  };
+  std::vector<double*> at(columns.size());
+  std::vector<std::size_t> drop;
+  std::size_t kept = 0;
   for (std::size_t done = 0; done < count;) {
     const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(perBlock, count - done));
     src.read(block.data(), n * recordLength, what);
+    drop.clear();
+    for (std::size_t j = 0; j < n; ++j) {
+      const char* r = block.data() + j * recordLength;
+      if (!isZero(r)) continue;
+      const std::uint64_t index = done + j;
+      if (options.strict)
+        fail(name, pointOffset + index * recordLength,
+             io::invalidMessage("point " + std::to_string(index) + " of " + std::to_string(count),
+                                io::Invalid::Zero));
+      Eigen::Vector3d w;
+      for (int k = 0; k < 3; ++k) w[k] = offset[k] + scale[k] * stored(r, k);
+      io::recordDropped(cloud.dropped, index, w, io::Invalid::Zero);
+      drop.push_back(j);
+    }
     if (done == 0) {
-      // Local coordinates keep precision as (offset − origin) + X·scale.
+      // Local coordinates keep precision as (offset − origin) + X·scale, around the first valid point.
+      std::size_t j = 0;
+      while (j + 1 < n && isZero(block.data() + j * recordLength)) ++j;
       Eigen::Vector3d first;
-      for (int k = 0; k < 3; ++k) first[k] = offset[k] + scale[k] * io::loadLE<std::int32_t>(&block[4 * k]);
+      for (int k = 0; k < 3; ++k)
+        first[k] = offset[k] + scale[k] * stored(block.data() + j * recordLength, k);
       cloud.origin = suggestedOrigin(first);
       for (int k = 0; k < 3; ++k) columns[k].add = offset[k] - cloud.origin[k];
     }
     // Growing each array by one block just before filling it keeps the zero-fill in cache.
-    for (const Column& c : columns) {
-      c.values->resize(done + n);
-      decode(c, block.data(), recordLength, n, c.values->data() + done);
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      columns[c].values->resize(kept + n);
+      at[c] = columns[c].values->data() + kept;
+      decode(columns[c], block.data(), recordLength, n, at[c]);
     }
+    kept += io::removeEntries(at, n, drop);
+    if (!drop.empty())
+      for (const Column& c : columns) c.values->resize(kept);
     done += n;
   }
 

@@ -19,6 +19,7 @@
 #include <optional>
 #include <ostream>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -293,9 +294,29 @@ std::vector<double*> slotArrays(PointCloud& cloud) {
   return out;
 }
 
-std::string nonFiniteMessage(std::uint64_t index, std::uint64_t count) {
-  return "vertex " + std::to_string(index) + " of " + std::to_string(count) +
-         " has a NaN or infinite coordinate";
+std::string vertexName(std::uint64_t index, std::uint64_t count) {
+  return "vertex " + std::to_string(index) + " of " + std::to_string(count);
+}
+
+// One decoded record (values[k] per property) becomes point `kept` of the cloud, which then counts
+// it, or is recorded as dropped when its coordinates are invalid (refused at place() when strict).
+template <class Place>
+void keepOrDrop(const std::vector<double>& values, const VertexLayout& lay,
+                const std::vector<double*>& arrays, std::uint64_t index, std::uint64_t count,
+                std::uint64_t& kept, PointCloud& cloud, const ReadOptions& options, const std::string& name,
+                const Place& place) {
+  const Eigen::Vector3d world(values[lay.axisProperty[0]], values[lay.axisProperty[1]],
+                              values[lay.axisProperty[2]]);
+  if (const io::Invalid kind = io::invalidPoint(world.x(), world.y(), world.z()); kind != io::Invalid::None) {
+    if (options.strict) fail(name, place(), io::invalidMessage(vertexName(index, count), kind));
+    return io::recordDropped(cloud.dropped, index, world, kind);
+  }
+  if (kept == 0) cloud.origin = suggestedOrigin(world);
+  for (std::size_t k = 0; k < values.size(); ++k) {
+    const int slot = lay.slot[k];
+    if (slot >= 0) arrays[slot][kept] = values[k] - (slot < 3 ? cloud.origin[slot] : 0.0);
+  }
+  ++kept;
 }
 
 // ---------------------------------------------------------------------------------------------- binary
@@ -397,16 +418,20 @@ void skipBinaryElement(ByteSource& src, const Element& e, bool big, const std::s
   for (std::uint64_t i = 0; i < e.count; ++i) readRecord(src, e, i, big, nullptr, name);
 }
 
-using ColumnDecoder = void (*)(const char* p, std::size_t stride, std::size_t n, double shift, double* out);
+// Decodes a column; true when a value is NaN or infinite (checked while the value is in a register:
+// a later pass over the arrays costs a tenth of the read).
+using ColumnDecoder = bool (*)(const char* p, std::size_t stride, std::size_t n, double shift, double* out);
 
 template <class T, bool Big>
-void decodeColumn(const char* p, std::size_t stride, std::size_t n, double shift, double* out) {
+bool decodeColumn(const char* p, std::size_t stride, std::size_t n, double shift, double* out) {
+  bool nonFinite = false;
   for (std::size_t i = 0; i < n; ++i, p += stride) {
-    if constexpr (Big)
-      out[i] = static_cast<double>(io::loadBE<T>(p)) - shift;
-    else
-      out[i] = static_cast<double>(io::loadLE<T>(p)) - shift;
+    const auto v = static_cast<double>(Big ? io::loadBE<T>(p) : io::loadLE<T>(p));
+    out[i] = v - shift;
+    if constexpr (std::is_floating_point_v<T>)
+      nonFinite |= !(std::abs(v) <= std::numeric_limits<double>::max());
   }
+  return nonFinite;
 }
 
 template <bool Big> ColumnDecoder decoderFor(ScalarType t) {
@@ -425,24 +450,24 @@ template <bool Big> ColumnDecoder decoderFor(ScalarType t) {
   return decodeColumn<double, Big>;
 }
 
-// Index of the first non-finite value, or n. The first pass is branch-free so that it vectorises.
-std::size_t firstNonFinite(const double* v, std::size_t n) {
-  bool bad = false;
-  for (std::size_t i = 0; i < n; ++i) bad |= !(std::abs(v[i]) <= std::numeric_limits<double>::max());
-  if (!bad) return n;
-  return static_cast<std::size_t>(std::find_if(v, v + n, [](double d) { return !std::isfinite(d); }) - v);
+// Whether any of the n points lies exactly at `zero` (where world (0, 0, 0) lands in local
+// coordinates): one well-predicted branch a point. A hit is confirmed on the raw values (a tiny
+// coordinate can round onto `zero`).
+bool anyAt(const double* x, const double* y, const double* z, std::size_t n, const Eigen::Vector3d& zero) {
+  for (std::size_t i = 0; i < n; ++i)
+    if (x[i] == zero.x() && y[i] == zero.y() && z[i] == zero.z()) return true;
+  return false;
 }
 
 // The common case: no list in the vertex record, so every record has the same layout.
 void readFixedVertices(ByteSource& src, const Element& v, const VertexLayout& lay, bool big,
-                       PointCloud& cloud, const std::string& name) {
+                       PointCloud& cloud, const std::string& name, const ReadOptions& options) {
   struct Column {
     std::size_t offset;
     ColumnDecoder decode;
-    double* out;
     int slot;
   };
-  const std::vector<double*> arrays = slotArrays(cloud);
+  std::vector<double*> arrays = slotArrays(cloud);
   std::vector<Column> columns;
   std::array<std::size_t, 3> axisOffset{};
   std::size_t stride = 0;
@@ -450,51 +475,74 @@ void readFixedVertices(ByteSource& src, const Element& v, const VertexLayout& la
     const ScalarType t = v.properties[k].type;
     const int slot = lay.slot[k];
     if (slot < 3) axisOffset[slot] = stride;
-    columns.push_back({stride, big ? decoderFor<true>(t) : decoderFor<false>(t), arrays[slot], slot});
+    columns.push_back({stride, big ? decoderFor<true>(t) : decoderFor<false>(t), slot});
     stride += scalarTypeSize(t);
   }
+  const auto rawPoint = [&](const char* record) {
+    Eigen::Vector3d w;
+    for (int a = 0; a < 3; ++a) w[a] = io::loadScalar(lay.axisType[a], record + axisOffset[a], big);
+    return w;
+  };
+  // The origin from the first valid point that the first fill brought (invalid points often lead).
   if (!src.fill(stride)) truncated(src, v, 0, name);
-  Eigen::Vector3d first;
-  for (int a = 0; a < 3; ++a) first[a] = io::loadScalar(lay.axisType[a], src.data() + axisOffset[a], big);
+  Eigen::Vector3d first = rawPoint(src.data());
+  const std::uint64_t scan = std::min<std::uint64_t>(v.count, src.available() / stride);
+  for (std::uint64_t j = 1;
+       j < scan && io::invalidPoint(first.x(), first.y(), first.z()) != io::Invalid::None; ++j)
+    first = rawPoint(src.data() + j * stride);
   cloud.origin = suggestedOrigin(first);
+  const Eigen::Vector3d zero = -cloud.origin;
 
   const std::size_t perBlock = std::max<std::size_t>(1, kBlockBytes / stride);
+  std::uint64_t kept = 0;
+  std::vector<std::size_t> drop;
+  std::vector<double*> at(arrays.size());
   for (std::uint64_t i = 0; i < v.count;) {
     const auto n = static_cast<std::size_t>(std::min<std::uint64_t>(v.count - i, perBlock));
     if (!src.fill(n * stride)) truncated(src, v, i + src.available() / stride, name);
+    for (std::size_t s = 0; s < arrays.size(); ++s) at[s] = arrays[s] + kept;
+    bool nonFinite = false;
     for (const Column& c : columns)
-      c.decode(src.data() + c.offset, stride, n, c.slot < 3 ? cloud.origin[c.slot] : 0.0, c.out + i);
-    for (int a = 0; a < 3; ++a) {
-      if (isIntegral(lay.axisType[a])) continue;
-      const std::size_t j = firstNonFinite(arrays[a] + i, n);
-      if (j < n) fail(name, io::bytePlace(src.offset() + j * stride), nonFiniteMessage(i + j, v.count));
+      nonFinite |=
+          c.decode(src.data() + c.offset, stride, n, c.slot < 3 ? cloud.origin[c.slot] : 0.0, at[c.slot]) &&
+          c.slot < 3;
+    drop.clear();
+    if (nonFinite || anyAt(at[0], at[1], at[2], n, zero)) {
+      for (std::size_t j = 0; j < n; ++j) {
+        const Eigen::Vector3d w = rawPoint(src.data() + j * stride);
+        const io::Invalid kind = io::invalidPoint(w.x(), w.y(), w.z());
+        if (kind == io::Invalid::None) continue;
+        if (options.strict)
+          fail(name, io::bytePlace(src.offset() + j * stride),
+               io::invalidMessage(vertexName(i + j, v.count), kind));
+        io::recordDropped(cloud.dropped, i + j, w, kind);
+        drop.push_back(j);
+      }
     }
+    kept += io::removeEntries(at, n, drop);
     src.consume(n * stride);
     i += n;
   }
+  if (kept < v.count) cloud.resize(static_cast<std::size_t>(kept));
 }
 
 // Vertex records with a list property: walked one property at a time.
 void readVariableVertices(ByteSource& src, const Element& v, const VertexLayout& lay, bool big,
-                          PointCloud& cloud, const std::string& name) {
+                          PointCloud& cloud, const std::string& name, const ReadOptions& options) {
   const std::vector<double*> arrays = slotArrays(cloud);
   std::vector<double> values(v.properties.size());
+  std::uint64_t kept = 0;
   for (std::uint64_t i = 0; i < v.count; ++i) {
     const std::uint64_t start = src.offset();
     readRecord(src, v, i, big, values.data(), name);
-    const Eigen::Vector3d world(values[lay.axisProperty[0]], values[lay.axisProperty[1]],
-                                values[lay.axisProperty[2]]);
-    if (!world.allFinite()) fail(name, io::bytePlace(start), nonFiniteMessage(i, v.count));
-    if (i == 0) cloud.origin = suggestedOrigin(world);
-    for (std::size_t k = 0; k < values.size(); ++k) {
-      const int slot = lay.slot[k];
-      if (slot >= 0) arrays[slot][i] = values[k] - (slot < 3 ? cloud.origin[slot] : 0.0);
-    }
+    keepOrDrop(values, lay, arrays, i, v.count, kept, cloud, options, name,
+               [&] { return io::bytePlace(start); });
   }
+  if (kept < v.count) cloud.resize(static_cast<std::size_t>(kept));
 }
 
 void readBinary(std::istream& in, const Header& h, std::size_t vi, const VertexLayout& lay, PointCloud& cloud,
-                const std::string& name, std::uint64_t size) {
+                const std::string& name, std::uint64_t size, const ReadOptions& options) {
   ByteSource src(in, h.bytes, size - h.bytes);
   const bool big = h.encoding == Encoding::BinaryBig;
   for (std::size_t k = 0; k < vi; ++k) skipBinaryElement(src, h.elements[k], big, name);
@@ -504,9 +552,9 @@ void readBinary(std::istream& in, const Header& h, std::size_t vi, const VertexL
   resizeCloud(cloud, v.count);
   if (v.count == 0) return;
   if (v.fixedSize())
-    readFixedVertices(src, v, lay, big, cloud, name);
+    readFixedVertices(src, v, lay, big, cloud, name, options);
   else
-    readVariableVertices(src, v, lay, big, cloud, name);
+    readVariableVertices(src, v, lay, big, cloud, name, options);
 }
 
 // ----------------------------------------------------------------------------------------------- ascii
@@ -648,7 +696,7 @@ void checkAsciiCount(const Element& e, std::uint64_t bytes, std::uint64_t memory
 }
 
 void readAscii(std::istream& in, const Header& h, std::size_t vi, const VertexLayout& lay, PointCloud& cloud,
-               const std::string& name, std::uint64_t size) {
+               const std::string& name, std::uint64_t size, const ReadOptions& options) {
   const std::uint64_t bytes = size - h.bytes;
   LineSource lines(in, bytes, h.lines, name);
   std::string_view text;
@@ -672,18 +720,14 @@ void readAscii(std::istream& in, const Header& h, std::size_t vi, const VertexLa
   resizeCloud(cloud, v.count);
   const std::vector<double*> arrays = slotArrays(cloud);
   std::vector<double> values(v.properties.size());
+  std::uint64_t kept = 0;
   for (std::uint64_t i = 0; i < v.count; ++i) {
     nextRecord(v, i);
     parseAsciiRecord(text, lines.line(), v, i, values.data(), name);
-    const Eigen::Vector3d world(values[lay.axisProperty[0]], values[lay.axisProperty[1]],
-                                values[lay.axisProperty[2]]);
-    if (!world.allFinite()) fail(name, io::linePlace(lines.line()), nonFiniteMessage(i, v.count));
-    if (i == 0) cloud.origin = suggestedOrigin(world);
-    for (std::size_t k = 0; k < values.size(); ++k) {
-      const int slot = lay.slot[k];
-      if (slot >= 0) arrays[slot][i] = values[k] - (slot < 3 ? cloud.origin[slot] : 0.0);
-    }
+    keepOrDrop(values, lay, arrays, i, v.count, kept, cloud, options, name,
+               [&] { return io::linePlace(lines.line()); });
   }
+  if (kept < v.count) cloud.resize(static_cast<std::size_t>(kept));
 }
 
 // ---------------------------------------------------------------------------------------------- writer
@@ -777,7 +821,8 @@ void writeAsciiBody(const PointCloud& cloud, const std::vector<OutColumn>& cols,
 
 } // namespace
 
-PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size) {
+PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options) {
   const Header h = readHeader(in, name, size);
   const auto vertex =
       std::find_if(h.elements.begin(), h.elements.end(), [](const Element& e) { return e.name == "vertex"; });
@@ -786,14 +831,20 @@ PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size
   const VertexLayout lay = planVertices(*vertex, cloud, name);
   const auto vi = static_cast<std::size_t>(vertex - h.elements.begin());
   if (h.encoding == Encoding::Ascii)
-    readAscii(in, h, vi, lay, cloud, name, size);
+    readAscii(in, h, vi, lay, cloud, name, size, options);
   else
-    readBinary(in, h, vi, lay, cloud, name, size);
+    readBinary(in, h, vi, lay, cloud, name, size, options);
   return cloud;
 }
 
 void writePly(const PointCloud& cloud, std::ostream& out, const PlyWriteOptions& options) {
-  cloud.validate(); // the reader refuses NaN coordinates, so never write them
+  if (!options.nonFiniteCoordinates) {
+    cloud.validate(); // the reader drops NaN coordinates, so never write them unasked
+  } else if (cloud.y.size() != cloud.x.size() || cloud.z.size() != cloud.x.size() ||
+             std::any_of(cloud.attributes.begin(), cloud.attributes.end(),
+                         [&](const Attribute& a) { return a.values.size() != cloud.x.size(); })) {
+    fail({}, {}, "coordinate and attribute arrays differ in length");
+  }
   const std::vector<OutColumn> cols = outColumns(cloud, options);
   std::string header = std::string("ply\nformat ") + (options.ascii ? "ascii" : "binary_little_endian") +
                        " 1.0\ncomment pavecloud\nelement vertex " + std::to_string(cloud.size()) + "\n";

@@ -45,6 +45,7 @@ std::string lower(std::string_view s) {
 
 struct Parser {
   const std::string& name;
+  const ReadOptions& options;
   PointCloud cloud;
   std::vector<std::string> header;   // column names, empty when there is no header
   int xyz[3] = {0, 1, 2};            // column of x, y, z
@@ -101,8 +102,13 @@ struct Parser {
       throw Error("xyz", name, io::linePlace(lineNo),
                   "expected " + std::to_string(columns) + " columns, found " + std::to_string(tokens.size()));
     const double wx = values[xyz[0]], wy = values[xyz[1]], wz = values[xyz[2]];
-    if (!std::isfinite(wx) || !std::isfinite(wy) || !std::isfinite(wz))
-      throw Error("xyz", name, io::linePlace(lineNo), "coordinate is NaN or infinite");
+    if (const io::Invalid kind = io::invalidPoint(wx, wy, wz); kind != io::Invalid::None) {
+      const std::uint64_t index = cloud.inputPoints();
+      if (options.strict)
+        throw Error("xyz", name, io::linePlace(lineNo),
+                    io::invalidMessage("point " + std::to_string(index), kind));
+      return io::recordDropped(cloud.dropped, index, {wx, wy, wz}, kind);
+    }
     if (cloud.empty()) cloud.origin = suggestedOrigin({wx, wy, wz});
     cloud.push_back(wx, wy, wz);
     for (std::size_t a = 0; a < attributeColumns.size(); ++a)
@@ -121,8 +127,9 @@ struct Parser {
 
 } // namespace
 
-PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size) {
-  Parser parser{name, {}, {}, {0, 1, 2}, {}, 0, {}, {}};
+PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options) {
+  Parser parser{name, options, {}, {}, {0, 1, 2}, {}, 0, {}, {}};
   parser.cloud.coordinateType = ScalarType::Float64;
   // Blocks of up to 4 MiB; a small file gets a small buffer. The cloud grows with the text, so the
   // file itself bounds the memory.

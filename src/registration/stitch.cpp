@@ -407,7 +407,7 @@ Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTr
       s.cloud.y[j] = q.y();
       s.cloud.z[j] = q.z();
       s.frameOfPoint.values[j] = first + k;
-      s.pointOfFrame.values[j++] = static_cast<double>(i);
+      s.pointOfFrame.values[j++] = static_cast<double>(inputIndex(f.cloud, i)); // in the file read
     }
   }
   s.cloud.coordinateType = ScalarType::Float32;

@@ -40,6 +40,7 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
                  : nlohmann::json(nullptr);
   j["method"] = method;
   j["points"] = input.size();
+  j["dropped"] = {{"non_finite", input.dropped.nonFinite}, {"zero", input.dropped.zero}};
   j["orientation"] = {{"kind", d.orientation == Orientation::CameraFrame ? "camera_frame" : "z_up"},
                       {"note", d.orientationNote}};
   j["reference"] = {{"model", surfaceModelName(s.reference.model)},
@@ -103,21 +104,42 @@ void writeReport(const std::filesystem::path& file, const PointCloud& input, con
 }
 
 void writeLabels(const std::filesystem::path& file, const PointCloud& input, const Detection& d) {
+  // Every input point in input order: the reader's dropped points go back at their indices, as read
+  // (NaN or 0), not road and no distress; the detection's results are per kept point.
+  const RutSegmentation& s = d.segmentation;
+  const DroppedPoints& dropped = input.dropped;
+  const auto total = static_cast<std::size_t>(input.inputPoints());
+  if (s.pointClass.size() != input.size() || s.pointDistress.size() != input.size())
+    throw Error("labels", file.string(), {}, "the detection's labels are not one per point of the cloud");
   PointCloud labels;
   labels.origin = input.origin;
-  labels.x = input.x;
-  labels.y = input.y;
-  labels.z = input.z;
   labels.crs = input.crs;
-  Attribute cls{"class", ScalarType::Int32, {}}, distress{"distress", ScalarType::Int32, {}};
-  cls.values.resize(d.segmentation.pointClass.size());
-  for (std::size_t i = 0; i < cls.values.size(); ++i)
-    cls.values[i] = static_cast<double>(static_cast<int>(d.segmentation.pointClass[i]));
-  distress.values.assign(d.segmentation.pointDistress.begin(), d.segmentation.pointDistress.end());
-  labels.attributes = {cls, distress};
+  labels.resize(total);
+  Attribute cls{"class", ScalarType::Int32, std::vector<double>(total)};
+  Attribute distress{"distress", ScalarType::Int32, std::vector<double>(total)};
+  std::size_t kept = 0, next = 0;
+  for (std::size_t i = 0; i < total; ++i) {
+    if (next < dropped.index.size() && dropped.index[next] == i) {
+      const Eigen::Vector3d local = dropped.xyz[next++] - input.origin;
+      labels.x[i] = local.x();
+      labels.y[i] = local.y();
+      labels.z[i] = local.z();
+      cls.values[i] = static_cast<double>(static_cast<int>(DistressClass::NotRoad));
+      continue;
+    }
+    if (kept == input.size())
+      throw Error("labels", file.string(), {},
+                  "the cloud's dropped point indices are not ascending in the input");
+    labels.x[i] = input.x[kept];
+    labels.y[i] = input.y[kept];
+    labels.z[i] = input.z[kept];
+    cls.values[i] = static_cast<double>(static_cast<int>(s.pointClass[kept]));
+    distress.values[i] = s.pointDistress[kept++];
+  }
+  labels.attributes = {std::move(cls), std::move(distress)};
   const ScalarType coordinates =
       input.coordinateType == ScalarType::Float32 ? ScalarType::Float32 : ScalarType::Float64;
-  writePly(labels, file, {.coordinates = coordinates});
+  writePly(labels, file, {.coordinates = coordinates, .nonFiniteCoordinates = true});
 }
 
 } // namespace pave
