@@ -1,6 +1,6 @@
 // Invalid points as sensors write them (NaN, inf, (0, 0, 0)) through the command as users script it:
 // dropped with one line on stderr, refused with --strict, back at their places in LABELS.ply, paired
-// by eval segmentation; and what info says about them.
+// by eval segmentation; and what info says about them, and about the reader's notes.
 #include "pave/io.hpp"
 
 #include "cli_run.hpp"
@@ -169,6 +169,25 @@ TEST(InvalidPoints, InfoShowsTheDroppedCountsInTextAndJson) {
   EXPECT_EQ(j["dropped"]["non_finite"], 1);
   EXPECT_EQ(j["dropped"]["zero"], 2);
   EXPECT_EQ(j["points"], 2);
+}
+
+TEST(InvalidPoints, WrongLasHeaderBoundsAreOneNoteLineOnStderrAndInInfo) {
+  pave::test::Scratch dir;
+  const pave::PointCloud patch = roadPatch();
+  pave::writeLas(patch, dir / "phone.las");
+  { // libLAS 1.2 as phone apps use it: the six bounds at byte 179 left zero
+    std::fstream f(dir / "phone.las", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(179);
+    const std::string zeros(48, '\0');
+    f.write(zeros.data(), 48);
+  }
+  const std::string file = (dir / "phone.las").string();
+  const CliRun info = pavecloud("info " + file, dir);
+  ASSERT_EQ(info.status, 0) << info.err;
+  EXPECT_NE(info.out.find("  note         header bounds (x 0.0000 .. 0.0000"), std::string::npos) << info.out;
+  const CliRun detect = pavecloud("detect " + file + " -o " + (dir / "r.json").string(), dir);
+  ASSERT_EQ(detect.status, 0) << detect.err;
+  EXPECT_NE(detect.err.find("read: " + file + ": header bounds (x 0.0000"), std::string::npos) << detect.err;
 }
 
 } // namespace

@@ -507,6 +507,30 @@ TEST(LasRead, PointsAtWorldZeroAreDroppedAfterScaleAndOffset) {
   }
 }
 
+// libLAS 1.2 (phone apps) writes the header's bounds as zeros: noted, recomputed, never refused.
+TEST(LasRead, HeaderBoundsThatDisagreeWithThePointsAreNotedNotRefused) {
+  HeaderSpec h;
+  h.legacyCount = 2;
+  const pave::PointCloud zeros =
+      readBytes(packHeader(h).s + record0(100, 200, 300, 1, 0x09, 2) + record0(150, 250, 350, 1, 0x09, 2));
+  ASSERT_EQ(zeros.size(), 2u);
+  ASSERT_EQ(zeros.notes.size(), 1u);
+  EXPECT_NE(zeros.notes[0].find("header bounds (x 0.0000 .. 0.0000, y 0.0000 .. 0.0000"), std::string::npos)
+      << zeros.notes[0];
+  EXPECT_NE(zeros.notes[0].find("points' (x 1.0000 .. 1.5000, y 2.0000 .. 2.5000, z 3.0000 .. 3.5000)"),
+            std::string::npos)
+      << zeros.notes[0];
+  EXPECT_EQ(pave::bounds(zeros).max, Eigen::Vector3d(1.5, 2.5, 3.5));
+  // Right bounds give no note, dropped (0, 0, 0) points counted in them as a writer counts them.
+  pave::PointCloud cloud = surveyCloud(0, 20);
+  EXPECT_TRUE(readBytes(writeBytes(cloud, {})).notes.empty());
+  cloud.origin.setZero();
+  cloud.x[3] = cloud.y[3] = cloud.z[3] = 0;
+  const pave::PointCloud back = readBytes(writeBytes(cloud, {1e-3, 2, 0}));
+  EXPECT_EQ(back.dropped.index, std::vector<std::uint64_t>{3});
+  EXPECT_TRUE(back.notes.empty()) << back.notes[0];
+}
+
 // A valid 1.2 format 0 file of `n` points, with a 4-byte opaque VLR.
 std::string smallFile(std::uint32_t n = 3) {
   const std::string vlr = packVlr("someone", 1, "abcd");

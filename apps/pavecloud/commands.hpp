@@ -24,7 +24,8 @@ struct Globals {
 void addStrictFlag(CLI::App& cmd, ReadOptions& options);
 
 // Reads a cloud as every command does: invalid points dropped (refused with --strict), saying on the
-// log how many in one line ("read: FILE: 12 invalid points dropped (...); 9988 kept").
+// log how many in one line ("read: FILE: 12 invalid points dropped (...); 9988 kept"), and the reader's
+// notes one a line ("read: FILE: header bounds ...").
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals);
 
 // The names of --method of `stitch` and `survey`.

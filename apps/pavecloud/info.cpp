@@ -1,5 +1,5 @@
 // pavecloud info CLOUD [--json] [--strict]: point count, invalid points dropped, bounds, properties,
-// density, CRS.
+// density, CRS, the reader's notes.
 #include "commands.hpp"
 
 #include "pave/io.hpp"
@@ -33,6 +33,7 @@ nlohmann::json infoJson(const std::string& file, const PointCloud& cloud, const 
   j["properties"] = props;
   j["crs"] =
       cloud.crs.known() ? nlohmann::json{{"epsg", cloud.crs.epsg}, {"wkt", cloud.crs.wkt}} : nlohmann::json();
+  j["notes"] = cloud.notes;
   return j;
 }
 
@@ -67,6 +68,7 @@ void printInfo(std::ostream& out, const std::string& file, const PointCloud& clo
   if (crs.epsg != 0) out << "EPSG:" << crs.epsg << ' ';
   if (!crs.wkt.empty()) out << crs.wkt.substr(0, 80) << (crs.wkt.size() > 80 ? "..." : "");
   out << '\n';
+  for (const std::string& note : cloud.notes) out << "  note         " << note << '\n';
 }
 
 } // namespace
@@ -84,7 +86,7 @@ void addInfo(CLI::App& app, const Globals&) {
   cmd->add_flag("--json", opt->json, "print JSON instead of text");
   addStrictFlag(*cmd, opt->read);
   cmd->callback([opt] {
-    // The dropped points are part of what info prints, not said on stderr too.
+    // The dropped points and the reader's notes are part of what info prints, not said on stderr too.
     const PointCloud cloud = readCloud(opt->file, opt->read);
     const CloudStats stats = cloudStats(cloud);
     if (opt->json)

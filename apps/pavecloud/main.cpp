@@ -34,6 +34,7 @@ PointCloud readInput(const std::string& file, const ReadOptions& options, const 
   PointCloud cloud = readCloud(file, options);
   if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
     globals.log() << "read: " << dropped << '\n';
+  for (const std::string& note : cloud.notes) globals.log() << "read: " << file << ": " << note << '\n';
   return cloud;
 }
 

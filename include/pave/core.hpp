@@ -92,6 +92,9 @@ struct PointCloud {
   // The file's invalid points, left out of x, y, z and the attributes. A copy or a transformed cloud
   // keeps them as read (they describe the file); a cloud built from others' points starts without.
   DroppedPoints dropped;
+  // What a reader noticed and mended (e.g. LAS header bounds that disagree with the points), one
+  // sentence each, for the commands to print.
+  std::vector<std::string> notes;
 
   std::size_t size() const { return x.size(); }
   std::uint64_t inputPoints() const { return size() + dropped.count(); } // points the file holds

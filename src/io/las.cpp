@@ -8,6 +8,7 @@
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <istream>
 #include <limits>
@@ -331,6 +332,36 @@ std::string geoKeyDirectory(int epsg) {
   return payload;
 }
 
+// Phone apps (libLAS 1.2) write the header's bounds as zeros. Bounds off the records' (dropped ones
+// included, as a writer counts them) by more than half a scale step are not refused, only noted with
+// the bounds of the points kept: nothing here reads them, every user computes its own.
+void checkHeaderBounds(const char* h, const Eigen::Vector3d& scale, const Eigen::Vector3d& offset,
+                       const std::array<std::int32_t, 3>& lo, const std::array<std::int32_t, 3>& hi,
+                       PointCloud& cloud) {
+  Bounds header, records;
+  bool agree = true;
+  for (int k = 0; k < 3; ++k) {
+    header.max[k] = io::loadLE<double>(h + hdr::max + 16 * k);
+    header.min[k] = io::loadLE<double>(h + hdr::max + 16 * k + 8);
+    const double a = offset[k] + scale[k] * lo[k], b = offset[k] + scale[k] * hi[k];
+    records.min[k] = std::min(a, b);
+    records.max[k] = std::max(a, b);
+    const double slack = 0.5 * std::abs(scale[k]) * (1 + 1e-9);
+    agree = agree && std::abs(header.min[k] - records.min[k]) <= slack &&
+            std::abs(header.max[k] - records.max[k]) <= slack;
+  }
+  if (agree) return;
+  const auto range = [](const Bounds& r) {
+    char text[256];
+    std::snprintf(text, sizeof text, "x %.4f .. %.4f, y %.4f .. %.4f, z %.4f .. %.4f", r.min.x(), r.max.x(),
+                  r.min.y(), r.max.y(), r.min.z(), r.max.z());
+    return std::string(text);
+  };
+  const Bounds kept = cloud.empty() ? records : bounds(cloud);
+  cloud.notes.push_back("header bounds (" + range(header) + ") disagree with the points' (" + range(kept) +
+                        "): recomputed from the points");
+}
+
 } // namespace
 
 PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size,
@@ -464,6 +495,9 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
   const auto isZero = [&](const char* r) {
     return stored(r, 0) == zero[0] && stored(r, 1) == zero[1] && stored(r, 2) == zero[2];
   };
+  std::array<std::int32_t, 3> lo{}, hi{}; // of every record, for the header bounds
+  lo.fill(std::numeric_limits<std::int32_t>::max());
+  hi.fill(std::numeric_limits<std::int32_t>::min());
   std::vector<double*> at(columns.size());
   std::vector<std::size_t> drop;
   std::size_t kept = 0;
@@ -473,6 +507,10 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
     drop.clear();
     for (std::size_t j = 0; j < n; ++j) {
       const char* r = block.data() + j * recordLength;
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], stored(r, k));
+        hi[k] = std::max(hi[k], stored(r, k));
+      }
       if (!isZero(r)) continue;
       const std::uint64_t index = done + j;
       if (options.strict)
@@ -505,6 +543,7 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
       for (const Column& c : columns) c.values->resize(kept);
     done += n;
   }
+  if (count > 0) checkHeaderBounds(h.data(), scale, offset, lo, hi, cloud);
 
   // EVLRs (1.4) follow the point data.
   const auto evlrCount = minor >= 4 ? io::loadLE<std::uint32_t>(&h[hdr::evlrCount]) : 0;
