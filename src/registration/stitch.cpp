@@ -83,8 +83,9 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
   const double same = screen.pyramid.front() * g.cell;
   for (const auto& [icp, h] : screened) {
     if (icp.overlap < p.minOverlap) continue;
+    const RigidTransform& fit = icp.transform; // clang 14 cannot capture a structured binding
     const auto found = std::find_if(starts.begin(), starts.end(), [&](const IcpStart& s) {
-      return cornerDisplacement(s.start, icp.transform, g) <= same;
+      return cornerDisplacement(s.start, fit, g) <= same;
     });
     if (found == starts.end() && static_cast<int>(starts.size()) < p.refineHypotheses)
       starts.push_back({h, icp.transform});
@@ -406,7 +407,7 @@ Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTr
       s.cloud.y[j] = q.y();
       s.cloud.z[j] = q.z();
       s.frameOfPoint.values[j] = first + k;
-      s.pointOfFrame.values[j++] = static_cast<double>(i);
+      s.pointOfFrame.values[j++] = static_cast<double>(inputIndex(f.cloud, i)); // in the file read
     }
   }
   s.cloud.coordinateType = ScalarType::Float32;
