@@ -60,19 +60,22 @@ add_library(pavecloud
   src/segment/dbscan_params.cpp
   src/segment/silhouette.cpp
   src/segment/reference.cpp
-  src/segment/ruts.cpp
+  src/segment/intact.cpp
+  src/segment/depth_raster.cpp
   src/segment/plane_deviation.cpp
   src/segment/region_growing.cpp
   src/measure/profile.cpp
   src/measure/severity.cpp
   src/measure/geometry.cpp
+  src/measure/distress.cpp
+  src/measure/distress_rules.cpp
   src/surface/normals.cpp
   src/surface/hull.cpp
   src/surface/road.cpp
   src/pipeline/detect.cpp
+  src/pipeline/ruts.cpp
+  src/pipeline/clusters.cpp
   src/pipeline/uav.cpp
-  src/pipeline/uav_raster.cpp
-  src/pipeline/uav_measure.cpp
   src/eval/registration.cpp
   src/eval/segmentation.cpp
   src/eval/measurements.cpp

@@ -56,6 +56,7 @@ bench:
 	./$(BUILD)-bench/bench/pavecloud-bench-stitch
 	./$(BUILD)-bench/bench/pavecloud-bench-segment
 	./$(BUILD)-bench/bench/pavecloud-bench-uav
+	./$(BUILD)-bench/bench/pavecloud-bench-real
 
 # Builds the libFuzzer targets; run one with e.g. `build-fuzz/fuzz/fuzz_ply -max_total_time=600 corpus/`.
 fuzz:

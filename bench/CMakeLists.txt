@@ -35,3 +35,6 @@ pave_table_bench(pavecloud-bench-stitch bench_stitch.cpp)
 pave_table_bench(pavecloud-bench-segment bench_segment.cpp)
 # The UAV method against synthetic road truth (issue 6), beside Open3D's ClusterDBSCAN.
 pave_table_bench(pavecloud-bench-uav bench_uav.cpp)
+# Default detection on real scans with truth and on each sensor's synthetic patches (issue 14).
+pave_table_bench(pavecloud-bench-real bench_real.cpp)
+target_compile_definitions(pavecloud-bench-real PRIVATE PAVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -187,10 +187,11 @@ std::vector<int> asInts(const std::vector<pave::DistressClass>& v) {
 
 // The candidates, rebuilt from the segmentation's per-point depths by the rule RutParams documents:
 // cell means of the depth on cells of RutParams::cell from the points' least corner, their median
-// over (2·smoothing + 1)² cells, a point a candidate when its cell's median exceeds candidateDepth or
-// its mean strongDepth. Checked against RutSegmentation::candidates by the caller.
-std::vector<std::uint32_t> candidatesOf(const pave::PointCloud& c, const std::vector<float>& depth,
+// over (2·smoothing + 1)² cells, a point a candidate when its cell's median exceeds the candidate
+// depth used or its mean the strong depth used. Checked against RutSegmentation::candidates by the caller.
+std::vector<std::uint32_t> candidatesOf(const pave::PointCloud& c, const pave::RutSegmentation& seg,
                                         const pave::RutParams& p) {
+  const std::vector<float>& depth = seg.reference.depth;
   const std::size_t n = c.size();
   const double x0 = *std::min_element(c.x.begin(), c.x.end()), y0 = *std::min_element(c.y.begin(), c.y.end());
   const double x1 = *std::max_element(c.x.begin(), c.x.end()), y1 = *std::max_element(c.y.begin(), c.y.end());
@@ -226,8 +227,8 @@ std::vector<std::uint32_t> candidatesOf(const pave::PointCloud& c, const std::ve
         }
       const auto mid = window.begin() + static_cast<std::ptrdiff_t>(window.size() / 2);
       std::nth_element(window.begin(), mid, window.end());
-      candidate[k] = *mid > static_cast<float>(p.reference.candidateDepth) ||
-                     mean[k] > static_cast<float>(p.strongDepth);
+      candidate[k] =
+          *mid > static_cast<float>(seg.candidateDepth) || mean[k] > static_cast<float>(seg.strongDepth);
     }
   std::vector<std::uint32_t> out;
   for (std::size_t i = 0; i < n; ++i)
@@ -247,7 +248,7 @@ struct DbscanTiming {
 DbscanTiming timeDbscan(const pave::PointCloud& cloud, const pave::RutSegmentation& seg,
                         const pave::RutParams& p) {
   DbscanTiming out;
-  const std::vector<std::uint32_t> idx = candidatesOf(cloud, seg.reference.depth, p);
+  const std::vector<std::uint32_t> idx = candidatesOf(cloud, seg, p);
   out.candidates = idx.size();
   out.sameCandidates = idx.size() == seg.candidates;
   std::vector<double> x(idx.size()), y(idx.size());
@@ -346,7 +347,7 @@ void straightedgeErrors(const Case& c, const pave::Detection& d, const pave::Det
   raster.cell = p.profileCell;
   const pave::Raster grid = pave::rasterize(c.section.cloud, raster);
   pave::ProfileParams pp = p.profiles;
-  if (p.ruts.laneAxis) pp.along = *p.ruts.laneAxis;
+  if (p.ruts.measure.laneAxis) pp.along = *p.ruts.measure.laneAxis;
   const std::vector<pave::TransverseProfile> lines = pave::transverseProfiles(grid.grid, pp);
   const Eigen::Vector2d along = pp.along.normalized(), across(along.y(), -along.x());
   const Eigen::Vector2d origin = pp.origin.value_or(Eigen::Vector2d(grid.grid.x0, grid.grid.y0));
@@ -480,7 +481,7 @@ int run() {
                    c.stitchSeconds, c.frames, c.sweep.frames.size(), n);
 
       const pave::Detection d = pave::detectDistresses(c.section.cloud, detect);
-      if (d.orientation != pave::Orientation::ZUp || !d.toLevelled.isApprox(pave::RigidTransform::Identity()))
+      if (d.orientation != pave::Orientation::ZUp || !d.toLevelled.isApprox(Eigen::Affine3d::Identity()))
         std::fprintf(stderr, " [the section was re-oriented: %s]", d.orientationNote.c_str());
       const pave::SegmentationScores ours =
           pave::segmentationScores(asInts(d.segmentation.pointClass), c.truthClass);

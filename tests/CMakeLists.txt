@@ -23,6 +23,7 @@ add_executable(pavecloud-tests
   test_segmentation_eval.cpp
   test_stitch.cpp
   test_detect.cpp
+  test_detect_sensors.cpp
   test_surface.cpp
   test_uav.cpp
   test_report.cpp

@@ -75,16 +75,26 @@ TEST(Detect, CameraFrameIsLevelledSensorSideUpAndItsRutMeasured) {
   EXPECT_GT(rutPoints, 0.9 * 0.16 / 0.0015 * 0.6 / 0.0015);
 }
 
-TEST(Detect, WallIsNoRoad) {
+// Where up is known (--up z, or a CRS), a wall is no road. Without, the wall's plane is turned
+// level: a scan with y up (a phone's) is a road like any other.
+TEST(Detect, WallIsNoRoadWhereZIsUp) {
   pave::PointCloud wall;
   for (double y = 0; y < 2; y += 0.01)
     for (double z = 0; z < 2; z += 0.01) wall.push_back(5.0, y, z);
+  pave::DetectParams zUp;
+  zUp.up = pave::UpAxis::PlusZ;
   try {
-    pave::detectDistresses(wall);
+    pave::detectDistresses(wall, zUp);
     FAIL() << "a wall was taken for a road";
   } catch (const pave::Error& e) {
-    EXPECT_NE(std::string(e.what()).find("no dominant road surface"), std::string::npos) << e.what();
+    // More than road (heights spread over 2 m): the verticality method, which finds no road in it.
+    EXPECT_NE(std::string(e.what()).find("no road"), std::string::npos) << e.what();
   }
+  const pave::Detection d = pave::detectDistresses(wall);
+  EXPECT_EQ(d.orientation, pave::Orientation::Levelled);
+  // Up is the side of the origin, 5 m away along −x.
+  EXPECT_NEAR((d.toLevelled.linear() * Eigen::Vector3d(-1, 0, 0)).z(), 1.0, 1e-6);
+  EXPECT_TRUE(d.segmentation.distresses.empty());
 }
 
 TEST(Detect, IntactCrossSlopedLaneHasNoDistress) {

@@ -478,7 +478,7 @@ TEST(RutSegment, WidePotholeIsAPotholeNotARut) {
   ASSERT_EQ(r.distresses.size(), 1u);
   const Distress& d = r.distresses.front();
   EXPECT_EQ(d.cls, DistressClass::Pothole);
-  EXPECT_GE(d.extentAlong, RutParams{}.rut.minLength); // long enough to be a rut, were it not round
+  EXPECT_GE(d.extentAlong, RutParams{}.measure.rut.minLength); // long enough to be a rut, were it not round
   EXPECT_NEAR(d.diameter, truth.front().diameter, 0.01);
   EXPECT_NEAR(d.maxDepth, truth.front().maxDepth, 0.001);
   EXPECT_EQ(countClass(r, DistressClass::Rut), 0u);

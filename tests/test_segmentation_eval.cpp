@@ -311,15 +311,15 @@ TEST(RutFilter, WideRutRunningItsStripIsARutWhereOtherFramesOverhang) {
     return std::abs(u) < 1 ? -0.015 * (1 - u * u) * (1 - u * u) : 0.0;
   };
   PointCloud c = gridCloud(2.0, 0.6, 0.003, rut, 0.0001, 9);
-  const PointCloud overhang = gridCloud(0.7, 0.1, 0.003, rut, 0.0001, 10);
+  const PointCloud overhang = gridCloud(0.7, 0.1, 0.003, [&](double x, double y) { return rut(1.3 + x, y); }, 0.0001, 10);
   for (std::size_t i = 0; i < overhang.size(); ++i)
     c.push_back(1.3 + overhang.x[i], 0.6 + overhang.y[i], overhang.z[i]);
   const RutSegmentation r = segmentRuts(c);
   ASSERT_EQ(r.distresses.size(), 1u);
   const Distress& d = r.distresses.front();
   EXPECT_EQ(d.cls, DistressClass::Rut);
-  EXPECT_LT(d.extentAlong, RutParams{}.rut.minSpan * 0.7);                  // short of the whole section
-  EXPECT_LT(d.extentAlong, RutParams{}.rut.minElongation * d.extentAcross); // and not elongated
+  EXPECT_LT(d.extentAlong, RutParams{}.measure.rut.minSpan * 0.7); // short of the whole section
+  EXPECT_LT(d.extentAlong, RutParams{}.measure.rut.minElongation * d.extentAcross); // and not elongated
   EXPECT_NEAR(d.sectionSpan, 0.6, 0.01);
   EXPECT_NEAR(d.maxDepth, 0.015, 0.001);
 }
@@ -364,6 +364,6 @@ TEST(RutFilter, ManholeSpanningTheSectionIsNoRut) {
   EXPECT_EQ(ruts(r, true), 0);
   EXPECT_EQ(ruts(r, false), 1);
   RutParams noBowl;
-  noBowl.rut.minBowl = 0;
+  noBowl.measure.rut.minBowl = 0;
   EXPECT_EQ(ruts(segmentRuts(c, noBowl), true), 1);
 }

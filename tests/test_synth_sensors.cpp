@@ -238,9 +238,11 @@ TEST(SynthPatch, DepthCameraWritesInvalidPixelsAsExactZeros) {
              t.areaInView > 0.2 * patch.draw.fieldX * patch.draw.fieldY;
     if (seed == 1) {
       writePatch(patch, dir / "d");
+      // The reader drops the (0, 0, 0) pixels and records where they were.
       const PointCloud back = readCloud(dir / "d" / "patch.ply");
-      ASSERT_EQ(back.size(), c.size());
-      EXPECT_EQ(back.z, c.z);
+      ASSERT_EQ(back.inputPoints(), c.size());
+      EXPECT_EQ(back.dropped.zero, back.dropped.count());
+      for (std::size_t i = 0; i < back.size(); ++i) ASSERT_EQ(back.z[i], c.z[inputIndex(back, i)]);
     }
   }
   EXPECT_GE(cut, 3);

@@ -67,7 +67,9 @@ TEST(Uav, SyntheticRoadDistressesFoundClassedAndMeasured) {
       EXPECT_NEAR(d.diameter, t.diameter, 0.06);
     }
     if (t.cls == pave::synth::PointClass::Rut) {
-      EXPECT_NEAR(d.length, t.length, 0.1);
+      // Where its middle is 1 mm deep, as the truth's footprint: within 3 % (the reference's own
+      // fraction of a millimetre moves a 0.5 m taper's 1 mm point by centimetres).
+      EXPECT_NEAR(d.length, t.length, 0.03 * t.length);
     }
   }
   EXPECT_GE(required, 2);

@@ -1,11 +1,11 @@
 // pavecloud detect CLOUD -o REPORT.json [--labels LABELS.ply] [--method auto|ransac-dbscan|verticality]
+// [--up auto|x|-x|y|-y|z|-z]
 #include "commands.hpp"
 
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"
 #include "pave/report_set.hpp"
-#include "pave/uav.hpp"
 
 #include <iostream>
 #include <map>
@@ -15,16 +15,16 @@ namespace pave::cli {
 
 void addDetect(CLI::App& app, const Globals& globals) {
   struct Options {
-    std::string cloud, output, labels, reportDir, method = "auto";
+    std::string cloud, output, labels, reportDir;
     ReadOptions read;
     DetectParams params;
-    VerticalityParams uav; // --method verticality
     std::optional<double> eps;
     int minPts = 0;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("detect", "Find and measure ruts, potholes and cracks in a road cloud");
-  cmd->add_option("CLOUD", opt->cloud, "PLY, LAS or XYZ: a z-up section, or a camera frame (levelled first)")
+  cmd->add_option("CLOUD", opt->cloud,
+                  "PLY, LAS or XYZ: a z-up section or survey, a camera frame, or a scan with another axis up")
       ->required();
   cmd->add_option("-o,--output", opt->output,
                   "REPORT.json: distresses, rut depths, timings (or --report-dir)");
@@ -35,13 +35,24 @@ void addDetect(CLI::App& app, const Globals& globals) {
   cmd->add_option("--labels", opt->labels,
                   "LABELS.ply: every input point with int class and int distress (invalid points: class -1)");
   addStrictFlag(*cmd, opt->read);
+  const std::map<std::string, DetectMethod> methods{{"auto", DetectMethod::Auto},
+                                                    {"ransac-dbscan", DetectMethod::RansacDbscan},
+                                                    {"verticality", DetectMethod::Verticality}};
   cmd->add_option(
-         "--method", opt->method,
+         "--method", opt->params.method,
          "ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter), verticality "
-         "(UAV/SfM clouds: normals, road extraction, distress points, DBSCAN, bisquare depth) or auto "
-         "(verticality for a projected CRS or a spacing of 3 mm or more)")
-      ->check(CLI::IsMember({"auto", "ransac-dbscan", "verticality"}))
-      ->capture_default_str();
+         "(UAV/SfM surveys: normals, road extraction, distress points, DBSCAN, bisquare depth) or auto "
+         "(verticality for a cloud in a projected CRS or a scene with more than road in it)")
+      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
+      ->default_str("auto");
+  const std::map<std::string, UpAxis> ups{
+      {"auto", UpAxis::Auto}, {"x", UpAxis::PlusX}, {"-x", UpAxis::MinusX}, {"y", UpAxis::PlusY},
+      {"-y", UpAxis::MinusY}, {"z", UpAxis::PlusZ}, {"-z", UpAxis::MinusZ}};
+  cmd->add_option("--up", opt->params.up,
+                  "which axis is up: auto (z for a CRS; else from the dominant plane: a camera frame or a "
+                  "tilted scan such as a phone's y-up LiDAR is levelled) or the axis")
+      ->transform(CLI::CheckedTransformer(ups, CLI::ignore_case))
+      ->default_str("auto");
   const std::map<std::string, SurfaceModel> models{{"plane", SurfaceModel::Plane},
                                                    {"crowned", SurfaceModel::Crowned},
                                                    {"crown-line", SurfaceModel::CrownLine},
@@ -57,15 +68,15 @@ void addDetect(CLI::App& app, const Globals& globals) {
   const std::map<std::string, CandidateRule> rules{{"depth", CandidateRule::Depth},
                                                    {"verticality-cdf", CandidateRule::VerticalityCdf}};
   cmd->add_option(
-         "--candidates", opt->uav.rule,
+         "--candidates", opt->params.uav.rule,
          "verticality: distress points by depth below the robust local surface, or by the CDF of verticality")
       ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case))
       ->default_str("depth");
   cmd->add_option(
-         "--cdf-probability", opt->uav.cdfProbability,
+         "--cdf-probability", opt->params.uav.cdfProbability,
          "verticality-cdf: the cumulative probability of the threshold (the intact share of the road)")
       ->capture_default_str();
-  cmd->add_option("--normal-radius", opt->uav.normalRadius,
+  cmd->add_option("--normal-radius", opt->params.uav.normalRadius,
                   "m, verticality: normal radius (default 15 spacings)");
   cmd->add_option("--straightedge", opt->params.rutDepth.straightedge, "m, straightedge length")
       ->capture_default_str();
@@ -76,16 +87,14 @@ void addDetect(CLI::App& app, const Globals& globals) {
       throw Error("detect", {}, {}, "give -o REPORT.json or --report-dir DIR");
     const PointCloud cloud = readInput(opt->cloud, opt->read, globals);
     if (opt->eps) opt->params.ruts.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 10};
-    if (opt->eps) opt->uav.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 50};
-    const std::string method =
-        opt->method == "auto" ? (looksLikeUavCloud(cloud) ? "verticality" : "ransac-dbscan") : opt->method;
+    if (opt->eps) opt->params.uav.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 50};
     Detection d;
     try {
-      d = method == "verticality" ? detectByVerticality(cloud, opt->uav).detection
-                                  : detectDistresses(cloud, opt->params);
+      d = detectDistresses(cloud, opt->params);
     } catch (const Error& e) {
       throw Error(e.stage(), opt->cloud, e.place(), e.message());
     }
+    const std::string method(detectMethodName(d.method));
     if (!opt->output.empty()) writeReport(opt->output, cloud, d, opt->cloud, method);
     if (!opt->reportDir.empty()) {
       ReportSetParams set;

@@ -16,12 +16,20 @@
 
 namespace pave::cli {
 
+namespace {
+DetectParams sectionDetect() { // a stitched section is a z-up lane of road
+  DetectParams p;
+  p.method = DetectMethod::RansacDbscan;
+  return p;
+}
+} // namespace
+
 void addSurvey(CLI::App& app, const Globals& globals) {
   struct Options {
     std::vector<std::string> frames;
     std::string dir;
     StitchParams stitch;
-    DetectParams detect;
+    DetectParams detect = sectionDetect();
     ReadOptions read;
   };
   auto opt = std::make_shared<Options>();
@@ -83,7 +91,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
       ReportSetParams params;
       params.interval = opt->detect.summary.interval;
       files += writeReportSet(k == 0 ? dir : dir / name(k), s.sections[k].cloud, d, sectionFiles[k],
-                              "ransac-dbscan", params,
+                              std::string(detectMethodName(d.method)), params,
                               [&](std::size_t done, std::size_t total) {
                                 bar.show(base + share * (0.5 + 0.5 * double(done) / double(total)),
                                          "writing reports");

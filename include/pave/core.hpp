@@ -68,6 +68,7 @@ struct Attribute {
 struct Crs {
   std::string wkt; // OGC WKT, empty when unknown
   int epsg = 0;    // EPSG code when known (LAS GeoTIFF keys or WKT AUTHORITY), else 0
+  double horizontalUnit = 1, verticalUnit = 1; // metres per CRS unit (feet: 0.3048)
   bool known() const { return !wkt.empty() || epsg != 0; }
 };
 
@@ -173,9 +174,9 @@ Eigen::Vector3d suggestedOrigin(const Eigen::Vector3d& first);
 // dropped points before it.
 std::uint64_t inputIndex(const PointCloud& cloud, std::size_t kept);
 
-// Applies T to every point of the cloud in world coordinates (origin kept, locals rewritten). The
-// dropped points stay as they were read.
-PointCloud transformed(const PointCloud& cloud, const RigidTransform& T);
+// Applies T (a rigid motion, or one with a scale: units to metres) to every point of the cloud in
+// world coordinates (origin kept, locals rewritten). The dropped points stay as they were read.
+PointCloud transformed(const PointCloud& cloud, const Eigen::Affine3d& T);
 
 // Call once at the start of a program that processes many large grids (the pavecloud command,
 // the benchmarks): freed memory is kept by the allocator for reuse rather than returned to the

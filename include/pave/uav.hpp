@@ -8,7 +8,8 @@
 // results do not depend on the thread count.
 #pragma once
 
-#include "pave/pipeline.hpp"
+#include "pave/detection.hpp"
+#include "pave/distress.hpp"
 #include "pave/surface.hpp"
 
 #include <cstdint>
@@ -31,44 +32,29 @@ enum class CandidateRule : std::uint8_t {
 };
 std::string_view candidateRuleName(CandidateRule r); // "depth", "verticality-cdf"
 
-// Shape rules for the classes (paper §4: ruts long and slim, potholes compact, cracks narrow).
-struct UavClassParams {
-  double crackMaxWidth = 0.06;   // m, area / length; narrower and elongated: a crack
-  double crackMinElongation = 4; // length / width
-  double rutMinLength = 1.0;     // m, along the principal axis
-  double rutMinElongation = 2.5; // length / least caliper width
-  double minDepth = 0.004;       // m, shallower clusters are noise (texture, a marking's edge)
-  double minArea = 0.002;        // m², smaller clusters are noise
-  // A pothole's outline: the contour at this fraction of its max depth (Depth rule), where its steep
-  // walls are, rather than at the candidate threshold, which a cell straddling the rim passes outside it.
-  double potholeOutlineLevel = 0.2;
-  // A rut's ends: where the mean depth of its middle falls below this (Depth rule), searched beyond
-  // the footprint, which the candidate threshold cuts short where the rut tapers out (synth's footprint
-  // depth, SurfaceParams::footprintDepth).
-  double rutEndDepth = 0.001; // m
-};
-
 struct VerticalityParams {
   double normalRadius = 0;   // m; 0: 15 point spacings (paper Table 5: 75 mm at 5 mm … 300 mm at 20 mm)
   int normalReach = 8;       // cells, gridNormals' reach
   double minNeighbours = 20; // expected points within the radius, at least (else too sparse)
   double maxSpacing = 0.05;  // m, a sparser cloud cannot show a 0.1 m wide distress
   RoadExtractionParams road; // road.grow is replaced by the normal radius
+  ReferenceParams reference; // of the road points: RANSAC and the intact surface
   CandidateRule rule = CandidateRule::Depth;
-  double cdfProbability = 0.90;     // paper §3.3: 90 % of the road intact
+  double cdfProbability = 0.90; // paper §3.3: 90 % of the road intact
+  // Depth rule: deeper than depthSigmas robust σ of the intact road's filtered cells
+  // (SurfaceNoise::cellSigma), or, cell by cell, strongSigmas σ of its plain cell means (narrow
+  // cracks, which the median removes); never shallower than minCandidateDepth.
   double depthSigmas = 3.0;         // robust σ
-  double minCandidateDepth = 0.002; // m, never a shallower threshold
+  double strongSigmas = 4.0;        // robust σ
+  double minCandidateDepth = 0.002; // m
   double cell = 0;                  // m, depth raster; 0: 2 point spacings, at least 5 mm
   // DBSCAN on the candidates' x, y; default: Eps = 5 point spacings (0.1 m at the paper's 20 mm),
   // clamped to 2.5–10 cm, and MinPts for coreFraction of the points expected within it (the
   // automatic choice the paper proposes, §6). Given: the paper's 0.1 m and 50.
   std::optional<DbscanParams> dbscan;
   double coreFraction = 0.5;
-  double buffer = 0.5;         // m, around a cluster: its intact points fit the bisquare plane (Fig. 12)
-  int maxBufferPoints = 20000; // points of the plane fit, an evenly strided subsample of the buffer
-  double alpha = 0;            // m, alpha shape radius; 0: 1.5 raster cells
-  double outlineTolerance = 0; // m, Douglas–Peucker; 0: half a raster cell
-  UavClassParams classes;
+  // The clusters' measures and classes (distress.hpp); each cluster's own principal axis.
+  MeasureParams measure{.laneAxis = std::nullopt, .rut = {}, .pothole = {}, .crack = {}};
 };
 
 struct UavTimings {
@@ -86,7 +72,7 @@ struct UavDetection {
   double cell = 0;         // m, the depth raster's
   CandidateRule rule = CandidateRule::Depth;
   double threshold = 0;                  // the candidate threshold: verticality, or m of depth
-  double noise = 0;                      // m, robust σ of the cell depths (Depth rule)
+  SurfaceNoise noise;                    // of the intact road on the depth raster
   std::vector<std::uint32_t> candidates; // point indices, ascending
   DbscanParams dbscan;
   UavTimings timings;
@@ -97,8 +83,10 @@ struct UavDetection {
 // distress, and a cloud without a road (see extractRoad).
 UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParams& params = {});
 
-// Whether `detect --method auto` should run the verticality method: a projected CRS, or a mean
-// spacing of at least 3 mm (SfM clouds are 5–20 mm; structured-light sections 1–2 mm).
+// Whether `detect --method auto` should run the verticality method: a scene with more than road in
+// it (kerbs, walls, verges, trees: in more than 5 % of its 1 m tiles the heights spread over more than
+// 0.1 m), or a cloud in a CRS wider than a lane (4.5 m across its least width). Not the point spacing,
+// nor a CRS alone: a 4 mm hand-held scan of a pothole, or a georeferenced lane, is a patch of road.
 bool looksLikeUavCloud(const PointCloud& cloud);
 
 } // namespace pave

@@ -176,7 +176,7 @@ std::uint64_t inputIndex(const PointCloud& cloud, std::size_t kept) {
   return kept + lo;
 }
 
-PointCloud transformed(const PointCloud& cloud, const RigidTransform& T) {
+PointCloud transformed(const PointCloud& cloud, const Eigen::Affine3d& T) {
   PointCloud out = cloud;
   const Eigen::Matrix3d R = T.linear();
   const Eigen::Vector3d shift = R * cloud.origin + T.translation() - cloud.origin;

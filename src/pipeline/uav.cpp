@@ -1,5 +1,6 @@
 // The UAV method (paper Fig. 7): normals → road → distress points → DBSCAN → measure → classes.
-#include "uav_detail.hpp"
+#include "pave/uav.hpp"
+#include "clusters.hpp"
 
 #include "pave/measure.hpp"
 
@@ -17,8 +18,6 @@
 namespace pave {
 
 namespace {
-
-using detail::kNone;
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
@@ -46,6 +45,8 @@ void checkProjected(const PointCloud& cloud) {
          " m): reproject the cloud to a projected CRS in metres");
 }
 
+constexpr double kLaneWidth = 4.5; // m, wider than any one lane's scan (3.0–4.0 m and its overhang)
+
 } // namespace
 
 std::string_view candidateRuleName(CandidateRule r) {
@@ -53,8 +54,43 @@ std::string_view candidateRuleName(CandidateRule r) {
 }
 
 bool looksLikeUavCloud(const PointCloud& cloud) {
-  if (cloud.crs.known()) return true;
-  return cloud.size() >= 100 && cloudStats(cloud).spacing >= 0.003;
+  if (cloud.size() < 100) return false;
+  if (cloud.crs.known()) {
+    // Georeferenced and wider than a lane (across its least width): a survey of the road.
+    std::vector<Eigen::Vector2d> xy;
+    const std::size_t stride = std::max<std::size_t>(1, cloud.size() / 100'000);
+    for (std::size_t i = 0; i < cloud.size(); i += stride) xy.emplace_back(cloud.x[i], cloud.y[i]);
+    if (minimumWidth(convexHull(std::move(xy))) > kLaneWidth) return true;
+  }
+  // More than road: in square tiles of 1 m, the spread of heights (5th to 95th percentile, over an
+  // even sample of the points) beyond what a road holds (a pothole, a rut, a cross fall across a
+  // metre: well under 0.1 m) in more than 5 % of the occupied tiles: kerbs, walls, verges, trees.
+  const Bounds b = bounds(cloud);
+  constexpr double kTile = 1.0, kSpread = 0.1;
+  const auto cols = static_cast<std::int64_t>(std::floor(b.extent().x() / kTile)) + 1;
+  const auto rows = static_cast<std::int64_t>(std::floor(b.extent().y() / kTile)) + 1;
+  if (cols * rows > 4'000'000) return true; // a survey of square kilometres is a scene
+  const std::size_t step = std::max<std::size_t>(1, cloud.size() / 2'000'000);
+  std::vector<std::vector<float>> tiles(static_cast<std::size_t>(cols * rows));
+  const Eigen::Vector3d lo = b.min - cloud.origin;
+  for (std::size_t i = 0; i < cloud.size(); i += step) {
+    const auto c = static_cast<std::int64_t>((cloud.x[i] - lo.x()) / kTile);
+    const auto r = static_cast<std::int64_t>((cloud.y[i] - lo.y()) / kTile);
+    tiles[static_cast<std::size_t>(std::min(r, rows - 1) * cols + std::min(c, cols - 1))].push_back(
+        static_cast<float>(cloud.z[i] - lo.z()));
+  }
+  std::size_t occupied = 0, structured = 0;
+  for (std::vector<float>& t : tiles) {
+    if (t.size() < 20) continue;
+    ++occupied;
+    const auto p5 = t.begin() + static_cast<std::ptrdiff_t>(0.05 * static_cast<double>(t.size() - 1));
+    const auto p95 = t.begin() + static_cast<std::ptrdiff_t>(0.95 * static_cast<double>(t.size() - 1));
+    std::nth_element(t.begin(), p5, t.end());
+    const float low = *p5;
+    std::nth_element(t.begin(), p95, t.end());
+    structured += *p95 - low > kSpread;
+  }
+  return occupied > 0 && static_cast<double>(structured) > 0.05 * static_cast<double>(occupied);
 }
 
 UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParams& p) {
@@ -93,29 +129,49 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   RoadExtractionParams rp = p.road;
   rp.grow = out.normalRadius;
   out.road = extractRoad(cloud, V, normals, rp);
-  const LocalSurface surface =
-      out.road.surface.empty() ? fitLocalSurface(cloud, out.road.road, rp.surface) : out.road.surface;
   out.cell = p.cell > 0 ? p.cell : std::max(0.005, 2 * st.spacing);
-  const detail::RoadRaster R = detail::makeRaster(cloud, out.road, surface, out.cell);
   out.timings.road = since(t);
+
+  // The reference surface of the road points (RANSAC, the intact surface), their depths below it,
+  // and the depth raster in the frame of the road hull's least width.
+  t = Clock::now();
+  const std::size_t n = cloud.size();
+  std::vector<double> rx, ry, rz;
+  rx.reserve(out.road.roadPoints), ry.reserve(out.road.roadPoints), rz.reserve(out.road.roadPoints);
+  for (std::size_t i = 0; i < n; ++i)
+    if (out.road.road[i]) rx.push_back(cloud.x[i]), ry.push_back(cloud.y[i]), rz.push_back(cloud.z[i]);
+  ReferenceParams refParams = p.reference;
+  if (refParams.intact && !(refParams.intact->cell > 0)) refParams.intact->cell = out.cell;
+  ReferenceSurface reference = fitReferenceSurface(PointsView{rx, ry, rz}, refParams);
+  std::vector<float> depth(n, 0.0f);
+  for (std::size_t i = 0, k = 0; i < n; ++i)
+    if (out.road.road[i]) depth[i] = reference.depth[k++];
+  reference.depth = depth;
+  Eigen::Vector2d across = Eigen::Vector2d::UnitX();
+  minimumWidth(out.road.hull, &across);
+  const PointsView points = pointsView(cloud);
+  const DepthRaster R =
+      depthRaster(points, depth, out.road.road,
+                  {.cell = out.cell, .filterRadius = 1, .along = Eigen::Vector2d(-across.y(), across.x())});
+  out.noise = estimateNoise(points, depth, R, reference.cellBand);
+  const double candidateDepth = std::max(p.minCandidateDepth, p.depthSigmas * out.noise.cellSigma);
+  const double strongDepth = std::max(candidateDepth, p.strongSigmas * out.noise.meanSigma);
+  out.timings.road += since(t);
 
   // Distress points.
   t = Clock::now();
-  const std::size_t n = cloud.size();
   std::vector<std::uint8_t> isCandidate(n, 0);
   out.rule = p.rule;
-  double baseline = 0; // m, the median cell depth of the road (texture, the surface's fit)
   if (p.rule == CandidateRule::Depth) {
-    const auto [sigma, median] = detail::robustSpread(R.median);
-    out.noise = sigma;
-    baseline = median;
-    out.threshold = std::max(p.minCandidateDepth, median + p.depthSigmas * sigma);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t i = r.begin(); i != r.end(); ++i)
-                          if (R.cellOf[i] != kNone && R.median[R.cellOf[i]] > out.threshold)
-                            isCandidate[i] = 1;
-                      });
+    out.threshold = candidateDepth;
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
+          for (std::size_t i = r.begin(); i != r.end(); ++i) {
+            const std::uint32_t k = R.cellOf[i];
+            if (k != DepthRaster::kNoCell && (R.filtered[k] > candidateDepth || R.mean[k] > strongDepth))
+              isCandidate[i] = 1;
+          }
+        });
   } else {
     std::vector<float> v;
     v.reserve(out.road.roadPoints);
@@ -147,45 +203,37 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   const Clusters cl = dbscan(PointsView{cx, cy, {}}, out.dbscan);
   out.timings.dbscan = since(t);
 
-  // Measure every cluster, in parallel.
+  // Every cluster measured and classed (distress.hpp), in parallel.
   t = Clock::now();
-  std::vector<std::vector<std::uint32_t>> members(static_cast<std::size_t>(cl.count));
-  for (std::size_t k = 0; k < out.candidates.size(); ++k)
-    if (cl.labels[k] >= 0) members[static_cast<std::size_t>(cl.labels[k])].push_back(out.candidates[k]);
-  const double alpha = p.alpha > 0 ? p.alpha : 1.5 * out.cell;
-  const double tolerance = p.outlineTolerance > 0 ? p.outlineTolerance : out.cell / 2;
-  std::vector<detail::Measured> measured(members.size());
-  tbb::parallel_for(std::size_t{0}, members.size(), [&](std::size_t c) {
-    measured[c] = detail::measureCluster(
-        cloud, R, members[c], isCandidate, p, alpha, tolerance,
-        p.rule == CandidateRule::Depth ? std::optional<double>(out.threshold) : std::nullopt, baseline);
-    measured[c].d.cluster = static_cast<int>(c);
-  });
   Detection& det = out.detection;
   RutSegmentation& seg = det.segmentation;
   seg.pointClass.assign(n, DistressClass::NotRoad);
   seg.pointDistress.assign(n, 0);
   for (std::size_t i = 0; i < n; ++i)
     if (out.road.road[i]) seg.pointClass[i] = DistressClass::Intact;
-  for (std::size_t c = 0; c < measured.size(); ++c) {
-    Distress& d = measured[c].d;
-    if (d.cls == DistressClass::Intact) {
-      seg.rejected.push_back(d);
-      continue;
-    }
-    d.id = static_cast<int>(seg.distresses.size()) + 1;
-    for (std::uint32_t i : members[c]) seg.pointClass[i] = d.cls, seg.pointDistress[i] = d.id;
-    seg.distresses.push_back(d);
-    det.severity.push_back(detail::reportSeverity(d));
-    out.astm.push_back(measured[c].astm);
+  const DistressScene scene{.points = points,
+                            .depth = depth,
+                            .raster = &R,
+                            .candidate = isCandidate,
+                            .candidateDepth = candidateDepth,
+                            .strongDepth = strongDepth,
+                            .slopeNoise = intactSlopeNoise(R, reference.cellBand),
+                            .extentDepth = std::max(p.minCandidateDepth, 2 * out.noise.cellSigma)};
+  detail::measureClusters(scene, out.candidates, cl.labels, cl.count, p.measure, seg);
+  for (const Distress& d : seg.distresses) {
+    det.severity.push_back(distressSeverity(d));
+    out.astm.push_back(d.cls == DistressClass::Pothole ? potholeSeverityAstm(d.maxDepth, d.diameter)
+                                                       : distressSeverity(d));
   }
   out.timings.measure = since(t);
 
+  seg.reference = std::move(reference);
+  seg.noise = out.noise;
+  seg.candidateDepth = candidateDepth;
+  seg.strongDepth = strongDepth;
   det.orientation = Orientation::ZUp;
   det.origin = cloud.origin;
   det.plane.normal = Eigen::Vector3d::UnitZ();
-  seg.reference.model = SurfaceModel::Plane;
-  seg.reference.coefficients = Eigen::Vector3d::Zero();
   seg.candidates = out.candidates.size();
   seg.dbscan = out.dbscan;
   seg.clusters = cl.count;

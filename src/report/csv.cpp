@@ -39,8 +39,9 @@ std::string wheelPathCells(const WheelPathSummary& w) {
 } // namespace
 
 std::string distressesCsv(const Detection& d) {
-  std::string out = "id,class,severity,centroid_x,centroid_y,centroid_z,position_m,max_depth_m,mean_depth_m,"
-                    "area_m2,perimeter_m,length_m,width_m,diameter_m,volume_m3,points\n";
+  std::string out =
+      "id,class,severity,centroid_x,centroid_y,centroid_z,position_m,max_depth_m,mean_depth_m,"
+      "area_m2,perimeter_m,length_m,width_m,diameter_m,volume_m3,rut_depth_m,truncated,points\n";
   const std::vector<Distress>& list = d.segmentation.distresses;
   for (std::size_t k = 0; k < list.size(); ++k) {
     const Distress& x = list[k];
@@ -49,7 +50,8 @@ std::string distressesCsv(const Detection& d) {
                 std::string(severityName(report::severityOf(d, k))), cell(c.x(), 4), cell(c.y(), 4),
                 cell(c.z(), 4), cell(lanePosition(d, x), 3), cell(x.maxDepth, 5), cell(x.meanDepth, 5),
                 cell(x.area, 6), cell(x.perimeter, 4), cell(x.length, 4), cell(x.width, 4),
-                cell(x.diameter, 4), cell(x.volume, 8), std::to_string(x.points)});
+                cell(x.diameter, 4), cell(x.volume, 8), cell(x.rutDepth, 5), x.truncated ? "true" : "false",
+                std::to_string(x.points)});
   }
   return out;
 }

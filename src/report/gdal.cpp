@@ -111,10 +111,15 @@ std::string vectorFile(const char* driverName, const char* extension, const Poin
     field("id", OFTInteger);
     field("class", OFTString);
     field("severity", OFTString);
-    const char* reals[] = {"max_depth_m", "mean_depth_m", "area_m2",    "perimeter_m",
-                           "length_m",    "width_m",      "diameter_m", "volume_m3",
-                           "centroid_x",  "centroid_y",   "centroid_z", "position_m"};
+    const char* reals[] = {"max_depth_m", "mean_depth_m", "area_m2",   "perimeter_m", "length_m",
+                           "width_m",     "diameter_m",   "volume_m3", "rut_depth_m", "centroid_x",
+                           "centroid_y",  "centroid_z",   "position_m"};
     for (const char* name : reals) field(name, OFTReal);
+    {
+      OGRFieldDefn f("truncated", OFTInteger); // cut by the cloud's border: length, area, volume lower bounds
+      f.SetSubType(OFSTBoolean);
+      if (layer->CreateField(&f) != OGRERR_NONE) QuietErrors::fail("cannot add field truncated");
+    }
     field("points", OFTInteger64);
     const std::vector<Distress>& list = d.segmentation.distresses;
     for (std::size_t k = 0; k < list.size(); ++k) {
@@ -124,9 +129,11 @@ std::string vectorFile(const char* driverName, const char* extension, const Poin
       feature.SetField("id", x.id);
       feature.SetField("class", std::string(distressClassName(x.cls)).c_str());
       feature.SetField("severity", std::string(severityName(report::severityOf(d, k))).c_str());
-      const double values[] = {x.maxDepth, x.meanDepth, x.area, x.perimeter, x.length, x.width,
-                               x.diameter, x.volume,    c.x(),  c.y(),       c.z(),    lanePosition(d, x)};
+      const double values[] = {x.maxDepth,        x.meanDepth, x.area,     x.perimeter, x.length, x.width,
+                               x.diameter,        x.volume,    x.rutDepth, c.x(),       c.y(),    c.z(),
+                               lanePosition(d, x)};
       for (std::size_t f = 0; f < std::size(values); ++f) feature.SetField(reals[f], values[f]);
+      feature.SetField("truncated", x.truncated ? 1 : 0);
       feature.SetField("points", static_cast<GIntBig>(x.points));
       OGRLinearRing ring;
       for (const Eigen::Vector3d& q : report::outlineInInput(d, x)) ring.addPoint(q.x(), q.y());

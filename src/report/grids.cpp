@@ -14,7 +14,7 @@ namespace {
 HeightGrid gridOf(const PointCloud& input, const Detection& d) {
   if (!d.grid.empty()) return d.grid;
   if (input.empty()) return {};
-  if (d.toLevelled.isApprox(RigidTransform::Identity())) return profileGrid(input);
+  if (d.toLevelled.isApprox(Eigen::Affine3d::Identity())) return profileGrid(input);
   PointCloud levelled = transformed(input, d.toLevelled);
   levelled.setOrigin(d.origin);
   return profileGrid(levelled);
@@ -43,7 +43,7 @@ ReferenceSurface referenceOf(const Detection& d, const HeightGrid& g) {
 
 ReportGrids reportGrids(const PointCloud& input, const Detection& d) {
   ReportGrids out;
-  out.levelled = !d.toLevelled.isApprox(RigidTransform::Identity());
+  out.levelled = !d.toLevelled.isApprox(Eigen::Affine3d::Identity());
   const HeightGrid g = gridOf(input, d);
   const ReferenceSurface ref = referenceOf(d, g);
   out.fittedReference = d.segmentation.reference.inliers == 0;

@@ -41,12 +41,24 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
   j["method"] = method;
   j["points"] = input.size();
   j["dropped"] = {{"non_finite", input.dropped.nonFinite}, {"zero", input.dropped.zero}};
-  j["orientation"] = {{"kind", d.orientation == Orientation::CameraFrame ? "camera_frame" : "z_up"},
-                      {"note", d.orientationNote}};
+  j["orientation"] = {{"kind", orientationName(d.orientation)}, {"note", d.orientationNote}};
+  // Input world → the frame the results were found in (row-major 4 × 4); positions below are mapped back.
+  nlohmann::json m = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c) m.push_back(d.toLevelled.matrix()(r, c));
+  j["orientation"]["to_levelled"] = m;
   j["reference"] = {{"model", surfaceModelName(s.reference.model)},
                     {"inlier_fraction", s.reference.inlierFraction},
                     {"residual_rms_m", s.reference.residualRms},
                     {"candidates", s.candidates}};
+  const SurfaceNoise& noise = s.noise;
+  j["noise_m"] = noise.cellSigma;
+  j["noise"] = {{"cell_sigma_m", noise.cellSigma},
+                {"mean_sigma_m", noise.meanSigma},
+                {"point_sigma_m", noise.pointSigma},
+                {"texture_depth_m", noise.textureDepth},
+                {"intact_cells", noise.intactCells}};
+  j["thresholds"] = {{"candidate_depth_m", s.candidateDepth}, {"strong_depth_m", s.strongDepth}};
   j["dbscan"] = {{"eps_m", s.dbscan.eps},
                  {"min_pts", s.dbscan.minPts},
                  {"silhouette", number(s.silhouette)},
@@ -68,8 +80,10 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
                     {"width_m", x.width},
                     {"diameter_m", x.diameter},
                     {"volume_m3", x.volume},
+                    {"rut_depth_m", x.rutDepth},
                     {"points", x.points},
                     {"severity", severityName(d.severity[k])},
+                    {"truncated", x.truncated},
                     {"polygon", polygon}});
   }
   j["distresses"] = list;

@@ -22,6 +22,8 @@ PlaneDeviation planeDeviation(const PointCloud& cloud, const PlaneDeviationParam
   ransac.fitSample = 0; // the least-squares fit on every inlier
   ransac.refitIterations = 1;
   ransac.seed = params.seed;
+  ransac.maxAboveFraction = 1; // the plain RANSAC plane: the most inliers
+  ransac.intact.reset();       // and nothing but the plane
   out.plane = fitReferenceSurface(pointsView(cloud), ransac);
   out.pointClass.assign(cloud.size(), DistressClass::Intact);
   const auto threshold = static_cast<float>(params.depthThreshold);

@@ -16,17 +16,6 @@
 
 namespace pave {
 
-std::string_view distressClassName(DistressClass c) {
-  switch (c) {
-  case DistressClass::NotRoad: return "not_road";
-  case DistressClass::Intact: return "intact";
-  case DistressClass::Rut: return "rut";
-  case DistressClass::Pothole: return "pothole";
-  case DistressClass::Crack: return "crack";
-  }
-  return "unknown";
-}
-
 std::string_view surfaceModelName(SurfaceModel m) {
   switch (m) {
   case SurfaceModel::Plane: return "plane";
@@ -133,14 +122,17 @@ struct Model {
   double u0 = 0; // crown line, U
 };
 
-// Points of `pts` within `limit` of the model.
-std::size_t countInliers(SurfaceModel m, const Centred& pts, const Model& model, double limit) {
+// Points of `pts` within `limit` of the model, and above it by more.
+std::pair<std::size_t, std::size_t> countInliers(SurfaceModel m, const Centred& pts, const Model& model,
+                                                 double limit) {
   return dispatch(m, [&]<SurfaceModel M>() {
-    std::size_t count = 0;
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      count +=
-          std::abs(pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0)) <= limit;
-    return count;
+    std::size_t count = 0, above = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const double e = pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0);
+      count += std::abs(e) <= limit;
+      above += e > limit;
+    }
+    return std::pair{count, above};
   });
 }
 
@@ -286,6 +278,50 @@ double medianOf(std::vector<double>& v) {
   return *mid;
 }
 
+// The median residual (z − model = −depth) of the points in square cells of `cell` (0: two mean
+// point spacings over the bounding box, at least 1 mm) over their bounding box, in local
+// coordinates: a cell's median, unlike its mean, ignores the spikes and drop-outs among its points.
+HeightGrid medianResiduals(const PointsView& p, const std::vector<float>& depth, double cell) {
+  const std::size_t n = p.size();
+  double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
+  for (std::size_t i = 0; i < n; ++i) {
+    x0 = std::min(x0, p.x[i]), x1 = std::max(x1, p.x[i]);
+    y0 = std::min(y0, p.y[i]), y1 = std::max(y1, p.y[i]);
+  }
+  if (!(cell > 0)) cell = std::max(0.001, 2 * std::sqrt((x1 - x0) * (y1 - y0) / static_cast<double>(n)));
+  const double cols = std::floor((x1 - x0) / cell) + 1, rows = std::floor((y1 - y0) / cell) + 1;
+  if (cols * rows > 2e8) fail("the intact surface's raster would exceed 200 M cells: choose a larger cell");
+  HeightGrid g(x0, y0, cell, static_cast<int>(rows), static_cast<int>(cols));
+  // The residuals grouped by cell (a counting sort), then each cell's median.
+  const std::size_t cells = g.z.size();
+  std::vector<std::uint32_t> cellOf(n), start(cells + 1, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto c = std::min(g.cols - 1, static_cast<int>((p.x[i] - x0) / cell));
+    const auto r = std::min(g.rows - 1, static_cast<int>((p.y[i] - y0) / cell));
+    cellOf[i] = static_cast<std::uint32_t>(static_cast<std::size_t>(r) * g.cols + c);
+    ++start[cellOf[i] + 1];
+  }
+  for (std::size_t k = 0; k < cells; ++k) start[k + 1] += start[k];
+  std::vector<float> grouped(n);
+  {
+    std::vector<std::uint32_t> at(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) grouped[at[cellOf[i]]++] = -depth[i];
+  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, cells, 4096), [&](const auto& range) {
+    for (std::size_t k = range.begin(); k != range.end(); ++k) {
+      const auto b = grouped.begin() + start[k], e = grouped.begin() + start[k + 1];
+      if (b == e) {
+        g.z[k] = std::numeric_limits<float>::quiet_NaN();
+        continue;
+      }
+      const auto mid = b + (e - b) / 2;
+      std::nth_element(b, mid, e);
+      g.z[k] = *mid;
+    }
+  });
+  return g;
+}
+
 void check(const PointsView& points, const ReferenceParams& p) {
   const int k = surfaceModelTerms(p.model);
   if (points.z.empty()) fail("the points need heights (z)");
@@ -307,6 +343,7 @@ void check(const PointsView& points, const ReferenceParams& p) {
     fail("candidateDepth must be non-negative");
   if (!(p.across.norm() > 0) || !p.across.allFinite()) fail("across must be a non-zero direction");
   if (p.crownAt && !std::isfinite(*p.crownAt)) fail("crownAt must be finite");
+  if (!(p.maxAboveFraction >= 0 && p.maxAboveFraction <= 1)) fail("maxAboveFraction must be in [0, 1]");
   const bool finite = tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, points.size(), 65536), true,
       [&](const tbb::blocked_range<std::size_t>& r, bool ok) {
@@ -324,7 +361,7 @@ double ReferenceSurface::height(double x, double y) const {
   const double X = x - centre.x(), Y = y - centre.y(), U = across.x() * X + across.y() * Y;
   double phi[kMaxTerms];
   terms(model, X, Y, U, crownAt - across.dot(centre), phi);
-  double z = 0;
+  double z = intact.empty() ? 0.0 : intact.height(x, y);
   for (int a = 0; a < std::min<int>(static_cast<int>(coefficients.size()), kMaxTerms); ++a)
     z += coefficients[a] * phi[a];
   return z;
@@ -354,8 +391,11 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
   std::size_t bestCount = 0;
   int tried = 0;
   bool found = false;
+  // Hypotheses with too much above them compete only among themselves, and lose to any other.
+  bool bestUnder = true;
+  const auto maxAbove = static_cast<std::size_t>(params.maxAboveFraction * static_cast<double>(score.size()));
   std::vector<Model> models(kBatch);
-  std::vector<std::size_t> counts(kBatch);
+  std::vector<std::size_t> counts(kBatch), aboveCounts(kBatch);
   std::vector<std::uint8_t> valid(kBatch);
   while (tried < params.maxIterations) {
     const int batch = std::min(kBatch, params.maxIterations - tried);
@@ -364,18 +404,24 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
       Model h;
       h.u0 = fixedU0;
       valid[j] = hypothesis(m, score, sampleSize, freeCrown, uLo, uHi, rng, h);
-      counts[j] = valid[j] ? countInliers(m, score, h, params.distanceThreshold) : 0;
+      const auto [count, above] = valid[j] ? countInliers(m, score, h, params.distanceThreshold)
+                                           : std::pair<std::size_t, std::size_t>{};
+      counts[j] = count, aboveCounts[j] = above;
       models[j] = h;
     });
-    for (int j = 0; j < batch; ++j)
-      if (valid[j] && (!found || counts[j] > bestCount)) {
+    for (int j = 0; j < batch; ++j) {
+      if (!valid[j]) continue;
+      const bool under = aboveCounts[j] > maxAbove;
+      if (!found || (bestUnder && !under) || (under == bestUnder && counts[j] > bestCount)) {
         found = true;
+        bestUnder = under;
         bestCount = counts[j];
         best = models[j];
       }
+    }
     tried += batch;
     if (!found) continue;
-    const double w = static_cast<double>(bestCount) / static_cast<double>(score.size());
+    const double w = bestUnder ? 0.0 : static_cast<double>(bestCount) / static_cast<double>(score.size());
     if (w >= params.stopInlierFraction) break;
     // Fischler & Bolles' count: enough hypotheses that one of them, with the given confidence, was
     // drawn from inliers only (and, for a fitted crown line, with its crown within 10 cm).
@@ -449,24 +495,22 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
     out.residualRms = used ? std::sqrt(ss / static_cast<double>(used)) : 0.0;
   }
 
-  // The depth of every point, once.
-  out.depth.resize(n);
-  struct Counts {
-    std::size_t inliers = 0, below = 0, above = 0;
-  };
-  const double candidateDepth = params.candidateDepth;
-  const Counts counted = dispatch(m, [&]<SurfaceModel M>() {
-    return tbb::parallel_reduce(
+  // The depth of every point below the model, then below the intact surface where it is refined.
+  const auto depths = [&](auto&& surfaceAt) {
+    out.depth.resize(n);
+    struct Counts {
+      std::size_t inliers = 0, below = 0, above = 0;
+    };
+    const double candidateDepth = params.candidateDepth, band = out.inlierThreshold;
+    const Counts counted = tbb::parallel_reduce(
         tbb::blocked_range<std::size_t>(0, n, 16384), Counts{},
         [&](const tbb::blocked_range<std::size_t>& r, Counts c) {
           for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const double X = points.x[i] - centre.x(), Y = points.y[i] - centre.y();
-            const double U = across.x() * X + across.y() * Y;
-            const double d = evaluate<M>(best.c.data(), X, Y, U, best.u0) - points.z[i];
+            const double d = surfaceAt(points.x[i], points.y[i]) - points.z[i];
             out.depth[i] = static_cast<float>(d);
-            c.inliers += std::abs(d) <= limit;
+            c.inliers += std::abs(d) <= band;
             c.below += d > candidateDepth;
-            c.above += d < -limit;
+            c.above += d < -band;
           }
           return c;
         },
@@ -474,11 +518,26 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
           a.inliers += b.inliers, a.below += b.below, a.above += b.above;
           return a;
         });
+    out.inliers = counted.inliers;
+    out.below = counted.below;
+    out.above = counted.above;
+    out.inlierFraction = static_cast<double>(counted.inliers) / static_cast<double>(n);
+  };
+  dispatch(m, [&]<SurfaceModel M>() {
+    depths([&](double x, double y) {
+      const double X = x - centre.x(), Y = y - centre.y();
+      return evaluate<M>(best.c.data(), X, Y, across.x() * X + across.y() * Y, best.u0);
+    });
   });
-  out.inliers = counted.inliers;
-  out.below = counted.below;
-  out.above = counted.above;
-  out.inlierFraction = static_cast<double>(counted.inliers) / static_cast<double>(n);
+  out.cellBand = out.inlierThreshold;
+  if (params.intact) {
+    const IntactSurfaceParams& ip = *params.intact;
+    out.intact = fitIntactSurface(medianResiduals(points, out.depth, ip.cell), ip);
+    if (!out.intact.empty()) {
+      out.cellBand = ip.tuning * out.intact.sigma;
+      depths([&](double x, double y) { return out.height(x, y); });
+    }
+  }
   return out;
 }
 

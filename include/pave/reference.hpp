@@ -1,0 +1,204 @@
+// The reference surface of the intact pavement, whose depth below it makes a point a distress
+// candidate (structured-light paper §2.3.1, Algorithm 1; issue 14 item 1).
+//
+//   1. RANSAC: a low-order model (a plane by default, the paper's) fitted by Algorithm 1 on a seeded
+//      sample, its consensus refit by least squares (fit–reject–refit). A hypothesis that leaves
+//      more than maxAboveFraction of the points above its band is not the road but the floor of a
+//      depression (a pothole filling half the cloud): the road is the upper surface.
+//   2. The intact surface: the RANSAC model refined into a smooth surface that follows the road's
+//      own shape (crown, sag, swell, a vertical curve) but not its distress (see IntactSurface).
+//
+// Units: metres. Frame: a z-up (levelled) cloud's local coordinates; depths are vertical and
+// positive downward. Thread-safety: pure functions (TBB inside), results independent of the thread
+// count; every random choice takes a seed.
+#pragma once
+
+#include "pave/cluster.hpp"
+#include "pave/core.hpp"
+
+#include <Eigen/Core>
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <vector>
+
+namespace pave {
+
+// ---------------------------------------------------------------------------------------------
+// The intact surface (step 2), a member of the reference surface
+
+// The RANSAC model plus a thin-plate smoothing correction on a square lattice of nodes (bilinear
+// between them), fitted to the median heights of raster cells by iteratively reweighted least squares with
+// Tukey's bisquare weights (σ from the MAD of the inlier cells' residuals of the round before):
+//   minimise  Σ_cells w (z − M − C)² cell²  +  h⁴ ∫ (C_xx² + 2 C_xy² + C_yy²) dA,
+// M the model, C the correction,
+// h the smoothing length: a wavelength λ of the road's shape is followed by 1 / (1 + (2π h / λ)⁴).
+// The rounds start from the RANSAC model, stiff (h = 1 m: about a plane over a few metres), and then
+// soften, so that a pothole or a rut is rejected (weight 0) before the surface could bend into it;
+// where cells are rejected or missing (a pothole covering half the cloud, holes, past the border)
+// the surface is the plate's interpolation of the intact road around them.
+struct IntactSurfaceParams {
+  std::vector<double> smoothing{1.0, 0.6, 0.4, 0.3, 0.3}; // m, h of each round, stiff first
+  double node = 0;         // m, lattice spacing; 0: a third of the last smoothing length
+  double tuning = 3.0;     // bisquare constant, in σ
+  double noiseLag = 0.025; // m, the cells whose differences give σ: past the correlation of stereo noise
+  double minSigma = 2e-5;  // m, floor of that σ (an exact plane has MAD 0)
+  double cell = 0;         // m, raster cell of the median heights; 0: 2 mean point spacings, ≥ 1 mm
+};
+
+struct IntactSurface {
+  double x0 = 0, y0 = 0, node = 0; // m, local xy of node (0, 0), and the spacing
+  int cols = 0, rows = 0;          // nodes along x and y
+  std::vector<double> z;           // m, node heights above the RANSAC model, row-major
+  double cell = 0;                 // m, the raster it was fitted on
+  double noise = 0;                // m, σ of the bisquare (the cells' noise and texture)
+  double sigma = 0;                // m, robust σ of the inlier cells' residuals after the last round
+  double inlierFraction = 0;       // of the cells with points: weight > 0 in the last round
+  int rounds = 0;
+
+  bool empty() const { return z.empty(); }
+  double height(double x, double y) const; // m, above the model: bilinear, the border nodes continued outside
+};
+
+// ---------------------------------------------------------------------------------------------
+// 1. RANSAC
+
+// The height model of the intact pavement. X = x − centre.x, Y = y − centre.y, U = across·(X, Y).
+enum class SurfaceModel : std::uint8_t {
+  Plane,     // eq. (1): z = a + b X + c Y, the paper's model (a tilted or cross-sloped lane)
+  Crowned,   // parabolic crown: z = a + b X + c Y + d U²
+  CrownLine, // tangent crown, two planes meeting on the crown line: z = a + b X + c Y + d |U − u₀|
+  Quadratic, // z = a + b X + c Y + d X² + e X Y + f Y² (a warped section, a vertical curve)
+};
+std::string_view surfaceModelName(SurfaceModel m); // "plane", "crowned", "crown-line", "quadratic"
+int surfaceModelTerms(SurfaceModel m);             // coefficients, also the minimal RANSAC sample: 3, 4, 4, 6
+
+struct ReferenceParams {
+  SurfaceModel model = SurfaceModel::Plane;
+  // Algorithm 1's inputs. Threshold_Distance: above the texture depth of dense asphalt (MPD
+  // 0.5–0.8 mm, stones protruding ≈ 2 mm) and below the shallowest rut of the issue (3 mm).
+  double distanceThreshold = 0.003; // m, |z − surface| of a RANSAC inlier
+  int maxIterations = 500;          // Max_Iterations, hypotheses (cheap: each is scored on scoreSample)
+  double stopInlierFraction = 0.95; // Stop_Threshold: stop once the best hypothesis has this inlier ratio
+  int sampleSize = 0;               // Sample_Size, points a hypothesis is fitted to; 0: the model's minimum
+  // Also stop once this is the probability that some hypothesis was drawn from inliers only, at the
+  // best inlier ratio so far (Fischler & Bolles 1981); 0 or 1: run to Max_Iterations or Stop_Threshold.
+  double confidence = 0.9999;
+  std::size_t scoreSample = 20000; // points hypotheses are scored on (seeded, uniform); 0: every point
+  // Fit–reject–refit on the consensus, as pave::levelPlane: least squares on the inliers, then the
+  // inliers are those within max(rejectSigma·σ, minRejectDistance) (σ from the MAD), capped at
+  // distanceThreshold, which drops a rut's shallow edges and a heave's foot from the fit.
+  std::size_t fitSample = 50000;     // points of the least-squares refit (seeded, uniform); 0: every point
+  int refitIterations = 4;           // least-squares fits after RANSAC, at least 1
+  double rejectSigma = 2.5;          // σ
+  double minRejectDistance = 0.0005; // m, never a narrower inlier band than this (sensor noise, texture)
+  // A point lower than the surface by more than this is a rut candidate (the synthetic truth's
+  // footprint depth, synth::SurfaceParams::footprintDepth); higher points (heave, markings, spikes)
+  // are never candidates.
+  double candidateDepth = 0.001;    // m
+  Eigen::Vector2d across{1.0, 0.0}; // xy direction across the lane (Crowned, CrownLine); lane frame x
+  std::optional<double> crownAt;    // m, across·(x, y) of the crown line (CrownLine); default: fitted
+  // A hypothesis with more than this share of the scored points above its band (by more than
+  // distanceThreshold) lies under the road: the floor of a pothole that fills half the cloud. It
+  // scores only when no hypothesis passes.
+  double maxAboveFraction = 0.25;
+  std::uint64_t seed = 1; // hypotheses and samples
+  // Step 2; nullopt: the RANSAC model is the reference (the paper's, and the plane-deviation baseline).
+  std::optional<IntactSurfaceParams> intact = IntactSurfaceParams{};
+};
+
+struct ReferenceSurface {
+  SurfaceModel model = SurfaceModel::Plane;
+  Eigen::VectorXd coefficients;                     // a, b, c, … of the model (m, m/m, 1/m), in X, Y, U
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero(); // m, the xy origin of X, Y (mean of the scored points)
+  Eigen::Vector2d across{1.0, 0.0};                 // unit xy direction of U
+  double crownAt = 0;                               // m, across·(x, y) of the crown line (CrownLine only)
+  double inlierThreshold = 0; // m, final inlier band: |depth| ≤ this (Best_Inlier_Set)
+  double residualRms = 0;     // m, RMS residual of the inliers of the last fit
+  double inlierFraction = 0;  // of all points (Best_Inlier_Ratio)
+  std::size_t inliers = 0;    // points within the final band
+  std::size_t below = 0;      // points deeper than candidateDepth (the rut candidates of Algorithm 1)
+  std::size_t above = 0;      // points higher than the band (heave, markings, spikes)
+  int iterations = 0;         // RANSAC hypotheses tried (in batches of 64)
+  std::vector<float> depth;   // m, per input point: surface height − z, positive below the surface
+  IntactSurface intact;       // step 2 (empty: not refined, or nothing to refine on)
+  // m, a raster cell whose median depth is within this of the surface is intact road: 3σ of the
+  // intact surface's cells where fitted, else inlierThreshold.
+  double cellBand = 0;
+
+  double height(double x, double y) const; // m, the surface at (x, y): the intact surface where fitted
+};
+
+// Fits the reference surface to the points (x, y, z; z up), and the depth of every point below it:
+// RANSAC, then the intact surface when params.intact is set.
+// Throws pave::Error for fewer points than the model has terms, a non-finite coordinate, points on
+// which no hypothesis is a proper height function (all collinear in xy), or a parameter out of range.
+ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferenceParams& params = {});
+
+// Fits the intact surface's correction to the RANSAC model: `residuals` are the cells' median
+// heights above the model (x0, y0 in the points' local frame; NaN empty). An empty result when no
+// cell keeps a weight.
+IntactSurface fitIntactSurface(const HeightGrid& residuals, const IntactSurfaceParams& params = {});
+
+// ---------------------------------------------------------------------------------------------
+// 3. The depth raster, and the noise and texture of the intact surface
+
+struct DepthRasterParams {
+  double cell = 0.005;  // m, square cells
+  int filterRadius = 1; // cells: the mean depths median-filtered over (2·radius + 1)² cells; 0: none
+  // Unit xy direction of the raster's rows (b; columns a run across it: across = (along.y, −along.x));
+  // default y, the lane frame's.
+  std::optional<Eigen::Vector2d> along;
+};
+
+// Depths of the points below the reference surface on square cells in a frame turned to the road:
+// a = across·(x, y), b = along·(x, y); cell (i, j) covers [a0 + i·cell, …) × [b0 + j·cell, …).
+struct DepthRaster {
+  static constexpr std::uint32_t kNoCell = 0xffffffffu;
+  Eigen::Vector2d across{1.0, 0.0}, along{0.0, 1.0}; // unit xy directions of a and b
+  double a0 = 0, b0 = 0, cell = 0.005;               // m
+  std::int64_t cols = 0, rows = 0;                   // cells along a and along b
+  std::vector<std::uint32_t> cellOf;                 // per point: its cell, kNoCell when not used (not road)
+  std::vector<std::uint32_t> cellStart; // cells + 1: the used points of cell k are order[cellStart[k] …)
+  std::vector<std::uint32_t> order;     // used points by cell, in input order within a cell
+  std::vector<float> mean;              // m, per cell: mean depth of its points, NaN when empty
+  std::vector<float> filtered;          // m, per cell: median of the non-empty means in its window
+  // Per cell: no point of the cloud (used or not), and connected to the raster's edge through such
+  // cells: outside the cloud. Empty cells enclosed by the cloud are holes in it, not its border.
+  std::vector<std::uint8_t> exterior;
+  std::vector<std::uint8_t> empty; // per cell: no point of the cloud at all (exterior, or a hole in it)
+
+  std::size_t cells() const { return mean.size(); }
+  std::size_t index(std::int64_t i, std::int64_t j) const { return static_cast<std::size_t>(j * cols + i); }
+  Eigen::Vector2d centre(std::int64_t i, std::int64_t j) const {
+    return across * (a0 + (static_cast<double>(i) + 0.5) * cell) +
+           along * (b0 + (static_cast<double>(j) + 0.5) * cell);
+  }
+  std::uint32_t cellAt(double x, double y) const; // kNoCell outside the raster
+};
+
+// The raster of `depth` (per point) over the points with use[i] (all when empty); every point of
+// `p` marks its cell as inside the cloud. Throws pave::Error beyond 4·10⁸ cells.
+DepthRaster depthRaster(const PointsView& p, std::span<const float> depth,
+                        std::span<const std::uint8_t> use = {}, const DepthRasterParams& params = {});
+
+// The noise and texture of the intact surface, estimated on the depth raster's cells within the
+// reference's inlier band (issue 14 item 2): what the candidate thresholds are set from.
+struct SurfaceNoise {
+  double cellSigma = 0;    // m, robust σ of the median-filtered cell depths (what the candidate test sees)
+  double meanSigma = 0;    // m, robust σ of the cell mean depths (what a crack's narrow cells see)
+  double pointSigma = 0;   // m, robust σ of the point depths (sensor noise and texture together)
+  double textureDepth = 0; // m, 99th percentile of the point depths above their median (deepest texture)
+  std::size_t intactCells = 0; // cells the estimates are taken over
+};
+
+// The noise and texture of the intact surface: robust σ of the filtered and the plain cell depths,
+// and of the point depths, over the cells whose mean depth is within `band` of the surface; the
+// 99th percentile of the point depths there above their median.
+SurfaceNoise estimateNoise(const PointsView& p, std::span<const float> depth, const DepthRaster& raster,
+                           double band);
+
+} // namespace pave
