@@ -305,13 +305,36 @@ TEST(Baselines, RegionGrowingInSmoothModeMergesASmoothRutIntoTheRoad) {
 // reaches 0.1 m farther than the rest. A 0.6 m wide rut running the 0.6 m the section covers where
 // it lies is a rut, though it is shorter than 0.9 of the whole section's 0.7 m (and not twice as long
 // as wide): the span is taken over the rut's own strip across the lane.
+// A manhole cover flush with the road lies in a rut's path for about 0.5 m of a 2 m section, leaving
+// a strip of the rut narrower than a rut beside it: the rut runs on at least its minimum length on
+// both sides of it, so it is one rut, not rejected as discontinuous.
+TEST(RutFilter, RutRunningOnBothSidesOfACoverInItsPathIsOneRut) {
+  const auto rut = [](double x, double y) {
+    const double u = (x - 0.7) / 0.2;
+    if (std::abs(u) >= 1) return 0.0;
+    if (std::hypot(x - 0.9, y - 1.0) < 0.3) return 0.0; // the cover, flush
+    return -0.010 * (1 - u * u) * (1 - u * u);
+  };
+  const PointCloud c = gridCloud(1.6, 2.0, 0.003, rut, 0.0002, 11);
+  const RutSegmentation r = segmentRuts(c);
+  std::size_t ruts = 0;
+  for (const Distress& d : r.distresses)
+    if (d.cls == DistressClass::Rut) {
+      ++ruts;
+      EXPECT_GT(d.maxGap, RutParams{}.measure.rut.maxGap); // the cover cuts it
+      EXPECT_GT(d.extentAlong, 1.9);
+    }
+  EXPECT_EQ(ruts, 1u);
+}
+
 TEST(RutFilter, WideRutRunningItsStripIsARutWhereOtherFramesOverhang) {
   const auto rut = [](double x, double) {
     const double u = (x - 0.6) / 0.3;
     return std::abs(u) < 1 ? -0.015 * (1 - u * u) * (1 - u * u) : 0.0;
   };
   PointCloud c = gridCloud(2.0, 0.6, 0.003, rut, 0.0001, 9);
-  const PointCloud overhang = gridCloud(0.7, 0.1, 0.003, [&](double x, double y) { return rut(1.3 + x, y); }, 0.0001, 10);
+  const PointCloud overhang = gridCloud(
+      0.7, 0.1, 0.003, [&](double x, double y) { return rut(1.3 + x, y); }, 0.0001, 10);
   for (std::size_t i = 0; i < overhang.size(); ++i)
     c.push_back(1.3 + overhang.x[i], 0.6 + overhang.y[i], overhang.z[i]);
   const RutSegmentation r = segmentRuts(c);

@@ -56,6 +56,8 @@ struct RutFilter {
   // Continuity: the mean width in bins along the axis may fall below minWidth over at most maxGap
   // between the first and the last bin that reaches it (a DBSCAN cluster has no empty gap wider than
   // Eps, but two blobs joined by a thin tail are not one rut).
+  // A longer gap is what lies in the rut's path (a manhole cover, a pothole) where the rut runs on at
+  // least minLength on both of its sides.
   double maxGap = 0.1;         // m
   double continuityBin = 0.05; // m, bin length along the axis
   // A rut's transverse profile is a smooth bowl, mean / max depth ≈ 0.5 (0.53 for synth's
@@ -179,6 +181,7 @@ struct Distress {
   double cloudAcross = 0;  // m, the cloud's extent across `axis` through the cluster's centroid
   double bowl = 0;         // mean depth over the middle third of the width / over the outer thirds
   double maxGap = 0;       // m, longest stretch narrower than the rut filter's minWidth
+  double gapFlank = 0;     // m, of the rut on the shorter side of that stretch (wide enough bins)
   double maxCellDepth = 0; // m, the deepest cell mean (unfiltered)
   double caliperWidth = 0; // m, least width of the outline's convex hull
   double elongation = 0;   // diameter / caliperWidth

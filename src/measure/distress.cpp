@@ -310,12 +310,16 @@ DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Dist
   if (first == bins) {
     m.maxGap = d.extentAlong;
   } else {
-    std::size_t run = 0, longest = 0;
+    // The longest gap, and the rut on either side of it (bins wide enough before and after).
+    std::size_t run = 0, longest = 0, wide = 0, wideBefore = 0;
     for (std::size_t b = first; b <= last; ++b) {
-      run = binArea[b] / bin < P.rut.minWidth ? run + 1 : 0;
-      longest = std::max(longest, run);
+      const bool narrow = binArea[b] / bin < P.rut.minWidth;
+      run = narrow ? run + 1 : 0;
+      if (run > longest) longest = run, wideBefore = wide;
+      wide += !narrow;
     }
     m.maxGap = static_cast<double>(longest) * bin;
+    m.gapFlank = longest ? static_cast<double>(std::min(wideBefore, wide - wideBefore)) * bin : 0.0;
   }
   return m;
 }
@@ -323,6 +327,7 @@ DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Dist
 void setDepths(Distress& d, const DepthMeasures& m) {
   d.maxDepth = m.maxDepth, d.maxCellDepth = m.maxCellDepth, d.meanDepth = m.meanDepth;
   d.volume = m.volume, d.rutDepth = m.rutDepth, d.bowl = m.bowl, d.maxGap = m.maxGap;
+  d.gapFlank = m.gapFlank;
 }
 
 } // namespace detail

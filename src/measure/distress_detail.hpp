@@ -48,6 +48,7 @@ std::pair<bool, double> borderContact(const DepthRaster& R, std::span<const std:
 
 struct DepthMeasures {
   double maxDepth = 0, maxCellDepth = 0, meanDepth = 0, volume = 0, rutDepth = 0, bowl = 0, maxGap = 0;
+  double gapFlank = 0;
 };
 DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Distress& d, double sLo,
                             double sHi, const RobustPlane& rim, const MeasureParams& P);

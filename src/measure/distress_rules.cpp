@@ -220,7 +220,8 @@ void classify(Distress& d, const DistressScene& s, const MeasureParams& p, const
   const double crackLength = d.perimeter / 2;
   const double crackFill = d.maxCellDepth > 0 ? d.meanDepth / d.maxCellDepth : 0.0;
   const bool rutShaped = d.extentAcross >= U.minWidth && d.extentAcross <= U.maxWidth &&
-                         d.maxDepth >= U.minDepth && d.maxGap <= U.maxGap && fill >= U.minFill;
+                         d.maxDepth >= U.minDepth && (d.maxGap <= U.maxGap || d.gapFlank >= U.minLength) &&
+                         fill >= U.minFill;
   const bool elongated = d.extentAlong >= U.minLength && d.extentAlong >= U.minElongation * d.extentAcross;
   bool spans = false;
   if (rutShaped && !elongated) { // looked at only where it decides (a scan of the raster)
