@@ -40,7 +40,7 @@ struct RutParams {
   // crosses candidateDepth. A point is a candidate when its cell's filtered depth exceeds
   // reference.candidateDepth, or its cell's mean depth exceeds strongDepth (narrow cracks and steep
   // pothole walls, which the median would remove). The same cells are the distresses' footprints.
-  double cell = 0.005;        // m, 2–3 point spacings of a 1–2 mm section
+  double cell = 0.005;        // m, 2–3 point spacings of a 1–2 mm section; at least 2 spacings of any
   int smoothing = 1;          // cells, median-filter radius; 0: the cell means themselves
   double strongDepth = 0.003; // m
   // Thresholds from the cloud's own noise: the candidate depth is at least candidateSigmas robust σ

@@ -56,8 +56,11 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
 
   // 1. Reference surface and depths (§2.3.1).
   auto t = Clock::now();
+  // A cell of 2 point spacings at least: a sparser scan (a phone's LiDAR at 5–10 mm) on a finer
+  // raster leaves most cells empty, and a footprint of a few occupied cells has a fraction of its area.
+  const double cell = std::max(params.cell, 2 * cloudStats(cloud).spacing);
   ReferenceParams reference = params.reference;
-  if (reference.intact && !(reference.intact->cell > 0)) reference.intact->cell = params.cell;
+  if (reference.intact && !(reference.intact->cell > 0)) reference.intact->cell = cell;
   out.reference = fitReferenceSurface(points, reference);
   out.timings.reference = seconds(t);
 
@@ -66,7 +69,7 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   t = Clock::now();
   const DepthRaster grid =
       depthRaster(points, out.reference.depth, {},
-                  {.cell = params.cell, .filterRadius = params.smoothing, .along = params.measure.laneAxis});
+                  {.cell = cell, .filterRadius = params.smoothing, .along = params.measure.laneAxis});
   out.noise = estimateNoise(points, out.reference.depth, grid, out.reference.cellBand);
   out.candidateDepth =
       std::max(params.reference.candidateDepth, params.candidateSigmas * out.noise.cellSigma);
