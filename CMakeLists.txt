@@ -40,6 +40,7 @@ add_library(pavecloud
   src/io/io.cpp
   src/io/ply.cpp
   src/io/las.cpp
+  src/io/pcd.cpp
   src/io/xyz.cpp
   src/level/level.cpp
   src/level/dominant.cpp

@@ -62,7 +62,7 @@ fuzz:
 	$(call install_missing,$(FUZZ_DEPS))
 	CXX=clang++ cmake -S . -B $(BUILD)-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPAVE_BUILD_TESTS=OFF \
 	  -DPAVE_BUILD_FUZZ=ON -DPAVE_WERROR=OFF
-	cmake --build $(BUILD)-fuzz -j $(JOBS) --target fuzz_ply fuzz_las fuzz_xyz
+	cmake --build $(BUILD)-fuzz -j $(JOBS) --target fuzz_ply fuzz_las fuzz_pcd fuzz_xyz
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')

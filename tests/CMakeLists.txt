@@ -6,6 +6,7 @@ add_executable(pavecloud-tests
   test_xyz.cpp
   test_ply.cpp
   test_las.cpp
+  test_pcd.cpp
   test_io.cpp
   test_cli.cpp
   test_invalid_points.cpp

@@ -24,7 +24,8 @@ void addDetect(CLI::App& app, const Globals& globals) {
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("detect", "Find and measure ruts, potholes and cracks in a road cloud");
-  cmd->add_option("CLOUD", opt->cloud, "PLY, LAS or XYZ: a z-up section, or a camera frame (levelled first)")
+  cmd->add_option("CLOUD", opt->cloud,
+                  "PLY, LAS, PCD or XYZ: a z-up section, or a camera frame (levelled first)")
       ->required();
   cmd->add_option("-o,--output", opt->output,
                   "REPORT.json: distresses, rut depths, timings (or --report-dir)");

@@ -82,7 +82,7 @@ void addInfo(CLI::App& app, const Globals&) {
   auto opt = std::make_shared<Options>();
   CLI::App* cmd =
       app.add_subcommand("info", "Point count, bounds, properties with their types, density and CRS");
-  cmd->add_option("CLOUD", opt->file, "point cloud (PLY, LAS or XYZ/TXT/CSV)")->required();
+  cmd->add_option("CLOUD", opt->file, "point cloud (PLY, LAS, PCD or XYZ/TXT/CSV)")->required();
   cmd->add_flag("--json", opt->json, "print JSON instead of text");
   addStrictFlag(*cmd, opt->read);
   cmd->callback([opt] {

@@ -1,4 +1,4 @@
-// Point-cloud readers and writers: PLY, LAS, XYZ/TXT/CSV. The format is chosen by content.
+// Point-cloud readers and writers: PLY, LAS, XYZ/TXT/CSV, and a PCD reader. The format is chosen by content.
 //
 // Readers return world coordinates split as PointCloud::origin + local (see core.hpp), keep every
 // extra per-point property as an Attribute, and set the CRS when the file names one.
@@ -22,10 +22,10 @@
 
 namespace pave {
 
-enum class CloudFormat { Ply, Las, Laz, Xyz, Unknown };
-std::string_view formatName(CloudFormat f); // "PLY", "LAS", "LAZ", "XYZ", "unknown"
+enum class CloudFormat { Ply, Las, Laz, Pcd, Xyz, Unknown };
+std::string_view formatName(CloudFormat f); // "PLY", "LAS", "LAZ", "PCD", "XYZ", "unknown"
 
-// Format from the first bytes of a file (magic numbers; text that looks numeric is XYZ).
+// Format from the first bytes of a file (magic numbers; a PCD header's first keyword; other text is XYZ).
 CloudFormat detectFormat(std::string_view head);
 
 struct ReadOptions {
@@ -43,6 +43,11 @@ PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size
 PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size,
                    const ReadOptions& options = {});
 PointCloud readXyz(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options = {});
+// PCD (Point Cloud Library) v0.7 and older headers; DATA ascii, binary or binary_compressed (LZF).
+// Fields of COUNT 1 become attributes (rgb / rgba unpacked into red, green, blue, alpha uchar); an
+// organised cloud's dropped indices are row · WIDTH + column.
+PointCloud readPcd(std::istream& in, const std::string& name, std::uint64_t size,
                    const ReadOptions& options = {});
 // One line for a log, empty when no point was dropped: "NAME: 1234 invalid points dropped (1200
 // NaN/inf, 34 at (0, 0, 0)); 438000 kept".

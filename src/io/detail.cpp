@@ -118,4 +118,74 @@ void resizeForBulkFill(std::vector<double>& v, std::size_t n) {
   v.resize(n);
 }
 
+std::vector<std::string_view> words(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && isBlank(line[i])) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && !isBlank(line[i])) ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+std::string quote(std::string_view s) {
+  std::string out(1, '\'');
+  out.append(s.substr(0, 40)).append(s.size() > 40 ? "...'" : "'");
+  return out;
+}
+
+bool HeaderLines::next(std::uint64_t maxBytes) {
+  line_.clear();
+  while (bytes_ < maxBytes) {
+    const auto c = in_.get();
+    if (c == std::char_traits<char>::eof()) return false;
+    ++bytes_;
+    if (c == '\n') return ++lines_, true;
+    line_.push_back(static_cast<char>(c));
+  }
+  return false;
+}
+
+void LineSource::refill() {
+  std::memmove(buf_.data(), buf_.data() + pos_, len_ - pos_);
+  len_ -= pos_;
+  pos_ = 0;
+  if (len_ == buf_.size()) {
+    if (buf_.size() >= kMaxLineBytes)
+      throw Error(stage_, name_, linePlace(line_ + 1), "line is longer than 16 MiB");
+    buf_.resize(std::min(buf_.size() * 2, kMaxLineBytes));
+  }
+  const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(buf_.size() - len_, unread_));
+  in_.read(buf_.data() + len_, static_cast<std::streamsize>(want));
+  const auto got = static_cast<std::size_t>(in_.gcount());
+  len_ += got;
+  unread_ -= got;
+  if (got < want || unread_ == 0) eof_ = true;
+}
+
+std::string tokenAt(std::string_view text, std::size_t pos) {
+  while (pos < text.size() && isBlank(text[pos])) ++pos;
+  std::size_t end = pos;
+  while (end < text.size() && !isBlank(text[end])) ++end;
+  return quote(text.substr(pos, end - pos));
+}
+
+double asDeclared(ScalarType t, double v) {
+  if (t == ScalarType::Float64) return v;
+  if (t == ScalarType::Float32) return static_cast<float>(v);
+  char bytes[8];
+  storeScalarLE(t, v, bytes);
+  return loadScalar(t, bytes, false);
+}
+
+ScalarType coordinateTypeOf(const std::array<ScalarType, 3>& t) {
+  const auto fitsFloat = [](ScalarType s) {
+    return s == ScalarType::Float32 || (isIntegral(s) && scalarTypeSize(s) <= 2);
+  };
+  const bool anyFloat = std::find(t.begin(), t.end(), ScalarType::Float32) != t.end();
+  return anyFloat && std::all_of(t.begin(), t.end(), fitsFloat) ? ScalarType::Float32 : ScalarType::Float64;
+}
+
 } // namespace pave::io

@@ -17,11 +17,28 @@ namespace pave {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// PCL writes "# .PCD v0.7 ..." and then VERSION; older files start with FIELDS (or COLUMNS).
+bool pcdHeader(std::string_view head) {
+  for (std::size_t pos = 0; pos < head.size();) {
+    const std::size_t end = std::min(head.find('\n', pos), head.size());
+    const auto w = io::words(head.substr(pos, end - pos));
+    pos = end + 1;
+    if (w.empty() || w[0].front() == '#') continue;
+    return w[0] == "VERSION" || w[0] == "FIELDS" || w[0] == "COLUMNS";
+  }
+  return false;
+}
+
+} // namespace
+
 std::string_view formatName(CloudFormat f) {
   switch (f) {
   case CloudFormat::Ply: return "PLY";
   case CloudFormat::Las: return "LAS";
   case CloudFormat::Laz: return "LAZ";
+  case CloudFormat::Pcd: return "PCD";
   case CloudFormat::Xyz: return "XYZ";
   case CloudFormat::Unknown: return "unknown";
   }
@@ -35,6 +52,7 @@ CloudFormat detectFormat(std::string_view head) {
     if (head.size() > 104 && (static_cast<unsigned char>(head[104]) & 0xC0) != 0) return CloudFormat::Laz;
     return CloudFormat::Las;
   }
+  if (pcdHeader(head)) return CloudFormat::Pcd; // before the text test: binary data follow its header
   // XYZ: text whose first non-blank, non-comment line starts with a number or a header word.
   bool sawPrintable = false;
   for (char ch : head) {
@@ -65,13 +83,15 @@ PointCloud readCloud(const fs::path& file, const ReadOptions& options) {
   switch (detectFormat(head)) {
   case CloudFormat::Ply: cloud = readPly(in, name, size, options); break;
   case CloudFormat::Las: cloud = readLas(in, name, size, options); break;
+  case CloudFormat::Pcd: cloud = readPcd(in, name, size, options); break;
   case CloudFormat::Xyz: cloud = readXyz(in, name, size, options); break;
   case CloudFormat::Laz:
     throw Error("las", name, {},
                 "LAZ (compressed LAS) is not read; decompress it first, e.g. `laszip -i in.laz -o out.las` "
                 "or `pdal translate in.laz out.las`");
   case CloudFormat::Unknown:
-    throw Error("read", name, io::bytePlace(0), "unknown format (expected PLY, LAS or XYZ/TXT/CSV text)");
+    throw Error("read", name, io::bytePlace(0),
+                "unknown format (expected PLY, LAS, PCD or XYZ/TXT/CSV text)");
   }
   return cloud;
 }

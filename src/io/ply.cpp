@@ -30,9 +30,16 @@ namespace {
 // No real scanner header comes near these; past them a header is corrupt or hostile.
 constexpr std::uint64_t kMaxHeaderBytes = 1 << 20;
 constexpr std::uint64_t kMaxHeaderLines = 10000;
-constexpr std::size_t kMaxProperties = 1024;     // per element
-constexpr std::size_t kBlockBytes = 1 << 20;     // binary read and write block, and the ascii read chunk
-constexpr std::size_t kMaxAsciiLine = 16u << 20; // one ascii record (a face list can be long, not this long)
+constexpr std::size_t kMaxProperties = 1024; // per element
+constexpr std::size_t kBlockBytes = 1 << 20; // binary read and write block
+
+using io::asDeclared;
+using io::isBlank;
+using io::nextNumber;
+using io::quote;
+using io::Token;
+using io::tokenAt;
+using io::words;
 
 enum class Encoding { Ascii, BinaryLittle, BinaryBig };
 
@@ -106,30 +113,10 @@ ScalarType plyWriteType(ScalarType t) {
   return t == ScalarType::Int64 || t == ScalarType::UInt64 ? ScalarType::Float64 : t;
 }
 
-// '\r' counts as a blank so that CRLF headers and ascii bodies read like LF ones.
-bool isBlank(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
-
-std::vector<std::string_view> words(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < line.size()) {
-    while (i < line.size() && isBlank(line[i])) ++i;
-    const std::size_t start = i;
-    while (i < line.size() && !isBlank(line[i])) ++i;
-    if (i > start) out.push_back(line.substr(start, i - start));
-  }
-  return out;
-}
-
 // A name the header can carry and every reader can split: no blanks, no control bytes.
 bool isPlyName(std::string_view s) {
   return !s.empty() && std::all_of(s.begin(), s.end(),
                                    [](char c) { return static_cast<unsigned char>(c) > 32 && c != 127; });
-}
-
-// Bounded, so that a hostile token cannot flood an error message.
-std::string quote(std::string_view s) {
-  return "'" + std::string(s.substr(0, 40)) + (s.size() > 40 ? "...'" : "'");
 }
 
 std::uint64_t parseCount(std::string_view word, const std::string& name, const std::string& place) {
@@ -172,32 +159,22 @@ Property parseProperty(const std::vector<std::string_view>& w, const std::string
 
 Header readHeader(std::istream& in, const std::string& name, std::uint64_t size) {
   Header h;
-  std::string line;
-  // Reads the next line into `line` (without '\n'); false at the end of the data or of `maxBytes`.
-  const auto nextLine = [&](std::uint64_t maxBytes) {
-    line.clear();
-    while (h.bytes < maxBytes) {
-      const auto c = in.get();
-      if (c == std::char_traits<char>::eof()) return false;
-      ++h.bytes;
-      if (c == '\n') return ++h.lines, true;
-      line.push_back(static_cast<char>(c));
-    }
-    return false;
-  };
+  io::HeaderLines lines(in);
   const std::uint64_t cap = std::min(size, kMaxHeaderBytes);
-  if (!nextLine(std::min<std::uint64_t>(cap, 16)) || words(line) != std::vector<std::string_view>{"ply"})
+  if (!lines.next(std::min<std::uint64_t>(cap, 16)) ||
+      words(lines.line()) != std::vector<std::string_view>{"ply"})
     fail(name, io::linePlace(1), "not a PLY file: the first line is not 'ply'");
 
   bool haveFormat = false;
   for (;;) {
-    if (!nextLine(cap)) {
-      if (h.bytes >= kMaxHeaderBytes) fail(name, io::linePlace(h.lines + 1), "header is longer than 1 MiB");
-      fail(name, io::linePlace(h.lines + 1), "file ends before end_header");
+    if (!lines.next(cap)) {
+      if (lines.bytes() >= kMaxHeaderBytes)
+        fail(name, io::linePlace(lines.lines() + 1), "header is longer than 1 MiB");
+      fail(name, io::linePlace(lines.lines() + 1), "file ends before end_header");
     }
-    const std::string place = io::linePlace(h.lines);
-    if (h.lines > kMaxHeaderLines) fail(name, place, "header has more than 10000 lines");
-    const auto w = words(line);
+    const std::string place = io::linePlace(lines.lines());
+    if (lines.lines() > kMaxHeaderLines) fail(name, place, "header has more than 10000 lines");
+    const auto w = words(lines.line());
     if (w.empty() || w[0] == "comment" || w[0] == "obj_info") continue;
     if (w[0] == "end_header") break;
     if (w[0] == "format") {
@@ -219,7 +196,7 @@ Header readHeader(std::istream& in, const std::string& name, std::uint64_t size)
       if (w.size() != 3) fail(name, place, "element line must read 'element <name> <count>'");
       if (!isPlyName(w[1]))
         fail(name, place, "element name " + quote(w[1]) + " contains a control character");
-      h.elements.push_back({std::string(w[1]), parseCount(w[2], name, place), h.lines, {}});
+      h.elements.push_back({std::string(w[1]), parseCount(w[2], name, place), lines.lines(), {}});
     } else if (w[0] == "property") {
       if (h.elements.empty()) fail(name, place, "property before any element");
       Element& e = h.elements.back();
@@ -233,7 +210,9 @@ Header readHeader(std::istream& in, const std::string& name, std::uint64_t size)
       fail(name, place, "unknown header line starting with " + quote(w[0]));
     }
   }
-  if (!haveFormat) fail(name, io::linePlace(h.lines), "header has no format line");
+  if (!haveFormat) fail(name, io::linePlace(lines.lines()), "header has no format line");
+  h.bytes = lines.bytes();
+  h.lines = lines.lines();
   return h;
 }
 
@@ -243,16 +222,6 @@ struct VertexLayout {
   std::array<std::size_t, 3> axisProperty; // property index of x, y, z
   std::array<ScalarType, 3> axisType;
 };
-
-// Float32 only when float holds every coordinate exactly (floats, integers of at most 16 bits) and one
-// is float; otherwise Float64, which is exact for every PLY type, int32 and uint32 included.
-ScalarType coordinateTypeOf(const std::array<ScalarType, 3>& t) {
-  const auto fitsFloat = [](ScalarType s) {
-    return s == ScalarType::Float32 || (isIntegral(s) && scalarTypeSize(s) <= 2);
-  };
-  const bool anyFloat = std::find(t.begin(), t.end(), ScalarType::Float32) != t.end();
-  return anyFloat && std::all_of(t.begin(), t.end(), fitsFloat) ? ScalarType::Float32 : ScalarType::Float64;
-}
 
 VertexLayout planVertices(const Element& v, PointCloud& cloud, const std::string& name) {
   VertexLayout lay;
@@ -277,7 +246,7 @@ VertexLayout planVertices(const Element& v, PointCloud& cloud, const std::string
   for (int a = 0; a < 3; ++a)
     if (!seen[a])
       fail(name, io::linePlace(v.line), std::string("element vertex has no '") + "xyz"[a] + "' property");
-  cloud.coordinateType = coordinateTypeOf(lay.axisType);
+  cloud.coordinateType = io::coordinateTypeOf(lay.axisType);
   return lay;
 }
 
@@ -559,91 +528,6 @@ void readBinary(std::istream& in, const Header& h, std::size_t vi, const VertexL
 
 // ----------------------------------------------------------------------------------------------- ascii
 
-// The lines of an ascii body, read in large chunks; line numbers continue the header's.
-class LineSource {
-public:
-  LineSource(std::istream& in, std::uint64_t limit, std::uint64_t linesBefore, const std::string& name)
-      : in_(in), name_(name), buf_(std::max<std::size_t>(64, std::min<std::uint64_t>(limit, kBlockBytes))),
-        unread_(limit), line_(linesBefore) {}
-
-  // The next line that is not blank (without its newline); false at the end of the data.
-  bool next(std::string_view& out) {
-    for (;;) {
-      const char* b = buf_.data() + pos_;
-      const auto* nl = static_cast<const char*>(std::memchr(b + scanned_, '\n', len_ - pos_ - scanned_));
-      if (nl || (eof_ && pos_ < len_)) {
-        const std::size_t end = nl ? static_cast<std::size_t>(nl - buf_.data()) : len_;
-        out = std::string_view(b, end - pos_);
-        pos_ = nl ? end + 1 : len_;
-        scanned_ = 0;
-        ++line_;
-        if (!std::all_of(out.begin(), out.end(), isBlank)) return true;
-        continue;
-      }
-      if (eof_) return false;
-      scanned_ = len_ - pos_;
-      refill();
-    }
-  }
-  std::uint64_t line() const { return line_; } // of the line last returned
-
-private:
-  void refill() {
-    std::memmove(buf_.data(), buf_.data() + pos_, len_ - pos_);
-    len_ -= pos_;
-    pos_ = 0;
-    if (len_ == buf_.size()) {
-      if (buf_.size() >= kMaxAsciiLine) fail(name_, io::linePlace(line_ + 1), "line is longer than 16 MiB");
-      buf_.resize(std::min(buf_.size() * 2, kMaxAsciiLine));
-    }
-    const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(buf_.size() - len_, unread_));
-    in_.read(buf_.data() + len_, static_cast<std::streamsize>(want));
-    const auto got = static_cast<std::size_t>(in_.gcount());
-    len_ += got;
-    unread_ -= got;
-    if (got < want || unread_ == 0) eof_ = true;
-  }
-
-  std::istream& in_;
-  const std::string& name_;
-  std::vector<char> buf_;
-  std::size_t pos_ = 0, len_ = 0, scanned_ = 0;
-  std::uint64_t unread_, line_;
-  bool eof_ = false;
-};
-
-enum class Token { Value, End, Bad };
-
-// Parses the number starting at the next non-blank of `text` from `pos`.
-Token nextNumber(std::string_view text, std::size_t& pos, double& v) {
-  while (pos < text.size() && isBlank(text[pos])) ++pos;
-  if (pos == text.size()) return Token::End;
-  const char* b = text.data() + pos;
-  const char* e = text.data() + text.size();
-  if (*b == '+' && e - b > 1 && b[1] != '-') ++b; // from_chars refuses the '+' some writers emit
-  const auto [p, ec] = std::from_chars(b, e, v);
-  if (ec != std::errc() || (p != e && !isBlank(*p))) return Token::Bad;
-  pos = static_cast<std::size_t>(p - text.data());
-  return Token::Value;
-}
-
-std::string tokenAt(std::string_view text, std::size_t pos) {
-  while (pos < text.size() && isBlank(text[pos])) ++pos;
-  std::size_t end = pos;
-  while (end < text.size() && !isBlank(text[end])) ++end;
-  return quote(text.substr(pos, end - pos));
-}
-
-// What a binary file of the declared type would hold: floats rounded to float, integers rounded and
-// clamped as the writer does, so that ascii and binary copies of a file read the same.
-double asDeclared(ScalarType t, double v) {
-  if (t == ScalarType::Float64) return v;
-  if (t == ScalarType::Float32) return static_cast<float>(v);
-  char bytes[8];
-  io::storeScalarLE(t, v, bytes);
-  return io::loadScalar(t, bytes, false);
-}
-
 // Parses one ascii record of `e` into values[k] per scalar property k (when values is not null).
 void parseAsciiRecord(std::string_view text, std::uint64_t lineNo, const Element& e, std::uint64_t index,
                       double* values, const std::string& name) {
@@ -698,7 +582,7 @@ void checkAsciiCount(const Element& e, std::uint64_t bytes, std::uint64_t memory
 void readAscii(std::istream& in, const Header& h, std::size_t vi, const VertexLayout& lay, PointCloud& cloud,
                const std::string& name, std::uint64_t size, const ReadOptions& options) {
   const std::uint64_t bytes = size - h.bytes;
-  LineSource lines(in, bytes, h.lines, name);
+  io::LineSource lines(in, bytes, h.lines, "ply", name);
   std::string_view text;
   const auto nextRecord = [&](const Element& e, std::uint64_t i) {
     if (!lines.next(text))
