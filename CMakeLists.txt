@@ -33,6 +33,7 @@ endif()
 
 add_library(pavecloud
   src/core/core.cpp
+  src/core/crs.cpp
   src/core/stats.cpp
   src/core/memory.cpp
   src/core/outline.cpp

@@ -3,6 +3,7 @@ include(GoogleTest)
 
 add_executable(pavecloud-tests
   test_core.cpp
+  test_crs.cpp
   test_xyz.cpp
   test_ply.cpp
   test_las.cpp

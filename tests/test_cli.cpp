@@ -40,9 +40,29 @@ TEST(Cli, InfoJsonReportsCountBoundsDensityAndCrs) {
   EXPECT_NEAR(j["bounds"]["max"][1].get<double>(), 4561020.99, 1e-4);
   EXPECT_NEAR(j["density_per_m2"].get<double>(), 10000, 1500);
   EXPECT_EQ(j["crs"]["epsg"], 32634);
+  EXPECT_EQ(j["crs"]["horizontal_unit_m"], 1.0);
+  EXPECT_EQ(j["crs"]["vertical_unit_m"], 1.0);
   bool hasIntensity = false;
   for (const auto& p : j["properties"]) hasIntensity |= p["name"] == "intensity";
   EXPECT_TRUE(hasIntensity);
+}
+
+TEST(Cli, InfoPrintsTheCrsUnitsInTextAndJson) {
+  pave::test::Scratch dir;
+  pave::PointCloud c;
+  c.crs.epsg = 2903; // NAD83(HARN) / New Mexico Central (ftUS)
+  c.push_back(1520747.0, 1484646.0, 5000.0);
+  pave::writeLas(c, dir / "ftus.las");
+  const CliRun text = pavecloud("info " + (dir / "ftus.las").string(), dir);
+  ASSERT_EQ(text.status, 0) << text.err;
+  EXPECT_NE(text.out.find("  crs units    0.3048006096 m (x, y), 0.3048006096 m (z) per coordinate unit\n"),
+            std::string::npos)
+      << text.out;
+  const CliRun json = pavecloud("info --json " + (dir / "ftus.las").string(), dir);
+  ASSERT_EQ(json.status, 0) << json.err;
+  const auto j = nlohmann::json::parse(json.out);
+  EXPECT_DOUBLE_EQ(j["crs"]["horizontal_unit_m"].get<double>(), 1200.0 / 3937.0);
+  EXPECT_DOUBLE_EQ(j["crs"]["vertical_unit_m"].get<double>(), 1200.0 / 3937.0);
 }
 
 TEST(Cli, BadInputGivesOneLineOnStderrAndNonZeroExit) {

@@ -1,6 +1,7 @@
 // LAS reader and writer: round trips, hand-packed files of every header version, CRS records,
 // precision of projected coordinates, and every bad input the reader refuses.
 #include "pave/io.hpp"
+#include "pave/synth.hpp"
 
 #include "scratch.hpp"
 
@@ -469,6 +470,65 @@ TEST(LasCrs, EpsgOnlyIsWrittenAsGeoKeysAndReadBack) {
     cloud.crs.epsg = epsg;
     EXPECT_EQ(readBytes(writeBytes(cloud, {1e-4, 2, 1})).crs.epsg, epsg);
   }
+}
+
+// A state plane's feet: from the WKT (GDAL's for the EPSG code) or the GeoTIFF keys, through a write.
+TEST(LasCrs, StatePlaneFeetAreReadFromTheWktOrTheGeoKeysAndKeptThroughAWrite) {
+  pave::PointCloud cloud = surveyCloud(0, 10);
+  cloud.crs.wkt = pave::synth::epsgWkt(2994);
+  for (auto [minor, format] : {std::pair{2, 0}, {4, 6}}) {
+    const pave::PointCloud back = readBytes(writeBytes(cloud, {1e-4, minor, format}));
+    EXPECT_EQ(back.crs.wkt, cloud.crs.wkt);
+    EXPECT_EQ(back.crs.epsg, 2994);
+    EXPECT_EQ(back.crs.horizontalUnit, 0.3048);
+    EXPECT_EQ(back.crs.verticalUnit, 0.3048);
+    EXPECT_TRUE(back.notes.empty());
+    // What was read is written unchanged: the same WKT VLR, read in the same units.
+    const std::string again = writeBytes(back, {1e-4, minor, format});
+    EXPECT_NE(again.find(cloud.crs.wkt + '\0'), std::string::npos);
+    EXPECT_EQ(readBytes(again).crs.horizontalUnit, 0.3048);
+  }
+  cloud.crs = {};
+  cloud.crs.epsg = 2903;
+  const pave::PointCloud keys = readBytes(writeBytes(cloud, {}));
+  EXPECT_TRUE(keys.crs.wkt.empty());
+  EXPECT_DOUBLE_EQ(keys.crs.horizontalUnit, 1200.0 / 3937.0);
+  EXPECT_DOUBLE_EQ(keys.crs.verticalUnit, 1200.0 / 3937.0);
+}
+
+// ProjLinearUnitsGeoKey 3076, VerticalCSTypeGeoKey 4096, VerticalUnitsGeoKey 4099.
+TEST(LasCrs, GeoKeyUnitsAndVerticalCrsAreRead) {
+  const auto read = [](std::initializer_list<std::uint16_t> words) {
+    Bytes keys;
+    for (std::uint16_t w : words) keys.add(w);
+    const std::string vlr = packVlr("LASF_Projection", 34735, keys.s);
+    HeaderSpec h;
+    h.vlrCount = 1;
+    h.vlrBytes = vlr.size();
+    h.legacyCount = 1;
+    return readBytes(packHeader(h).s + vlr + record0(1, 2, 3, 0, 0x09, 2)).crs;
+  };
+  // A user-defined projection in feet over heights in metres.
+  const pave::Crs user =
+      read({1, 1, 0, 4, 1024, 0, 1, 1, 3072, 0, 1, 32767, 3076, 0, 1, 9002, 4099, 0, 1, 9001});
+  EXPECT_EQ(user.epsg, 0);
+  EXPECT_EQ(user.horizontalUnit, 0.3048);
+  EXPECT_EQ(user.verticalUnit, 1);
+  // UTM in metres over NAVD88 heights in US survey feet (EPSG:6360).
+  const pave::Crs utm = read({1, 1, 0, 3, 1024, 0, 1, 1, 3072, 0, 1, 32633, 4096, 0, 1, 6360});
+  EXPECT_EQ(utm.epsg, 32633);
+  EXPECT_EQ(utm.horizontalUnit, 1);
+  EXPECT_DOUBLE_EQ(utm.verticalUnit, 1200.0 / 3937.0);
+}
+
+TEST(LasCrs, WktGdalCannotReadIsNotedAndItsUnitsTakenAsMetres) {
+  pave::PointCloud cloud = surveyCloud(0, 10);
+  cloud.crs.wkt = "PROJCS[\"cut short\"";
+  const pave::PointCloud back = readBytes(writeBytes(cloud, {}));
+  EXPECT_EQ(back.crs.wkt, cloud.crs.wkt);
+  EXPECT_EQ(back.crs.horizontalUnit, 1);
+  ASSERT_EQ(back.notes.size(), 1u);
+  EXPECT_EQ(back.notes[0], "GDAL cannot read the CRS: its units are taken as metres");
 }
 
 // ------------------------------------------------------------------------------- invalid points

@@ -726,6 +726,9 @@ TEST(SynthRoad, FeetCoordinatesAreMetresOverTheFoot) {
               std::string::npos);
     EXPECT_NE(f.cloud.crs.wkt.find(units == LengthUnit::Foot ? "\"foot\",0.3048" : "\"US survey foot\""),
               std::string::npos);
+    EXPECT_DOUBLE_EQ(f.cloud.crs.horizontalUnit, foot);
+    EXPECT_DOUBLE_EQ(f.cloud.crs.verticalUnit, foot);
+    EXPECT_EQ(m.cloud.crs.horizontalUnit, 1);
     ASSERT_EQ(f.cloud.size(), m.cloud.size());
     for (std::size_t i = 0; i < f.cloud.size(); i += 101)
       ASSERT_LT((f.cloud.world(i) - m.cloud.world(i) / foot).cwiseAbs().maxCoeff(), 1e-6) << i;
@@ -753,16 +756,20 @@ TEST(SynthRoad, FeetCoordinatesAreMetresOverTheFoot) {
   EXPECT_THROW(parseLengthUnit("yard"), Error);
 }
 
-TEST(SynthRoad, FeetRoadFilesCarryTheStatePlaneCrs) {
-  RoadParams p = statePlaneRoad(LengthUnit::Foot);
-  p.length = 2;
-  p.spacing = 0.04;
-  test::Scratch dir;
-  writeRoad(makeRoad(p), dir / "ft");
-  const PointCloud las = readCloud(dir / "ft" / "road.las");
-  EXPECT_EQ(las.crs.epsg, 2994);
-  EXPECT_NEAR(bounds(las).min.x(), p.easting, 60); // 18 m of road and verge, in feet
-  EXPECT_NEAR(bounds(las).min.z(), p.elevation, 30);
+TEST(SynthRoad, FeetRoadFilesCarryTheStatePlaneCrsAndReadBackInItsUnits) {
+  for (LengthUnit units : {LengthUnit::Foot, LengthUnit::UsSurveyFoot}) {
+    RoadParams p = statePlaneRoad(units);
+    p.length = 2;
+    p.spacing = 0.04;
+    test::Scratch dir;
+    writeRoad(makeRoad(p), dir / "ft");
+    const PointCloud las = readCloud(dir / "ft" / "road.las");
+    EXPECT_EQ(las.crs.epsg, units == LengthUnit::Foot ? 2994 : 2903);
+    EXPECT_DOUBLE_EQ(las.crs.horizontalUnit, metresPerUnit(units));
+    EXPECT_DOUBLE_EQ(las.crs.verticalUnit, metresPerUnit(units)); // z in feet too, as the CRS says nothing
+    EXPECT_NEAR(bounds(las).min.x(), p.easting, 60);              // 18 m of road and verge, in feet
+    EXPECT_NEAR(bounds(las).min.z(), p.elevation, 30);
+  }
 }
 
 // --variety: roads that differ in everything the paper's road holds fixed.

@@ -488,7 +488,10 @@ TEST(SynthCli, RoadInFeetWithVarietyAndSectionCommands) {
   EXPECT_NE(road.find("\"us-ft\""), std::string::npos);
   EXPECT_NE(road.find("\"drawn\""), std::string::npos);
   EXPECT_NE(road.find("\"spacing_m\": 0.04"), std::string::npos); // an option given wins over the draw
-  EXPECT_EQ(readCloud(dir / "road" / "road.las").crs.epsg, 2903);
+  const PointCloud las = readCloud(dir / "road" / "road.las");
+  EXPECT_EQ(las.crs.epsg, 2903);
+  EXPECT_DOUBLE_EQ(las.crs.horizontalUnit, 1200.0 / 3937.0); // US survey feet, z too
+  EXPECT_DOUBLE_EQ(las.crs.verticalUnit, 1200.0 / 3937.0);
   ASSERT_EQ(std::system((cli + "section --variety --seed 2 --width 1.5 --length 0.6 --spacing 0.004 -o " +
                          (dir / "section").string())
                             .c_str()),

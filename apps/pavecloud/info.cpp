@@ -1,5 +1,5 @@
 // pavecloud info CLOUD [--json] [--strict]: point count, invalid points dropped, bounds, properties,
-// density, CRS, the reader's notes.
+// density, CRS and its units, the reader's notes.
 #include "commands.hpp"
 
 #include "pave/io.hpp"
@@ -31,8 +31,11 @@ nlohmann::json infoJson(const std::string& file, const PointCloud& cloud, const 
   for (const auto& a : cloud.attributes)
     props.push_back({{"name", a.name}, {"type", scalarTypeName(a.type)}});
   j["properties"] = props;
-  j["crs"] =
-      cloud.crs.known() ? nlohmann::json{{"epsg", cloud.crs.epsg}, {"wkt", cloud.crs.wkt}} : nlohmann::json();
+  j["crs"] = cloud.crs.known() ? nlohmann::json{{"epsg", cloud.crs.epsg},
+                                                {"wkt", cloud.crs.wkt},
+                                                {"horizontal_unit_m", cloud.crs.horizontalUnit},
+                                                {"vertical_unit_m", cloud.crs.verticalUnit}}
+                               : nlohmann::json();
   j["notes"] = cloud.notes;
   return j;
 }
@@ -68,6 +71,11 @@ void printInfo(std::ostream& out, const std::string& file, const PointCloud& clo
   if (crs.epsg != 0) out << "EPSG:" << crs.epsg << ' ';
   if (!crs.wkt.empty()) out << crs.wkt.substr(0, 80) << (crs.wkt.size() > 80 ? "..." : "");
   out << '\n';
+  if (crs.known()) {
+    std::snprintf(line, sizeof line, "  crs units    %.10g m (x, y), %.10g m (z) per coordinate unit\n",
+                  crs.horizontalUnit, crs.verticalUnit);
+    out << line;
+  }
   for (const std::string& note : cloud.notes) out << "  note         " << note << '\n';
 }
 

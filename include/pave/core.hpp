@@ -1,10 +1,11 @@
 // pavecloud core value types: PointCloud, HeightGrid, RigidTransform, Error.
 //
-// Units are metres throughout. A PointCloud keeps its coordinates as doubles relative to an
-// origin (world = origin + local), so that projected coordinates (UTM eastings of 700 000 m)
-// keep sub-millimetre precision even when an algorithm computes in float on the local values.
-// All types are plain values: copyable, movable, no hidden state. Concurrent reads of one
-// object are safe; writes need external synchronisation.
+// Units are metres throughout, but for a cloud's coordinates in a CRS whose unit is another (a US
+// state plane in feet: Crs::horizontalUnit and Crs::verticalUnit say). A PointCloud keeps its
+// coordinates as doubles relative to an origin (world = origin + local), so that projected coordinates
+// (UTM eastings of 700 000 m) keep sub-millimetre precision even when an algorithm computes in float on
+// the local values. All types are plain values: copyable, movable, no hidden state. Concurrent reads of
+// one object are safe; writes need external synchronisation.
 #pragma once
 
 #include <Eigen/Geometry>
@@ -68,8 +69,29 @@ struct Attribute {
 struct Crs {
   std::string wkt; // OGC WKT, empty when unknown
   int epsg = 0;    // EPSG code when known (LAS GeoTIFF keys or WKT AUTHORITY), else 0
+  // Metres per CRS unit of the coordinates: 0.3048 in international feet, 1200/3937 in US survey feet.
+  // 1 in metres, for a geographic CRS's x and y (degrees are not lengths) and when unknown. Readers
+  // set them (setCrsUnits); a cloud built by hand keeps 1 until it calls setCrsUnits.
+  double horizontalUnit = 1; // x and y
+  double verticalUnit = 1;   // z: the horizontal unit when the CRS states no vertical one
   bool known() const { return !wkt.empty() || epsg != 0; }
 };
+
+// What a file states of its CRS's units beside the CRS itself, as EPSG codes (LAS GeoTIFF keys
+// ProjLinearUnitsGeoKey 3076, VerticalCSTypeGeoKey 4096, VerticalUnitsGeoKey 4099); 0 where it states
+// nothing.
+struct CrsUnitCodes {
+  int horizontalUnit = 0; // unit of measure, e.g. 9002 foot, 9003 US survey foot
+  int verticalCrs = 0;    // vertical CRS, e.g. 6360 NAVD88 height (ftUS)
+  int verticalUnit = 0;   // unit of measure
+};
+
+// Sets crs.horizontalUnit and crs.verticalUnit as GDAL (OGRSpatialReference) reads crs.wkt, else
+// crs.epsg: the projected (or local) CRS's linear unit; the vertical CRS's (a compound CRS's vertical
+// part) unit; each overridden by what `stated` names. Where nothing names a vertical unit it is the
+// horizontal one, as LAS files in state-plane feet are written. Returns whether GDAL read the CRS
+// (false when unknown or unreadable: the units are then those `stated`, else 1). Thread-safe.
+bool setCrsUnits(Crs& crs, const CrsUnitCodes& stated = {});
 
 // Points a reader left out because their coordinates are invalid, as sensors write them.
 struct DroppedPoints {

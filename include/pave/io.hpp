@@ -1,7 +1,8 @@
 // Point-cloud readers and writers: PLY, LAS, XYZ/TXT/CSV, and a PCD reader. The format is chosen by content.
 //
 // Readers return world coordinates split as PointCloud::origin + local (see core.hpp), keep every
-// extra per-point property as an Attribute, and set the CRS when the file names one.
+// extra per-point property as an Attribute, and set the CRS, with its units (setCrsUnits), when the
+// file names one.
 // Points with a NaN or infinite coordinate, or exactly (0, 0, 0) in world coordinates, are what
 // sensors write for "no return": readers leave them out and record them in PointCloud::dropped
 // (ReadOptions::strict refuses them instead). On any bad

@@ -173,22 +173,36 @@ int wktEpsg(std::string_view wkt) {
   return code;
 }
 
+// What the GeoTIFF keys name: the CRS, and its units where stated.
+struct GeoKeys {
+  int epsg = 0;       // ProjectedCSTypeGeoKey 3072, else GeographicTypeGeoKey 2048
+  CrsUnitCodes units; // ProjLinearUnitsGeoKey 3076, VerticalCSTypeGeoKey 4096, VerticalUnitsGeoKey 4099
+};
+
 // GeoTIFF key directory (GeoTIFF 1.0 §2.4): four-short header, then {key, location, count, value};
 // location 0 means the value is the code itself. 32767 is "user-defined", not an EPSG code.
-int geoKeyEpsg(std::string_view payload) {
+GeoKeys geoKeys(std::string_view payload) {
   const std::size_t words = payload.size() / 2;
   const auto word = [&](std::size_t i) { return io::loadLE<std::uint16_t>(payload.data() + 2 * i); };
-  if (words < 4) return 0;
+  GeoKeys out;
+  if (words < 4) return out;
   const std::size_t keys = std::min<std::size_t>(word(3), (words - 4) / 4);
-  int projected = 0, geographic = 0; // ProjectedCSTypeGeoKey 3072, GeographicTypeGeoKey 2048
+  int projected = 0, geographic = 0;
   for (std::size_t k = 0; k < keys; ++k) {
     const std::size_t e = 4 + 4 * k;
     const int value = word(e + 3);
     if (word(e + 1) != 0 || value == 0 || value == 32767) continue;
-    if (word(e) == 3072) projected = value;
-    if (word(e) == 2048) geographic = value;
+    switch (word(e)) {
+    case 3072: projected = value; break;
+    case 2048: geographic = value; break;
+    case 3076: out.units.horizontalUnit = value; break;
+    case 4096: out.units.verticalCrs = value; break;
+    case 4099: out.units.verticalUnit = value; break;
+    default: break;
+    }
   }
-  return projected != 0 ? projected : geographic;
+  out.epsg = projected != 0 ? projected : geographic;
+  return out;
 }
 
 struct ExtraByte {
@@ -228,7 +242,8 @@ std::vector<ExtraByte> parseExtraBytes(std::string_view payload, std::size_t ext
 // What the VLRs and EVLRs tell.
 struct Records {
   std::string wkt;
-  int wktEpsg = 0, geoKeyEpsg = 0;
+  int wktEpsg = 0;
+  GeoKeys geoKeys;
   std::string extraBytes; // Extra Bytes VLR payload
 };
 
@@ -245,7 +260,7 @@ void readRecord(Source& src, Records& records, std::string_view user, std::uint1
     records.wktEpsg = wktEpsg(payload);
     records.wkt = std::move(payload);
   } else {
-    records.geoKeyEpsg = geoKeyEpsg(payload);
+    records.geoKeys = geoKeys(payload);
   }
 }
 
@@ -574,9 +589,12 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
   cloud.crs.wkt = records.wkt;
   // 1.4 sets the WKT bit when the WKT is the authoritative description.
   const bool wktFirst = minor >= 4 && (io::loadLE<std::uint16_t>(&h[hdr::globalEncoding]) & kWktEncodingBit);
-  const int preferred = wktFirst ? records.wktEpsg : records.geoKeyEpsg;
-  const int other = wktFirst ? records.geoKeyEpsg : records.wktEpsg;
+  const int preferred = wktFirst ? records.wktEpsg : records.geoKeys.epsg;
+  const int other = wktFirst ? records.geoKeys.epsg : records.wktEpsg;
   cloud.crs.epsg = preferred != 0 ? preferred : other;
+  // The keys' units count where the keys are the CRS (before 1.4, or without the WKT bit).
+  if (!setCrsUnits(cloud.crs, wktFirst ? CrsUnitCodes{} : records.geoKeys.units) && cloud.crs.known())
+    cloud.notes.push_back("GDAL cannot read the CRS: its units are taken as metres");
   return cloud;
 }
 

@@ -281,6 +281,7 @@ RoadSurvey makeRoad(const RoadParams& P) {
   cloud.origin = suggestedOrigin(start);
   cloud.crs.epsg = metres ? 32600 + P.utmZone : statePlaneEpsg(P.units);
   cloud.crs.wkt = metres ? utmWkt(P.utmZone) : epsgWkt(cloud.crs.epsg);
+  setCrsUnits(cloud.crs); // as a reader of its files sets them
   cloud.coordinateType = ScalarType::Float64;
   const Eigen::Vector3d shiftToLocal = start - cloud.origin;
   const Eigen::Matrix3d turn = road.roadToWorld.linear();
