@@ -33,6 +33,7 @@ endif()
 
 add_library(pavecloud
   src/core/core.cpp
+  src/core/crs.cpp
   src/core/stats.cpp
   src/core/memory.cpp
   src/core/outline.cpp
@@ -40,6 +41,7 @@ add_library(pavecloud
   src/io/io.cpp
   src/io/ply.cpp
   src/io/las.cpp
+  src/io/pcd.cpp
   src/io/xyz.cpp
   src/level/level.cpp
   src/level/dominant.cpp

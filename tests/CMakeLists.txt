@@ -3,9 +3,11 @@ include(GoogleTest)
 
 add_executable(pavecloud-tests
   test_core.cpp
+  test_crs.cpp
   test_xyz.cpp
   test_ply.cpp
   test_las.cpp
+  test_pcd.cpp
   test_io.cpp
   test_cli.cpp
   test_invalid_points.cpp
