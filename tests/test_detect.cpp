@@ -123,3 +123,35 @@ TEST(Detect, BadInputNamesTheFile) {
 }
 
 } // namespace
+
+// A patch of road in a US state plane in international feet (EPSG 2994's unit): detected in metres,
+// its positions given back in feet. The same patch in metres gives the same pothole.
+TEST(Detect, CrsInFeetIsDetectedInMetresAndMappedBackToFeet) {
+  constexpr double kFoot = 0.3048;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0, 0.0002);
+  pave::PointCloud metres, feet;
+  const Eigen::Vector2d centre(0.9, 0.6), corner(2'000'000 * kFoot, 700'000 * kFoot); // m
+  for (double x = 0; x < 1.8; x += 0.003)
+    for (double y = 0; y < 1.2; y += 0.003) {
+      const double r = std::hypot(x - centre.x(), y - centre.y());
+      const double z = (r < 0.15 ? -0.03 : 0.0) + 0.01 * x + noise(rng);
+      metres.push_back(corner.x() + x, corner.y() + y, 100 + z);
+      feet.push_back((corner.x() + x) / kFoot, (corner.y() + y) / kFoot, (100 + z) / kFoot);
+    }
+  metres.crs.epsg = 32633;
+  feet.crs.epsg = 2994;
+  feet.crs.horizontalUnit = feet.crs.verticalUnit = kFoot;
+  const pave::Detection m = pave::detectDistresses(metres), f = pave::detectDistresses(feet);
+  ASSERT_EQ(m.segmentation.distresses.size(), 1u);
+  ASSERT_EQ(f.segmentation.distresses.size(), 1u);
+  const pave::Distress &a = m.segmentation.distresses[0], &b = f.segmentation.distresses[0];
+  EXPECT_EQ(b.cls, pave::DistressClass::Pothole);
+  EXPECT_NEAR(b.maxDepth, 0.03, 0.003);
+  EXPECT_NEAR(b.maxDepth, a.maxDepth, 5e-4);
+  EXPECT_NEAR(b.area, a.area, 0.05 * a.area);
+  // Positions: the results' frame is metres; toLevelled maps the input (feet) there.
+  const Eigen::Vector3d c = f.toLevelled.inverse() * (f.origin + b.centroid);
+  EXPECT_NEAR(c.x(), (corner.x() + centre.x()) / kFoot, 0.02 / kFoot);
+  EXPECT_NEAR(c.y(), (corner.y() + centre.y()) / kFoot, 0.02 / kFoot);
+}
