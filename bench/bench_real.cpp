@@ -131,7 +131,8 @@ bool syntheticSensors() {
   constexpr std::uint64_t kFirstSeed = 1000, kSeeds = 12; // held out: never looked at while tuning
   const fs::path tmp = fs::temp_directory_path() / "pavecloud-bench-real";
   std::printf("Synthetic patches (synth patch), seeds %llu–%llu, written and read back\n",
-              static_cast<unsigned long long>(kFirstSeed), static_cast<unsigned long long>(kFirstSeed + kSeeds - 1));
+              static_cast<unsigned long long>(kFirstSeed),
+              static_cast<unsigned long long>(kFirstSeed + kSeeds - 1));
   std::printf("%-13s %-30s %10s %10s %16s %6s\n", "sensor", "pothole pixels", "as rut", "refused",
               "volume |err| med/max", "time");
   bool pass = true;
@@ -180,8 +181,8 @@ bool syntheticSensors() {
     const double worst = volumeErrors.empty() ? 0 : volumeErrors.back();
     const double rutShare = potholePoints > 0 ? asRut / potholePoints : 0;
     std::printf("%-13s %-30s %9.1f%% %10d %7.1f%% %6.1f%% %5.1fs\n",
-                std::string(pave::synth::patchSensorName(sensor)).c_str(), prf(pooled).c_str(), 100 * rutShare,
-                refused, 100 * median, 100 * worst, seconds);
+                std::string(pave::synth::patchSensorName(sensor)).c_str(), prf(pooled).c_str(),
+                100 * rutShare, refused, 100 * median, 100 * worst, seconds);
     pass = pass && refused == 0 && rutShare < 0.05 && median <= 0.10;
   }
   fs::remove_all(tmp);

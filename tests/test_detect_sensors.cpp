@@ -18,9 +18,9 @@ namespace {
 struct Scored {
   PointCloud cloud;
   Detection detection;
-  double f1 = 0;           // pothole points, pixel F1
-  double truthVolume = 0;  // m³, the potholes' volume in view
-  double foundVolume = 0;  // m³, of the potholes found
+  double f1 = 0;          // pothole points, pixel F1
+  double truthVolume = 0; // m³, the potholes' volume in view
+  double foundVolume = 0; // m³, of the potholes found
 };
 
 Patch patchOf(std::uint64_t seed, PatchSensor sensor) {

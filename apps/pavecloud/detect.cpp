@@ -23,8 +23,9 @@ void addDetect(CLI::App& app, const Globals& globals) {
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand("detect", "Find and measure ruts, potholes and cracks in a road cloud");
-  cmd->add_option("CLOUD", opt->cloud,
-                  "PLY, LAS, PCD or XYZ: a z-up section or survey, a camera frame, or a scan with another axis up")
+  cmd->add_option(
+         "CLOUD", opt->cloud,
+         "PLY, LAS, PCD or XYZ: a z-up section or survey, a camera frame, or a scan with another axis up")
       ->required();
   cmd->add_option("-o,--output", opt->output,
                   "REPORT.json: distresses, rut depths, timings (or --report-dir)");
