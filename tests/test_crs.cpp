@@ -3,6 +3,8 @@
 // vertical part in US survey feet, EPSG codes alone, geographic CRSs, units stated beside the CRS.
 #include "pave/core.hpp"
 
+#include "wkt.hpp"
+
 #include <gtest/gtest.h>
 
 #include <string>
@@ -34,13 +36,7 @@ const std::string kNewMexicoUsFeetWkt =
     R"wkt(PARAMETER["false_northing",0],UNIT["US survey foot",0.304800609601219,AUTHORITY["EPSG","9003"]],)wkt"
     R"wkt(AXIS["Easting",EAST],AXIS["Northing",NORTH],AUTHORITY["EPSG","2903"]])wkt";
 
-const std::string kUtm33nWkt =
-    R"wkt(PROJCS["WGS 84 / UTM zone 33N",GEOGCS["WGS 84",DATUM["WGS_1984",SPHEROID["WGS 84",6378137,298.257223563,)wkt"
-    R"wkt(AUTHORITY["EPSG","7030"]],AUTHORITY["EPSG","6326"]],PRIMEM["Greenwich",0,AUTHORITY["EPSG","8901"]],)wkt"
-    R"wkt(UNIT["degree",0.0174532925199433,AUTHORITY["EPSG","9122"]],AUTHORITY["EPSG","4326"]],)wkt"
-    R"wkt(PROJECTION["Transverse_Mercator"],PARAMETER["central_meridian",15],PARAMETER["scale_factor",0.9996],)wkt"
-    R"wkt(PARAMETER["false_easting",500000],UNIT["metre",1,AUTHORITY["EPSG","9001"]],AXIS["Easting",EAST],)wkt"
-    R"wkt(AXIS["Northing",NORTH],AUTHORITY["EPSG","32633"]])wkt";
+using pave::test::kUtm33nWkt;
 
 // EPSG:6360, NAVD88 height (ftUS).
 const std::string kNavd88UsFeetWkt =

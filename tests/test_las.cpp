@@ -4,6 +4,7 @@
 #include "pave/synth.hpp"
 
 #include "scratch.hpp"
+#include "wkt.hpp"
 
 #include <gtest/gtest.h>
 
@@ -420,13 +421,7 @@ TEST(LasRead, LazCompressionBitIsRefusedMentioningLaszip) {
   expectLasError(packHeader(h).s, "byte 104", "LAZ");
 }
 
-const std::string kUtm33nWkt =
-    R"(PROJCS["WGS 84 / UTM zone 33N",GEOGCS["WGS 84",DATUM["WGS_1984",SPHEROID["WGS 84",6378137,298.257223563,)"
-    R"(AUTHORITY["EPSG","7030"]],AUTHORITY["EPSG","6326"]],PRIMEM["Greenwich",0,AUTHORITY["EPSG","8901"]],)"
-    R"(UNIT["degree",0.0174532925199433,AUTHORITY["EPSG","9122"]],AUTHORITY["EPSG","4326"]],)"
-    R"(PROJECTION["Transverse_Mercator"],PARAMETER["central_meridian",15],PARAMETER["scale_factor",0.9996],)"
-    R"(PARAMETER["false_easting",500000],UNIT["metre",1,AUTHORITY["EPSG","9001"]],AXIS["Easting",EAST],)"
-    R"(AXIS["Northing",NORTH],AUTHORITY["EPSG","32633"]])";
+using pave::test::kUtm33nWkt;
 
 TEST(LasCrs, WktRoundTripsAndGivesEpsgFromTopLevelAuthority) {
   pave::PointCloud cloud = surveyCloud(0, 10);

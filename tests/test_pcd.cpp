@@ -3,6 +3,7 @@
 // headers, and bad input.
 #include "pave/io.hpp"
 
+#include "invalid_oracle.hpp"
 #include "io/detail.hpp"
 #include "scratch.hpp"
 
@@ -371,38 +372,21 @@ TEST(PcdRead, StrictRefusesTheFirstInvalidPointNamingItsLineOrByteAndPixel) {
 // Runs of points are decoded a block at a time: against a one-by-one oracle, invalid points across
 // block edges, a leading run of them (the origin comes from the first valid point), UTM coordinates.
 TEST(PcdRead, InvalidPointsAcrossBlocksMatchAOneByOneOracle) {
-  std::mt19937_64 rng(23);
-  std::uniform_real_distribution<double> u(0, 5);
   const std::vector<Field> fields{{"x", 'F', 8}, {"y", 'F', 8}, {"z", 'F', 4}, {"index", 'U', 4}};
-  const std::uint64_t n = 100000; // 24-byte records: 43690 to a 1 MiB block
+  // 24-byte records: 43690 to a 1 MiB block
+  const pave::test::InvalidOracle o = pave::test::invalidOracle(23, 100000, 43690);
   std::vector<std::vector<double>> points;
-  std::vector<std::uint64_t> dropped;
-  std::vector<Eigen::Vector3d> kept;
-  for (std::uint64_t i = 0; i < n; ++i) {
-    Eigen::Vector3d p(731245 + u(rng), 4561020 + u(rng), static_cast<float>(312 + u(rng)));
-    const bool nan = i < 3 || i % 997 == 0 || (i >= 43680 && i < 43700);
-    const bool zero = i % 1301 == 5 || i == n - 1;
-    if (nan) p.y() = NAN;
-    if (zero) p.setZero();
-    (nan || zero ? dropped.push_back(i) : kept.push_back(p));
-    points.push_back({p.x(), p.y(), p.z(), static_cast<double>(i)});
-  }
+  for (std::size_t i = 0; i < o.points.size(); ++i)
+    points.push_back({o.points[i].x(), o.points[i].y(), o.points[i].z(), static_cast<double>(i)});
   for (const char* data : {"binary", "binary_compressed"}) {
     SCOPED_TRACE(data);
     int references = 0;
     const PointCloud c =
-        readString(pcdHeader(fields, n, 1, data) + pcdBody(fields, points, data, &references));
+        readString(pcdHeader(fields, o.points.size(), 1, data) + pcdBody(fields, points, data, &references));
     if (data == std::string("binary_compressed")) {
       EXPECT_GT(references, 1000);
     }
-    ASSERT_EQ(c.size(), kept.size());
-    EXPECT_EQ(c.dropped.index, dropped);
-    EXPECT_EQ(c.origin, Eigen::Vector3d(731000, 4561000, 0));
-    const pave::Attribute& index = *c.attribute("index");
-    for (std::size_t i = 0; i < c.size(); ++i) {
-      ASSERT_EQ(c.world(i), kept[i]) << i;
-      ASSERT_EQ(static_cast<std::uint64_t>(index.values[i]), pave::inputIndex(c, i)) << i;
-    }
+    pave::test::expectAsOracle(c, o);
   }
 }
 

@@ -1,6 +1,7 @@
 // PLY reader and writer: round trips, hand-built files of every format and type, and bad input.
 #include "pave/io.hpp"
 
+#include "invalid_oracle.hpp"
 #include "io/detail.hpp"
 #include "scratch.hpp"
 
@@ -615,37 +616,19 @@ TEST(PlyRead, InvalidPointsAreDroppedCountedAndIndexedInEveryFormat) {
 // The fixed-record path drops in blocks: against a one-by-one oracle, invalid points across block
 // edges, a leading run of them (the origin comes from the first valid point) and UTM coordinates.
 TEST(PlyRead, InvalidPointsAcrossBlocksMatchAOneByOneOracle) {
-  std::mt19937_64 rng(17);
-  std::uniform_real_distribution<double> u(0, 5);
+  // 20-byte records: 52429 to a 1 MiB block
+  const pave::test::InvalidOracle o = pave::test::invalidOracle(17, 200000, 52430);
   std::vector<Record> records;
-  std::vector<std::uint64_t> dropped;
-  std::vector<Eigen::Vector3d> kept;
-  const std::uint64_t n = 200000; // 20-byte records: 52429 to a 1 MiB block
-  for (std::uint64_t i = 0; i < n; ++i) {
-    Eigen::Vector3d p(731245 + u(rng), 4561020 + u(rng), 312 + u(rng));
-    const bool nan = i < 3 || i % 997 == 0 || (i >= 52420 && i < 52440);
-    const bool zero = i % 1301 == 5 || i == n - 1;
-    if (nan) p.y() = NAN;
-    if (zero) p.setZero();
-    (nan || zero ? dropped.push_back(i) : kept.push_back(p));
-    records.push_back({{ScalarType::Float64, p.x()},
-                       {ScalarType::Float64, p.y()},
-                       {ScalarType::Float32, p.z()},
+  for (std::size_t i = 0; i < o.points.size(); ++i)
+    records.push_back({{ScalarType::Float64, o.points[i].x()},
+                       {ScalarType::Float64, o.points[i].y()},
+                       {ScalarType::Float32, o.points[i].z()},
                        {ScalarType::UInt32, static_cast<double>(i)}});
-    if (!nan && !zero) kept.back().z() = static_cast<float>(p.z());
-  }
   const std::string props = "property double x\nproperty double y\nproperty float z\nproperty uint index\n";
-  const PointCloud c =
-      readString(header("binary_little_endian", "element vertex " + std::to_string(n) + "\n" + props) +
-                 body("binary_little_endian", records));
-  ASSERT_EQ(c.size(), kept.size());
-  EXPECT_EQ(c.dropped.index, dropped);
-  EXPECT_EQ(c.origin, Eigen::Vector3d(731000, 4561000, 0));
-  const pave::Attribute& index = *c.attribute("index");
-  for (std::size_t i = 0; i < c.size(); ++i) {
-    ASSERT_EQ(c.world(i), kept[i]) << i;
-    ASSERT_EQ(static_cast<std::uint64_t>(index.values[i]), pave::inputIndex(c, i)) << i;
-  }
+  const PointCloud c = readString(
+      header("binary_little_endian", "element vertex " + std::to_string(o.points.size()) + "\n" + props) +
+      body("binary_little_endian", records));
+  pave::test::expectAsOracle(c, o);
 }
 
 TEST(PlyRead, StrictRefusesTheFirstInvalidPointNamingItsPlace) {
