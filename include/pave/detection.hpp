@@ -63,9 +63,6 @@ struct Detection {
   std::vector<TransverseProfile> transverse;
   ProfileParams lane;
   DetectTimings timings;
-
-  // Whether the results' frame is the input's own (no rotation; units may differ by a scale).
-  bool rotated() const { return !toLevelled.linear().isDiagonal(1e-12); }
 };
 
 } // namespace pave

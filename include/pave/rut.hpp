@@ -88,6 +88,7 @@ struct RutSegmentation {
   SurfaceNoise noise;
   double candidateDepth = 0;  // m, the thresholds used (RutParams: floors and noise)
   double strongDepth = 0;     // m
+  double spacing = 0;         // m, the cloud's mean point spacing (cloudStats), which sets the raster cell
   std::size_t candidates = 0; // points
   DbscanParams dbscan;        // what was run on the candidates
   // Of the chosen candidate, on the sample; NaN when the parameters were given or fallen back on.

@@ -179,33 +179,24 @@ void measureClusters(const DistressScene& scene, std::span<const std::uint32_t> 
   }
   std::vector<std::uint8_t> reported(chains.size(), 0);
   int id = 0;
-  const auto label = [&](std::span<const std::uint32_t> pts, const Distress& d) {
+  // A distress is reported (numbered, its points labelled) or, classed intact, kept as rejected.
+  const auto report = [&](Distress& d, std::span<const std::uint32_t> pts) {
+    if (d.cls == DistressClass::Intact) {
+      seg.rejected.push_back(std::move(d));
+      return;
+    }
+    d.id = ++id;
     for (const std::uint32_t i : pts) seg.pointClass[i] = d.cls, seg.pointDistress[i] = d.id;
+    seg.distresses.push_back(std::move(d));
   };
   for (std::size_t c = 0; c < k; ++c) {
     if (groups[c].empty()) continue;
-    if (chainOf[c] >= 0) {
-      const auto q = static_cast<std::size_t>(chainOf[c]);
-      if (reported[q]) continue;
-      reported[q] = 1;
-      Distress& d = linked[q];
-      if (d.cls == DistressClass::Intact) {
-        seg.rejected.push_back(std::move(d));
-        continue;
-      }
-      d.id = ++id;
-      label(linkedMembers[q], d);
-      seg.distresses.push_back(std::move(d));
+    if (chainOf[c] < 0) {
+      report(measured[c], groups[c]);
       continue;
     }
-    Distress& d = measured[c];
-    if (d.cls == DistressClass::Intact) {
-      seg.rejected.push_back(std::move(d));
-      continue;
-    }
-    d.id = ++id;
-    label(groups[c], d);
-    seg.distresses.push_back(std::move(d));
+    const auto q = static_cast<std::size_t>(chainOf[c]);
+    if (!reported[q]) reported[q] = 1, report(linked[q], linkedMembers[q]);
   }
 }
 

@@ -94,11 +94,11 @@ std::string_view orientationName(Orientation o) {
   return names[static_cast<std::size_t>(o)];
 }
 
-HeightGrid profileGrid(const PointCloud& cloud, double cell) {
+HeightGrid profileGrid(const PointCloud& cloud, double cell, double spacing) {
   RasterParams raster;
   // A cell finer than the points leaves whole rows and columns empty, which no fill along rows or
   // columns reaches: at least 1.5 point spacings.
-  raster.cell = std::max(cell, 1.5 * cloudStats(cloud).spacing);
+  raster.cell = std::max(cell, 1.5 * (spacing > 0 ? spacing : cloudStats(cloud).spacing));
   return rasterize(cloud, raster).grid;
 }
 
@@ -218,7 +218,7 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   out.timings.segment = since(t);
 
   t = Clock::now();
-  const HeightGrid grid = profileGrid(*cloud, p.profileCell);
+  const HeightGrid grid = profileGrid(*cloud, p.profileCell, out.segmentation.spacing);
   ProfileParams profiles = p.profiles;
   if (p.ruts.measure.laneAxis) profiles.along = *p.ruts.measure.laneAxis;
   if (!profiles.origin) profiles.origin = Eigen::Vector2d(grid.x0, grid.y0);

@@ -58,7 +58,8 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   auto t = Clock::now();
   // A cell of 2 point spacings at least: a sparser scan (a phone's LiDAR at 5–10 mm) on a finer
   // raster leaves most cells empty, and a footprint of a few occupied cells has a fraction of its area.
-  const double cell = std::max(params.cell, 2 * cloudStats(cloud).spacing);
+  out.spacing = cloudStats(cloud).spacing;
+  const double cell = std::max(params.cell, 2 * out.spacing);
   ReferenceParams reference = params.reference;
   if (reference.intact && !(reference.intact->cell > 0)) reference.intact->cell = cell;
   out.reference = fitReferenceSurface(points, reference);
