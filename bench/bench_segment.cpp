@@ -452,6 +452,12 @@ int run() {
   const std::vector<std::string> methods = {"pavecloud ransac-dbscan", "RANSAC plane deviation",
                                             "region growing", "region growing, PCL tutorial"};
   pave::DetectParams detect;
+  // PAVE_BENCH_SURFACE=plane|quadratic|…: pavecloud's reference model (default auto).
+  if (const char* m = std::getenv("PAVE_BENCH_SURFACE"); m && *m) {
+    for (const auto model : {pave::SurfaceModel::Auto, pave::SurfaceModel::Plane, pave::SurfaceModel::Crowned,
+                             pave::SurfaceModel::CrownLine, pave::SurfaceModel::Quadratic})
+      if (pave::surfaceModelName(model) == m) detect.ruts.reference.model = model;
+  }
   detect.profiles.origin = Eigen::Vector2d::Zero(); // stations measured from the section's origin
   const pave::PlaneDeviationParams plane;
   const pave::RegionGrowingParams growing;

@@ -113,6 +113,10 @@ Scores score(const pave::PointCloud& cloud, const std::vector<synth::DistressTru
       if (id > 0 && n > most) best = id, most = n;
     if (best == 0 || most * 2 < d.points) {
       ++s.falsePositives;
+      if (std::getenv("PAVE_BENCH_VERBOSE"))
+        std::printf("    false positive %-7s depth %5.1f mm  area %6.4f m2  at %.2f, %.2f (local)\n",
+                    std::string(pave::distressClassName(d.cls)).c_str(), 1e3 * d.maxDepth, d.area,
+                    d.centroid.x(), d.centroid.y());
       continue;
     }
     if (!foundFor.count(best) || foundFor[best]->points < d.points) foundFor[best] = &d;

@@ -188,6 +188,7 @@ TEST(RutReference, LeastSquaresRefitOnExactDataIsTheClosedForm) {
       case SurfaceModel::Crowned: return std::vector<double>{1, X, Y, X * X};
       case SurfaceModel::CrownLine: return std::vector<double>{1, X, Y, std::abs(x - crownAt)};
       case SurfaceModel::Quadratic: return std::vector<double>{1, X, Y, X * X, X * Y, Y * Y};
+      case SurfaceModel::Auto: break;
       }
       return std::vector<double>{};
     };
@@ -237,6 +238,50 @@ TEST(RutReference, LeastSquaresRefitOnExactDataIsTheClosedForm) {
     const Eigen::VectorXd closed = (A.transpose() * A).ldlt().solve(A.transpose() * z);
     for (Eigen::Index a = 0; a < m; ++a) EXPECT_NEAR(f.coefficients[a], closed[a], 1e-10) << a;
   }
+}
+
+// Auto takes the quadratic where the road bends (a 30 m sag curve, its grade 7 % to 9 %, 37 mm off
+// its chord: a plane leaves most of it outside the 3 mm band), and keeps the plane on a cross-sloped
+// lane whose two wheel-path ruts a quadratic across the lane could bend into.
+TEST(RutReference, AutoTakesTheQuadraticOnAVerticalCurveAndThePlaneBesideRuts) {
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0, 0.002);
+  std::uniform_real_distribution<double> ux(0, 7), uy(0, 30);
+  PointCloud curve;
+  const auto road = [](double, double y) { return 0.07 * y + 0.02 / (2 * 30) * y * y; };
+  for (int i = 0; i < 200000; ++i) {
+    const double x = ux(rng), y = uy(rng);
+    const double r2 = (x - 3) * (x - 3) + (y - 12) * (y - 12); // a pothole 0.6 m across, 50 mm deep
+    curve.push_back(x, y, road(x, y) - (r2 < 0.09 ? 0.05 : 0.0) + noise(rng));
+  }
+  const ReferenceSurface a = fitReferenceSurface(pointsView(curve));
+  EXPECT_EQ(a.model, SurfaceModel::Quadratic);
+  ReferenceParams plane;
+  plane.model = SurfaceModel::Plane;
+  plane.intact.reset();
+  EXPECT_LT(fitReferenceSurface(pointsView(curve), plane).inlierFraction, 0.3);
+  double worst = 0; // the intact road's depth, away from the pothole
+  for (std::size_t i = 0; i < curve.size(); ++i) {
+    const double r2 = (curve.x[i] - 3) * (curve.x[i] - 3) + (curve.y[i] - 12) * (curve.y[i] - 12);
+    if (r2 > 0.25)
+      worst = std::max(worst, std::abs(a.height(curve.x[i], curve.y[i]) - road(curve.x[i], curve.y[i])));
+  }
+  EXPECT_LT(worst, 0.0015);
+
+  std::uniform_real_distribution<double> lx(0, 3.75), ly(0, 2);
+  std::normal_distribution<double> fine(0, 0.0002);
+  PointCloud lane;
+  for (int i = 0; i < 200000; ++i) {
+    const double x = lx(rng), y = ly(rng);
+    double rut = 0;
+    for (const double c : {0.9, 2.85}) // 20 mm deep, 0.8 m wide bowls
+      if (std::abs(x - c) < 0.4) rut = std::max(rut, 0.02 * std::pow(1 - std::pow((x - c) / 0.4, 2), 2));
+    lane.push_back(x, y, -0.02 * x - rut + fine(rng));
+  }
+  const ReferenceSurface l = fitReferenceSurface(pointsView(lane));
+  EXPECT_EQ(l.model, SurfaceModel::Plane);
+  EXPECT_NEAR(l.height(0.1, 1.0), -0.002, 0.0005);
+  EXPECT_NEAR(l.height(1.9, 1.0), -0.038, 0.0005);
 }
 
 TEST(RutReference, BadInputIsAnError) {

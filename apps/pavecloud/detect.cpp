@@ -54,13 +54,16 @@ void addDetect(CLI::App& app, const Globals& globals) {
                   "tilted scan such as a phone's y-up LiDAR is levelled) or the axis")
       ->transform(CLI::CheckedTransformer(ups, CLI::ignore_case))
       ->default_str("auto");
-  const std::map<std::string, SurfaceModel> models{{"plane", SurfaceModel::Plane},
+  const std::map<std::string, SurfaceModel> models{{"auto", SurfaceModel::Auto},
+                                                   {"plane", SurfaceModel::Plane},
                                                    {"crowned", SurfaceModel::Crowned},
                                                    {"crown-line", SurfaceModel::CrownLine},
                                                    {"quadratic", SurfaceModel::Quadratic}};
-  cmd->add_option("--surface", opt->params.ruts.reference.model, "reference surface model")
+  cmd->add_option("--surface", opt->params.ruts.reference.model,
+                  "reference surface model: auto (a quadratic where the road is curved enough to show it, "
+                  "else the plane), plane, crowned, crown-line or quadratic")
       ->transform(CLI::CheckedTransformer(models, CLI::ignore_case))
-      ->default_str("plane");
+      ->default_str("auto");
   cmd->add_option("--candidate-depth", opt->params.ruts.reference.candidateDepth,
                   "m, points deeper than this below the reference are candidates")
       ->capture_default_str();
@@ -87,6 +90,7 @@ void addDetect(CLI::App& app, const Globals& globals) {
     if (opt->output.empty() && opt->reportDir.empty())
       throw Error("detect", {}, {}, "give -o REPORT.json or --report-dir DIR");
     const PointCloud cloud = readInput(opt->cloud, opt->read, globals);
+    opt->params.uav.reference.model = opt->params.ruts.reference.model;
     if (opt->eps) opt->params.ruts.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 10};
     if (opt->eps) opt->params.uav.dbscan = DbscanParams{*opt->eps, opt->minPts > 0 ? opt->minPts : 50};
     Detection d;

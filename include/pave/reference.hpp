@@ -50,8 +50,11 @@ struct IntactSurfaceParams {
 };
 
 struct IntactSurface {
-  double x0 = 0, y0 = 0, node = 0; // m, local xy of node (0, 0), and the spacing
-  int cols = 0, rows = 0;          // nodes along x and y
+  // The lattice's frame: a = across·(x, y), b = along·(x, y), along = (−across.y, across.x); the
+  // reference's `across` (the lane frame's x by default: a = x, b = y).
+  Eigen::Vector2d across{1.0, 0.0};
+  double x0 = 0, y0 = 0, node = 0; // m, (a, b) of node (0, 0), and the spacing
+  int cols = 0, rows = 0;          // nodes along a and b
   std::vector<double> z;           // m, node heights above the RANSAC model, row-major
   double cell = 0;                 // m, the raster it was fitted on
   double noise = 0;                // m, σ of the bisquare (the cells' noise and texture)
@@ -72,12 +75,16 @@ enum class SurfaceModel : std::uint8_t {
   Crowned,   // parabolic crown: z = a + b X + c Y + d U²
   CrownLine, // tangent crown, two planes meeting on the crown line: z = a + b X + c Y + d |U − u₀|
   Quadratic, // z = a + b X + c Y + d X² + e X Y + f Y² (a warped section, a vertical curve)
+  // Plane or Quadratic, whichever the road shows: the quadratic where clearly more points are within
+  // distanceThreshold of it and it bends no tighter than a road (radius 20 m; a pothole's or a rut's
+  // cross-section bends far tighter). ReferenceSurface::model names the one chosen.
+  Auto,
 };
-std::string_view surfaceModelName(SurfaceModel m); // "plane", "crowned", "crown-line", "quadratic"
-int surfaceModelTerms(SurfaceModel m);             // coefficients, also the minimal RANSAC sample: 3, 4, 4, 6
+std::string_view surfaceModelName(SurfaceModel m); // "plane", "crowned", "crown-line", "quadratic", "auto"
+int surfaceModelTerms(SurfaceModel m); // coefficients, also the minimal RANSAC sample: 3, 4, 4, 6 (Auto: 3)
 
 struct ReferenceParams {
-  SurfaceModel model = SurfaceModel::Plane;
+  SurfaceModel model = SurfaceModel::Auto;
   // Algorithm 1's inputs. Threshold_Distance: above the texture depth of dense asphalt (MPD
   // 0.5–0.8 mm, stones protruding ≈ 2 mm) and below the shallowest rut of the issue (3 mm).
   double distanceThreshold = 0.003; // m, |z − surface| of a RANSAC inlier
@@ -98,9 +105,10 @@ struct ReferenceParams {
   // A point lower than the surface by more than this is a rut candidate (the synthetic truth's
   // footprint depth, synth::SurfaceParams::footprintDepth); higher points (heave, markings, spikes)
   // are never candidates.
-  double candidateDepth = 0.001;    // m
-  Eigen::Vector2d across{1.0, 0.0}; // xy direction across the lane (Crowned, CrownLine); lane frame x
-  std::optional<double> crownAt;    // m, across·(x, y) of the crown line (CrownLine); default: fitted
+  double candidateDepth = 0.001; // m
+  // xy direction across the lane (Crowned, CrownLine), and of the intact surface's lattice; lane frame x
+  Eigen::Vector2d across{1.0, 0.0};
+  std::optional<double> crownAt; // m, across·(x, y) of the crown line (CrownLine); default: fitted
   // A hypothesis with more than this share of the scored points above its band (by more than
   // distanceThreshold) lies under the road: the floor of a pothole that fills half the cloud. It
   // scores only when no hypothesis passes.
@@ -111,7 +119,7 @@ struct ReferenceParams {
 };
 
 struct ReferenceSurface {
-  SurfaceModel model = SurfaceModel::Plane;
+  SurfaceModel model = SurfaceModel::Plane;         // the model fitted (never Auto)
   Eigen::VectorXd coefficients;                     // a, b, c, … of the model (m, m/m, 1/m), in X, Y, U
   Eigen::Vector2d centre = Eigen::Vector2d::Zero(); // m, the xy origin of X, Y (mean of the scored points)
   Eigen::Vector2d across{1.0, 0.0};                 // unit xy direction of U
@@ -139,7 +147,8 @@ struct ReferenceSurface {
 ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferenceParams& params = {});
 
 // Fits the intact surface's correction to the RANSAC model: `residuals` are the cells' median
-// heights above the model (x0, y0 in the points' local frame; NaN empty). An empty result when no
+// heights above the model (NaN empty), on a grid in the lattice's frame (the result's `across`
+// is the caller's to set; default the points' own x, y). An empty result when no
 // cell keeps a weight.
 IntactSurface fitIntactSurface(const HeightGrid& residuals, const IntactSurfaceParams& params = {});
 

@@ -140,15 +140,16 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   rx.reserve(out.road.roadPoints), ry.reserve(out.road.roadPoints), rz.reserve(out.road.roadPoints);
   for (std::size_t i = 0; i < n; ++i)
     if (out.road.road[i]) rx.push_back(cloud.x[i]), ry.push_back(cloud.y[i]), rz.push_back(cloud.z[i]);
+  Eigen::Vector2d across = Eigen::Vector2d::UnitX(); // across the road: its hull's least width
+  minimumWidth(out.road.hull, &across);
   ReferenceParams refParams = p.reference;
+  refParams.across = across;
   if (refParams.intact && !(refParams.intact->cell > 0)) refParams.intact->cell = out.cell;
   ReferenceSurface reference = fitReferenceSurface(PointsView{rx, ry, rz}, refParams);
   std::vector<float> depth(n, 0.0f);
   for (std::size_t i = 0, k = 0; i < n; ++i)
     if (out.road.road[i]) depth[i] = reference.depth[k++];
   reference.depth = depth;
-  Eigen::Vector2d across = Eigen::Vector2d::UnitX();
-  minimumWidth(out.road.hull, &across);
   const PointsView points = pointsView(cloud);
   const DepthRaster R =
       depthRaster(points, depth, out.road.road,

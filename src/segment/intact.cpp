@@ -33,6 +33,8 @@ struct Sample {
 } // namespace
 
 double IntactSurface::height(double x, double y) const {
+  const double a = across.x() * x + across.y() * y, b = -across.y() * x + across.x() * y;
+  x = a, y = b;
   const double fx = std::clamp((x - x0) / node, 0.0, static_cast<double>(cols - 1));
   const double fy = std::clamp((y - y0) / node, 0.0, static_cast<double>(rows - 1));
   const int i = std::min(static_cast<int>(fx), cols - 2), j = std::min(static_cast<int>(fy), rows - 2);

@@ -22,6 +22,7 @@ std::string_view surfaceModelName(SurfaceModel m) {
   case SurfaceModel::Crowned: return "crowned";
   case SurfaceModel::CrownLine: return "crown-line";
   case SurfaceModel::Quadratic: return "quadratic";
+  case SurfaceModel::Auto: return "auto";
   }
   return "unknown";
 }
@@ -32,6 +33,7 @@ int surfaceModelTerms(SurfaceModel m) {
   case SurfaceModel::Crowned: return 4;
   case SurfaceModel::CrownLine: return 4;
   case SurfaceModel::Quadratic: return 6;
+  case SurfaceModel::Auto: return 3;
   }
   return 3;
 }
@@ -84,7 +86,8 @@ inline void terms(SurfaceModel m, double X, double Y, double U, double u0, doubl
   phi[1] = X;
   phi[2] = Y;
   switch (m) {
-  case SurfaceModel::Plane: break;
+  case SurfaceModel::Plane:
+  case SurfaceModel::Auto: break;
   case SurfaceModel::Crowned: phi[3] = U * U; break;
   case SurfaceModel::CrownLine: phi[3] = std::abs(U - u0); break;
   case SurfaceModel::Quadratic:
@@ -109,7 +112,8 @@ template <SurfaceModel M> inline double evaluate(const double* c, double X, doub
 // Calls f.template operator()<M>() for the runtime model m.
 template <class F> decltype(auto) dispatch(SurfaceModel m, F&& f) {
   switch (m) {
-  case SurfaceModel::Plane: return f.template operator()<SurfaceModel::Plane>();
+  case SurfaceModel::Plane:
+  case SurfaceModel::Auto: return f.template operator()<SurfaceModel::Plane>();
   case SurfaceModel::Crowned: return f.template operator()<SurfaceModel::Crowned>();
   case SurfaceModel::CrownLine: return f.template operator()<SurfaceModel::CrownLine>();
   case SurfaceModel::Quadratic: break;
@@ -244,6 +248,17 @@ bool hypothesis(SurfaceModel m, const Centred& pts, int sampleSize, bool freeCro
   return true;
 }
 
+// Per point of `pts`: within `limit` of the model.
+std::vector<std::uint8_t> inliersOf(SurfaceModel m, const Centred& pts, const Model& model, double limit) {
+  std::vector<std::uint8_t> use(pts.size());
+  dispatch(m, [&]<SurfaceModel M>() {
+    for (std::size_t i = 0; i < pts.size(); ++i)
+      use[i] =
+          std::abs(pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0)) <= limit;
+  });
+  return use;
+}
+
 // m points drawn uniformly (with replacement) from n, or all of them when m is 0 or at least n.
 std::vector<std::size_t> sampleOf(std::size_t n, std::size_t m, std::uint64_t seed, std::uint64_t stream) {
   std::vector<std::size_t> out;
@@ -279,14 +294,20 @@ double medianOf(std::vector<double>& v) {
 }
 
 // The median residual (z − model = −depth) of the points in square cells of `cell` (0: two mean
-// point spacings over the bounding box, at least 1 mm) over their bounding box, in local
-// coordinates: a cell's median, unlike its mean, ignores the spikes and drop-outs among its points.
-HeightGrid medianResiduals(const PointsView& p, const std::vector<float>& depth, double cell) {
+// point spacings over the bounding box, at least 1 mm) over their bounding box in the frame turned
+// to the road (a = across·(x, y), b = along·(x, y), along = (−across.y, across.x)): a cell's median,
+// unlike its mean, ignores the spikes and drop-outs among its points. The frame keeps the box, and
+// the lattice on it, no larger than the road (a road at 45° fills half of its xy box).
+HeightGrid medianResiduals(const PointsView& p, const std::vector<float>& depth, double cell,
+                           const Eigen::Vector2d& across) {
   const std::size_t n = p.size();
+  const auto A = [&](std::size_t i) { return across.x() * p.x[i] + across.y() * p.y[i]; };
+  const auto B = [&](std::size_t i) { return -across.y() * p.x[i] + across.x() * p.y[i]; };
   double x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
   for (std::size_t i = 0; i < n; ++i) {
-    x0 = std::min(x0, p.x[i]), x1 = std::max(x1, p.x[i]);
-    y0 = std::min(y0, p.y[i]), y1 = std::max(y1, p.y[i]);
+    const double a = A(i), b = B(i);
+    x0 = std::min(x0, a), x1 = std::max(x1, a);
+    y0 = std::min(y0, b), y1 = std::max(y1, b);
   }
   if (!(cell > 0)) cell = std::max(0.001, 2 * std::sqrt((x1 - x0) * (y1 - y0) / static_cast<double>(n)));
   const double cols = std::floor((x1 - x0) / cell) + 1, rows = std::floor((y1 - y0) / cell) + 1;
@@ -296,8 +317,8 @@ HeightGrid medianResiduals(const PointsView& p, const std::vector<float>& depth,
   const std::size_t cells = g.z.size();
   std::vector<std::uint32_t> cellOf(n), start(cells + 1, 0);
   for (std::size_t i = 0; i < n; ++i) {
-    const auto c = std::min(g.cols - 1, static_cast<int>((p.x[i] - x0) / cell));
-    const auto r = std::min(g.rows - 1, static_cast<int>((p.y[i] - y0) / cell));
+    const auto c = std::min(g.cols - 1, static_cast<int>((A(i) - x0) / cell));
+    const auto r = std::min(g.rows - 1, static_cast<int>((B(i) - y0) / cell));
     cellOf[i] = static_cast<std::uint32_t>(static_cast<std::size_t>(r) * g.cols + c);
     ++start[cellOf[i] + 1];
   }
@@ -367,24 +388,27 @@ double ReferenceSurface::height(double x, double y) const {
   return z;
 }
 
-ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferenceParams& params) {
-  check(points, params);
-  const SurfaceModel m = params.model;
-  const int k = surfaceModelTerms(m);
-  const std::size_t n = points.size();
-  const Eigen::Vector2d across = params.across.normalized();
+namespace {
 
-  // Algorithm 1 on the score sample.
-  const std::vector<std::size_t> scoreIdx = sampleOf(n, params.scoreSample, params.seed, 1);
-  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-  for (const std::size_t i : scoreIdx) centre += Eigen::Vector2d(points.x[i], points.y[i]);
-  centre /= static_cast<double>(scoreIdx.size());
-  const Centred score = centred(points, scoreIdx, centre, across);
+// Algorithm 1 and the fit–reject–refit of one model on the score and fit samples.
+struct Consensus {
+  SurfaceModel model = SurfaceModel::Plane;
+  Model best;
+  double limit = 0;              // m, the final inlier band
+  int tried = 0;                 // hypotheses
+  bool under = false;            // the best hypothesis left too much above it (the floor of a depression)
+  std::vector<std::uint8_t> use; // per fit point: within `limit`
+  double rms = 0;                // m, of the residuals of those points
+};
+
+Consensus consensus(SurfaceModel m, const ReferenceParams& params, const Centred& score, const Centred& fit,
+                    const Eigen::Vector2d& centre, const Eigen::Vector2d& across) {
+  const int k = surfaceModelTerms(m);
   const auto [uLoIt, uHiIt] = std::minmax_element(score.U.begin(), score.U.end());
   const double uLo = *uLoIt, uHi = *uHiIt;
   const bool freeCrown = m == SurfaceModel::CrownLine && !params.crownAt;
   const double fixedU0 = params.crownAt ? *params.crownAt - across.dot(centre) : 0.0;
-  const int sampleSize = params.sampleSize == 0 ? k : params.sampleSize;
+  const int sampleSize = params.sampleSize == 0 ? k : std::max(k, params.sampleSize);
 
   Model best;
   best.u0 = fixedU0;
@@ -437,29 +461,16 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
     fail("no " + std::string(surfaceModelName(m)) +
          " hypothesis is a height function of x and y (are the points collinear, or not levelled?)");
 
-  const auto inliersOf = [&](const Centred& pts, const Model& model, double limit) {
-    std::vector<std::uint8_t> use(pts.size());
-    dispatch(m, [&]<SurfaceModel M>() {
-      for (std::size_t i = 0; i < pts.size(); ++i)
-        use[i] =
-            std::abs(pts.z[i] - evaluate<M>(model.c.data(), pts.X[i], pts.Y[i], pts.U[i], model.u0)) <= limit;
-    });
-    return use;
-  };
   // The crown line of the consensus, on the score sample: where it is wrong, a strip beside the true
   // line is lost from the inliers, so the position is refined on them, twice.
   if (freeCrown)
-    for (const double reach : {0.25, 0.02}) {
-      const std::vector<std::uint8_t> use = inliersOf(score, best, params.distanceThreshold);
-      searchCrown(score, use, best, reach, reach / 25, uLo, uHi);
-    }
+    for (const double reach : {0.25, 0.02})
+      searchCrown(score, inliersOf(m, score, best, params.distanceThreshold), best, reach, reach / 25, uLo,
+                  uHi);
 
   // Fit–reject–refit on the fit sample.
-  const std::vector<std::size_t> fitIdx =
-      params.fitSample == params.scoreSample ? scoreIdx : sampleOf(n, params.fitSample, params.seed, 2);
-  const Centred fit = centred(points, fitIdx, centre, across);
   double limit = params.distanceThreshold;
-  std::vector<std::uint8_t> use = inliersOf(fit, best, limit);
+  std::vector<std::uint8_t> use = inliersOf(m, fit, best, limit);
   std::vector<double> absResidual;
   for (int it = 0; it < params.refitIterations; ++it) {
     Model refit = best;
@@ -477,8 +488,72 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
     const double sigma = 1.4826 * medianOf(absResidual);
     limit =
         std::min(params.distanceThreshold, std::max(params.rejectSigma * sigma, params.minRejectDistance));
-    use = inliersOf(fit, best, limit);
+    use = inliersOf(m, fit, best, limit);
   }
+  std::size_t used = 0;
+  for (const auto u : use) used += u;
+  const double rms = used ? std::sqrt(sumSquares(m, fit, use, best) / static_cast<double>(used)) : 0.0;
+  return {.model = m,
+          .best = best,
+          .limit = limit,
+          .tried = tried,
+          .under = bestUnder,
+          .use = std::move(use),
+          .rms = rms};
+}
+
+// The largest curvature (1/m) of a quadratic model: of its Hessian [2d e; e 2f], the largest |eigenvalue|.
+double quadraticCurvature(const Model& q) {
+  const double a = 2 * q.c[3], b = q.c[4], d = 2 * q.c[5];
+  return std::abs((a + d) / 2) + std::hypot((a - d) / 2, b);
+}
+
+// Auto: the quadratic where the road is curved enough to show it (a vertical curve, a crown, a
+// swell): more of the fit sample within distanceThreshold of it than of the plane, by kAutoGain of
+// the sample, closer to its inliers (RMS) than the plane is to its own (a quadratic that gains
+// inliers by bending into a lane's two ruts fits them worse), and no tighter than a road bends
+// (kMaxRoadCurvature: radius 20 m; a 10 mm swell over 2 m is 50 m, a crown's 30 m and more, a vertical
+// curve's hundreds; a pothole's or a rut's cross-section 0.5–3 m, which the quadratic must not follow). Else
+// the plane.
+constexpr double kMaxRoadCurvature = 0.05; // 1/m
+constexpr double kAutoGain = 0.02;
+
+} // namespace
+
+ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferenceParams& params) {
+  check(points, params);
+  const std::size_t n = points.size();
+  const Eigen::Vector2d across = params.across.normalized();
+
+  // Algorithm 1 on the score sample, the refit on the fit sample.
+  const std::vector<std::size_t> scoreIdx = sampleOf(n, params.scoreSample, params.seed, 1);
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const std::size_t i : scoreIdx) centre += Eigen::Vector2d(points.x[i], points.y[i]);
+  centre /= static_cast<double>(scoreIdx.size());
+  const Centred score = centred(points, scoreIdx, centre, across);
+  const std::vector<std::size_t> fitIdx =
+      params.fitSample == params.scoreSample ? scoreIdx : sampleOf(n, params.fitSample, params.seed, 2);
+  const Centred fit = centred(points, fitIdx, centre, across);
+  Consensus chosen;
+  if (params.model != SurfaceModel::Auto) {
+    chosen = consensus(params.model, params, score, fit, centre, across);
+  } else {
+    chosen = consensus(SurfaceModel::Plane, params, score, fit, centre, across);
+    if (n >= 6) {
+      Consensus q = consensus(SurfaceModel::Quadratic, params, score, fit, centre, across);
+      const auto inliers = [&](const Consensus& c) {
+        return static_cast<double>(countInliers(c.model, fit, c.best, params.distanceThreshold).first);
+      };
+      if (!q.under && quadraticCurvature(q.best) <= kMaxRoadCurvature && q.rms < chosen.rms &&
+          inliers(q) > inliers(chosen) + kAutoGain * static_cast<double>(fit.size()))
+        chosen = std::move(q);
+    }
+  }
+  const SurfaceModel m = chosen.model;
+  const int k = surfaceModelTerms(m);
+  const Model& best = chosen.best;
+  const double limit = chosen.limit;
+  const int tried = chosen.tried;
 
   ReferenceSurface out;
   out.model = m;
@@ -488,12 +563,7 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
   out.crownAt = m == SurfaceModel::CrownLine ? best.u0 + across.dot(centre) : 0.0;
   out.inlierThreshold = limit;
   out.iterations = tried;
-  {
-    std::size_t used = 0;
-    const double ss = sumSquares(m, fit, use, best);
-    for (const auto u : use) used += u;
-    out.residualRms = used ? std::sqrt(ss / static_cast<double>(used)) : 0.0;
-  }
+  out.residualRms = chosen.rms;
 
   // The depth of every point below the model, then below the intact surface where it is refined.
   const auto depths = [&](auto&& surfaceAt) {
@@ -532,7 +602,8 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
   out.cellBand = out.inlierThreshold;
   if (params.intact) {
     const IntactSurfaceParams& ip = *params.intact;
-    out.intact = fitIntactSurface(medianResiduals(points, out.depth, ip.cell), ip);
+    out.intact = fitIntactSurface(medianResiduals(points, out.depth, ip.cell, across), ip);
+    out.intact.across = across;
     if (!out.intact.empty()) {
       out.cellBand = ip.tuning * out.intact.sigma;
       depths([&](double x, double y) { return out.height(x, y); });
