@@ -284,6 +284,31 @@ TEST(RutReference, AutoTakesTheQuadraticOnAVerticalCurveAndThePlaneBesideRuts) {
   EXPECT_NEAR(l.height(1.9, 1.0), -0.038, 0.0005);
 }
 
+// A bay in the cloud's border (no point in it, the cloud on three sides: a pothole's dark floor
+// where it meets the frame's edge) narrower than twice DepthRasterParams::borderClosing is a hole in
+// the cloud; a wider one, and the raster's margin beyond the border, are outside it.
+TEST(DepthRaster, NarrowBayInTheBorderIsAHoleAWideOneOutside) {
+  PointCloud c;
+  for (double x = 0.0005; x < 1.2; x += 0.001)
+    for (double y = 0.0005; y < 0.6; y += 0.001) {
+      const bool narrow = x > 0.2 && x < 0.35 && y > 0.45; // 0.15 m wide, 0.15 m deep, at the top edge
+      const bool wide = x > 0.6 && x < 1.0 && y > 0.45;    // 0.4 m wide
+      if (!narrow && !wide) c.push_back(x, y, 0.0);
+    }
+  const std::vector<float> depth(c.size(), 0.0f);
+  const DepthRaster R =
+      depthRaster(pointsView(c), depth, {}, {.cell = 0.005, .filterRadius = 0, .along = std::nullopt});
+  const auto exteriorAt = [&](double x, double y) { return R.exterior[R.cellAt(x, y)] != 0; };
+  EXPECT_FALSE(exteriorAt(0.275, 0.55)); // the narrow bay: a hole
+  EXPECT_TRUE(R.empty[R.cellAt(0.275, 0.55)]);
+  EXPECT_TRUE(exteriorAt(0.8, 0.55));  // the wide one: outside
+  EXPECT_FALSE(exteriorAt(0.5, 0.55)); // the cloud itself
+  const DepthRaster plain =
+      depthRaster(pointsView(c), depth, {},
+                  {.cell = 0.005, .filterRadius = 0, .along = std::nullopt, .borderClosing = 0});
+  EXPECT_TRUE(plain.exterior[plain.cellAt(0.275, 0.55)]); // without the closing, only enclosed holes
+}
+
 TEST(RutReference, BadInputIsAnError) {
   PointCloud two;
   two.push_back(0, 0, 0);

@@ -161,6 +161,10 @@ struct DepthRasterParams {
   // Unit xy direction of the raster's rows (b; columns a run across it: across = (along.y, −along.x));
   // default y, the lane frame's.
   std::optional<Eigen::Vector2d> along;
+  // m: a bay of the cloud's border narrower than twice this (no point in it, the cloud around it:
+  // a pothole's dark floor where it meets the frame's edge) is a hole in the cloud, not outside it
+  // (DepthRaster::exterior, by a morphological closing); 0: only enclosed holes.
+  double borderClosing = 0.1;
 };
 
 // Depths of the points below the reference surface on square cells in a frame turned to the road:

@@ -34,15 +34,22 @@ Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own) 
           !f.at(x, y) && std::isnan(R.mean[R.index(f.i0 + x, f.j0 + y)]) &&
           ((f.at(x - 1, y) && f.at(x + 1, y)) || (f.at(x, y - 1) && f.at(x, y + 1)));
   for (std::size_t k = 0; k < bridged.size(); ++k) f.occupied[k] |= bridged[k];
-  // Holes in the cloud that the footprint encloses (cells without any point, out of reach of the
-  // box's edge through cells outside it) are the distress's too: a pothole's dark floor.
+  // Holes in the cloud that the footprint encloses, with the cloud's border (cells without any
+  // point, not outside the cloud, out of reach of the box's edge through the rest) are the
+  // distress's too: a pothole's dark floor, also where it meets the frame's edge.
   {
-    const std::vector<std::uint8_t> outside =
-        detail::floodFromEdge(f.w, f.h, [&](std::size_t q) { return f.occupied[q] != 0; });
+    const auto exterior = [&](std::int64_t x, std::int64_t y) {
+      return R.exterior[R.index(f.i0 + x, f.j0 + y)] != 0;
+    };
+    const std::vector<std::uint8_t> outside = detail::floodFromEdge(f.w, f.h, [&](std::size_t q) {
+      return f.occupied[q] != 0 ||
+             exterior(static_cast<std::int64_t>(q) % f.w, static_cast<std::int64_t>(q) / f.w);
+    });
     for (std::int64_t y = 0; y < f.h; ++y)
       for (std::int64_t x = 0; x < f.w; ++x) {
         const std::size_t q = static_cast<std::size_t>(y * f.w + x);
-        if (!f.occupied[q] && !outside[q] && R.empty[R.index(f.i0 + x, f.j0 + y)]) f.occupied[q] = 1;
+        if (!f.occupied[q] && !outside[q] && R.empty[R.index(f.i0 + x, f.j0 + y)] && !exterior(x, y))
+          f.occupied[q] = 1;
       }
   }
   for (std::int64_t y = 0; y < f.h; ++y)

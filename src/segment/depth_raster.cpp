@@ -171,10 +171,38 @@ DepthRaster depthRaster(const PointsView& p, std::span<const float> depth, std::
   }
 
   // Outside the cloud: the empty cells that reach the raster's edge through empty cells (a flood
-  // fill, 4-connected); empty cells enclosed by the cloud are holes in it (a pothole's dark floor).
+  // fill, 4-connected) after a morphological closing of the occupied cells by borderClosing (on a
+  // raster padded by that much, so that the raster's edge is outside): empty cells enclosed by the
+  // cloud, or in a bay of its border narrower than twice the closing (a pothole's dark floor where
+  // it meets the frame's edge), are holes in it, not outside it.
   g.empty.resize(cells);
   for (std::size_t k = 0; k < cells; ++k) g.empty[k] = !occupied[k];
-  g.exterior = detail::floodFromEdge(g.cols, g.rows, [&](std::size_t k) { return occupied[k] != 0; });
+  const auto pad = static_cast<std::int64_t>(std::ceil(std::max(0.0, params.borderClosing) / g.cell));
+  if (pad == 0) {
+    g.exterior = detail::floodFromEdge(g.cols, g.rows, [&](std::size_t k) { return occupied[k] != 0; });
+    return g;
+  }
+  const std::int64_t W = g.cols + 2 * pad + 2, H = g.rows + 2 * pad + 2;
+  const auto padded = [&](std::int64_t i, std::int64_t j) {
+    return static_cast<std::size_t>((j + pad + 1) * W + i + pad + 1);
+  };
+  const auto reach = static_cast<float>(params.borderClosing / g.cell);
+  std::vector<float> dist(static_cast<std::size_t>(W * H), std::numeric_limits<float>::infinity());
+  for (std::int64_t j = 0; j < g.rows; ++j)
+    for (std::int64_t i = 0; i < g.cols; ++i)
+      if (occupied[g.index(i, j)]) dist[padded(i, j)] = 0;
+  detail::chamferDistances(W, H, dist); // dilation: within the radius of a point
+  const std::vector<std::uint8_t> outside =
+      detail::floodFromEdge(W, H, [&](std::size_t q) { return dist[q] <= reach; });
+  for (std::size_t q = 0; q < dist.size(); ++q)
+    dist[q] = outside[q] ? 0.0f : std::numeric_limits<float>::infinity();
+  detail::chamferDistances(W, H, dist); // erosion: within the radius of the dilation's outside
+  g.exterior.assign(cells, 0);
+  for (std::int64_t j = 0; j < g.rows; ++j)
+    for (std::int64_t i = 0; i < g.cols; ++i) {
+      const std::size_t k = g.index(i, j);
+      g.exterior[k] = !occupied[k] && dist[padded(i, j)] <= reach;
+    }
   return g;
 }
 
