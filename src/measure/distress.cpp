@@ -248,6 +248,35 @@ std::pair<double, double> cloudExtents(const DepthRaster& R, const Eigen::Vector
   return {tHi >= tLo ? tHi - tLo + R.cell : 0.0, uHi >= uLo ? uHi - uLo + R.cell : 0.0};
 }
 
+// A pothole's wall where it is shallower than the candidate depth (the raster's cells and its median
+// filter smear a wall over a cell or two, and the noise hides its top): the signed depth below the
+// rim of the cells within `margin` cells of the footprint (Chebyshev), outside it, seen; summed over
+// cell areas, at least 0. Signed, so that the intact road in the ring adds nothing on average.
+constexpr int kPotholeMargin = 2; // cells
+
+double marginVolume(const DepthRaster& R, std::span<const std::uint32_t> foot, const RobustPlane& rim,
+                    int margin) {
+  std::vector<std::uint32_t> ring;
+  for (const std::uint32_t k : foot) {
+    const std::int64_t i = k % R.cols, j = k / R.cols;
+    for (std::int64_t dj = -margin; dj <= margin; ++dj)
+      for (std::int64_t di = -margin; di <= margin; ++di) {
+        const std::int64_t a = i + di, b = j + dj;
+        if (a < 0 || b < 0 || a >= R.cols || b >= R.rows) continue;
+        const auto q = static_cast<std::uint32_t>(R.index(a, b));
+        if (!std::isnan(R.mean[q]) && !std::binary_search(foot.begin(), foot.end(), q)) ring.push_back(q);
+      }
+  }
+  std::sort(ring.begin(), ring.end());
+  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
+  double volume = 0;
+  for (const std::uint32_t q : ring) {
+    const Eigen::Vector2d c = R.centre(q % R.cols, q / R.cols);
+    volume += R.mean[q] + rim.height(c.x(), c.y());
+  }
+  return std::max(0.0, volume * R.cell * R.cell);
+}
+
 // The depth measures of a footprint below the reference surface raised by the rim plane `rim`
 // (its heights above the reference), and the shape the rut rules look at.
 DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Distress& d, double sLo,
@@ -441,8 +470,9 @@ Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> 
   // Figs. 12–13), where the reference surface may sit a little off; a rut's against the reference,
   // which its heave and the other wheel path's rut would pull a rim plane off. No longer deeper than
   // the noise allows against its rim, it is none.
+  RobustPlane rim = flat;
   if (d.cls == DistressClass::Pothole || d.cls == DistressClass::Crack) {
-    const RobustPlane rim = rimPlane(s, foot, P);
+    rim = rimPlane(s, foot, P);
     d.rimPoints = rim.points;
     d.rimSigma = rim.scale;
     d.rimOffset = rim.height(d.centroid.x(), d.centroid.y());
@@ -464,6 +494,7 @@ Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> 
     }
     d.length = d.diameter;
     d.width = d.caliperWidth;
+    d.volume += marginVolume(R, foot, rim, kPotholeMargin);
   } else if (d.cls == DistressClass::Rut) {
     const double endDepth = std::max(P.rut.endDepth, 0.25 * s.candidateDepth);
     d.length = std::max(d.extentAlong, rutLength(R, foot, d.axis, endDepth, P.rut.endReach, flat));
