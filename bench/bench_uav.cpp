@@ -100,7 +100,9 @@ Scores score(const pave::PointCloud& cloud, const std::vector<synth::DistressTru
     tp += t && p, fp += !t && p, fn += t && !p;
   }
   s.roadF1 = 2.0 * double(tp) / double(2 * tp + fp + fn);
-  // Each detected distress is the true one most of its points belong to.
+  // Each detected distress is the true one most of its points belong to; a detected crack, the true
+  // one a fifth of its points belong to (a crack 10–20 mm wide fills a fraction of the raster cells
+  // its candidates come from, whose other points are the road beside it).
   std::map<int, std::map<int, std::size_t>> votes; // detected id → truth id → points
   for (std::size_t i = 0; i < cloud.size(); ++i)
     if (seg.pointDistress[i] > 0) ++votes[seg.pointDistress[i]][static_cast<int>(dis->values[i])];
@@ -111,7 +113,8 @@ Scores score(const pave::PointCloud& cloud, const std::vector<synth::DistressTru
     std::size_t most = 0;
     for (auto [id, n] : votes[d.id])
       if (id > 0 && n > most) best = id, most = n;
-    if (best == 0 || most * 2 < d.points) {
+    const std::size_t share = d.cls == pave::DistressClass::Crack ? 5 : 2;
+    if (best == 0 || most * share < d.points) {
       ++s.falsePositives;
       if (std::getenv("PAVE_BENCH_VERBOSE"))
         std::printf("    false positive %-7s depth %5.1f mm  area %6.4f m2  at %.2f, %.2f (local)\n",

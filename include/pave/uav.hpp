@@ -53,8 +53,11 @@ struct VerticalityParams {
   // automatic choice the paper proposes, §6). Given: the paper's 0.1 m and 50.
   std::optional<DbscanParams> dbscan;
   double coreFraction = 0.5;
-  // The clusters' measures and classes (distress.hpp); each cluster's own principal axis.
-  MeasureParams measure{.laneAxis = std::nullopt, .rut = {}, .pothole = {}, .crack = {}};
+  // The clusters' measures and classes (distress.hpp); each cluster's own principal axis. Crack
+  // pieces in line are linked across 0.3 m: at 5–20 mm spacing and σ 2–5 mm a crack 10–20 mm wide
+  // is seen in pieces, the gaps between them as long as the pieces.
+  MeasureParams measure{
+      .laneAxis = std::nullopt, .rut = {}, .pothole = {}, .crack = CrackFilter{.linkGap = 0.3}};
 };
 
 struct UavTimings {
