@@ -23,6 +23,18 @@ TEST(Cli, VersionAndHelpExitZero) {
   EXPECT_NE(help.out.find("--json"), std::string::npos);
 }
 
+// An enum option's help names its choices and its default, in text (no raw enum bytes).
+TEST(Cli, HelpNamesTheChoicesOfEnumOptions) {
+  pave::test::Scratch dir;
+  const CliRun detect = pavecloud("detect --help", dir), stitch = pavecloud("stitch --help", dir);
+  EXPECT_NE(detect.out.find("{auto, crown-line, crowned, plane, quadratic}=auto"), std::string::npos);
+  EXPECT_NE(detect.out.find("{-x, -y, -z, auto, x, y, z}=auto"), std::string::npos);
+  EXPECT_NE(stitch.out.find("{fpfh, icp, wavelet}=wavelet"), std::string::npos);
+  for (const std::string* out : {&detect.out, &stitch.out})
+    for (const char ch : *out)
+      EXPECT_TRUE(ch == '\n' || static_cast<unsigned char>(ch) >= 0x20) << "control byte " << int(ch);
+}
+
 TEST(Cli, InfoJsonReportsCountBoundsDensityAndCrs) {
   pave::test::Scratch dir;
   pave::PointCloud c;

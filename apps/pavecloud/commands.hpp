@@ -28,6 +28,14 @@ void addStrictFlag(CLI::App& cmd, ReadOptions& options);
 // notes one a line ("read: FILE: header bounds ...").
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals);
 
+// An option's names for an enum, case-insensitive: the help lists the names ({a, b, c}), not the
+// enum's values (CLI11 prints a std::uint8_t enum's as raw bytes).
+template <class E> CLI::Validator choices(const std::map<std::string, E>& names) {
+  std::string list;
+  for (const auto& [name, value] : names) list += (list.empty() ? "{" : ", ") + name;
+  return CLI::CheckedTransformer(names, CLI::ignore_case).description(list + "}");
+}
+
 // The names of --method of `stitch` and `survey`.
 inline const std::map<std::string, RegistrationMethod> kRegistrationMethods{
     {"wavelet", RegistrationMethod::Wavelet},

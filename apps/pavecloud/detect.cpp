@@ -44,7 +44,7 @@ void addDetect(CLI::App& app, const Globals& globals) {
          "ransac-dbscan (RANSAC reference surface + silhouette-tuned DBSCAN + rut filter), verticality "
          "(UAV/SfM surveys: normals, road extraction, distress points, DBSCAN, bisquare depth) or auto "
          "(verticality for a cloud in a projected CRS or a scene with more than road in it)")
-      ->transform(CLI::CheckedTransformer(methods, CLI::ignore_case))
+      ->transform(choices(methods))
       ->default_str("auto");
   const std::map<std::string, UpAxis> ups{
       {"auto", UpAxis::Auto}, {"x", UpAxis::PlusX}, {"-x", UpAxis::MinusX}, {"y", UpAxis::PlusY},
@@ -52,7 +52,7 @@ void addDetect(CLI::App& app, const Globals& globals) {
   cmd->add_option("--up", opt->params.up,
                   "which axis is up: auto (z for a CRS; else from the dominant plane: a camera frame or a "
                   "tilted scan such as a phone's y-up LiDAR is levelled) or the axis")
-      ->transform(CLI::CheckedTransformer(ups, CLI::ignore_case))
+      ->transform(choices(ups))
       ->default_str("auto");
   const std::map<std::string, SurfaceModel> models{{"auto", SurfaceModel::Auto},
                                                    {"plane", SurfaceModel::Plane},
@@ -62,7 +62,7 @@ void addDetect(CLI::App& app, const Globals& globals) {
   cmd->add_option("--surface", opt->params.ruts.reference.model,
                   "reference surface model: auto (a quadratic where the road is curved enough to show it, "
                   "else the plane), plane, crowned, crown-line or quadratic")
-      ->transform(CLI::CheckedTransformer(models, CLI::ignore_case))
+      ->transform(choices(models))
       ->default_str("auto");
   cmd->add_option("--candidate-depth", opt->params.ruts.reference.candidateDepth,
                   "m, points deeper than this below the reference are candidates")
@@ -74,7 +74,7 @@ void addDetect(CLI::App& app, const Globals& globals) {
   cmd->add_option(
          "--candidates", opt->params.uav.rule,
          "verticality: distress points by depth below the robust local surface, or by the CDF of verticality")
-      ->transform(CLI::CheckedTransformer(rules, CLI::ignore_case))
+      ->transform(choices(rules))
       ->default_str("depth");
   cmd->add_option(
          "--cdf-probability", opt->params.uav.cdfProbability,

@@ -44,8 +44,8 @@ void addStitch(CLI::App& app, const Globals& globals) {
          "--method", opt->method,
          "registration: wavelet (texture features + SVD + ICP; pavecloud), fpfh (FPFH + RANSAC + ICP, as "
          "Open3D) or icp (ICP from the identity)")
-      ->transform(CLI::CheckedTransformer(kRegistrationMethods, CLI::ignore_case))
-      ->capture_default_str();
+      ->transform(choices(kRegistrationMethods))
+      ->default_str("wavelet");
   cmd->add_option("--cell", opt->params.raster.cell, "raster cell, m")->capture_default_str();
   addStrictFlag(*cmd, opt->read);
   cmd->add_option(

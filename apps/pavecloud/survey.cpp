@@ -39,7 +39,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
       ->required();
   cmd->add_option("-o,--output", opt->dir, "output directory (created when missing)")->required();
   cmd->add_option("--method", opt->stitch.method, "registration, as pavecloud stitch --method")
-      ->transform(CLI::CheckedTransformer(kRegistrationMethods, CLI::ignore_case))
+      ->transform(choices(kRegistrationMethods))
       ->default_str("wavelet");
   cmd->add_option("--interval", opt->detect.summary.interval, "m, length of the per-interval summaries")
       ->capture_default_str();
