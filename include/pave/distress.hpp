@@ -143,7 +143,8 @@ struct MeasureParams {
 //
 // Footprint: the raster cells holding a point of the cluster, and the empty cells between two of
 // them along a row or a column. area = cells · cell²; volume = Σ cell² · (the cell's mean depth
-// below the rim surface); meanDepth = volume / area; maxDepth = the deepest median-filtered cell
+// below the rim surface), for a pothole with its wall's shallow top (the 2 cells around the
+// footprint, signed); meanDepth = the footprint's volume / area; maxDepth = the deepest median-filtered cell
 // (texture and noise averaged, a lone deep void ignored), for a crack the deepest cell mean. The
 // outline is the contour of the depth field (the filtered cells; a cell deeper than the strong depth
 // by its mean) at the candidate depth, sampled at a quarter cell and closed by an alpha shape; for

@@ -76,8 +76,9 @@ enum class SurfaceModel : std::uint8_t {
   CrownLine, // tangent crown, two planes meeting on the crown line: z = a + b X + c Y + d |U − u₀|
   Quadratic, // z = a + b X + c Y + d X² + e X Y + f Y² (a warped section, a vertical curve)
   // Plane or Quadratic, whichever the road shows: the quadratic where clearly more points are within
-  // distanceThreshold of it and it bends no tighter than a road (radius 20 m; a pothole's or a rut's
-  // cross-section bends far tighter). ReferenceSurface::model names the one chosen.
+  // distanceThreshold of it, its inliers' RMS is below the plane's, and it bends no tighter than a
+  // road (radius 20 m; a pothole's or a rut's cross-section bends far tighter).
+  // ReferenceSurface::model names the one chosen.
   Auto,
 };
 std::string_view surfaceModelName(SurfaceModel m); // "plane", "crowned", "crown-line", "quadratic", "auto"

@@ -33,10 +33,9 @@ struct Sample {
 } // namespace
 
 double IntactSurface::height(double x, double y) const {
-  const double a = across.x() * x + across.y() * y, b = -across.y() * x + across.x() * y;
-  x = a, y = b;
-  const double fx = std::clamp((x - x0) / node, 0.0, static_cast<double>(cols - 1));
-  const double fy = std::clamp((y - y0) / node, 0.0, static_cast<double>(rows - 1));
+  const double a = across.x() * x + across.y() * y, b = -across.y() * x + across.x() * y; // lattice frame
+  const double fx = std::clamp((a - x0) / node, 0.0, static_cast<double>(cols - 1));
+  const double fy = std::clamp((b - y0) / node, 0.0, static_cast<double>(rows - 1));
   const int i = std::min(static_cast<int>(fx), cols - 2), j = std::min(static_cast<int>(fy), rows - 2);
   const double u = fx - i, v = fy - j;
   const std::size_t k = static_cast<std::size_t>(j) * cols + i;
