@@ -17,11 +17,12 @@ namespace bench {
 using Clock = std::chrono::steady_clock;
 inline double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-inline int seedsFromEnvironment() {
+// PAVE_BENCH_SEEDS: the number of seeds (default 10); below `least` (or not a number) the default.
+inline int seedsFromEnvironment(int least = 1) {
   const char* s = std::getenv("PAVE_BENCH_SEEDS");
   if (!s || !*s) return 10;
   const int n = std::atoi(s);
-  return n >= 1 ? n : 10;
+  return n >= least && (n > 0 || std::string(s) == "0") ? n : 10;
 }
 
 inline std::vector<pave::synth::Scenario> scenariosFromEnvironment() {

@@ -443,7 +443,7 @@ double maxAbs(const std::vector<double>& v) {
 }
 
 int run() {
-  const int seeds = seedsFromEnvironment();
+  const int seeds = seedsFromEnvironment(0);                         // 0: the speed section only
   const bool verbose = std::getenv("PAVE_BENCH_VERBOSE") != nullptr; // every large cluster on stderr
   // PAVE_BENCH_SECTIONS=truth: sections merged by the true poses instead of stitched.
   const char* sections = std::getenv("PAVE_BENCH_SECTIONS");
@@ -564,10 +564,30 @@ int run() {
     const pave::Section section = trueSection(synth::makeFrameSweep(sp));
     speedPoints = section.cloud.size();
     pave::RutSegmentation seg = pave::segmentRuts(section.cloud, detect.ruts); // warm (page faults, threads)
-    seg = pave::segmentRuts(section.cloud, detect.ruts);
-    speed = seg.timings;
+    for (int run = 0; run < 3; ++run) { // the fastest of three: the machine is shared
+      seg = pave::segmentRuts(section.cloud, detect.ruts);
+      if (run == 0 || seg.timings.total < speed.total) speed = seg.timings;
+    }
     speedDbscan = timeDbscan(section.cloud, seg, detect.ruts);
     std::fprintf(stderr, "speed: %zu points, segmented in %.3f s\n", speedPoints, speed.total);
+  }
+  const auto printSpeed = [&] {
+    std::printf("\nSpeed on a %.2f M point section (a 4.5 m lane, 10 frames, merged by the true poses): "
+                "segmentRuts %.3f s "
+                "(reference %.3f, "
+                "candidates %.3f, Eps/MinPts by silhouette %.3f, DBSCAN %.3f, measure and filter %.3f); its "
+                "%zu candidates: "
+                "pavecloud DBSCAN %.4f s",
+                1e-6 * static_cast<double>(speedPoints), speed.total, speed.reference, speed.candidates,
+                speed.choice, speed.dbscan, speed.measure, speedDbscan.candidates, speedDbscan.pave);
+    if (std::isfinite(speedDbscan.open3d))
+      std::printf(", Open3D ClusterDBSCAN %.4f s (%.1f×)", speedDbscan.open3d,
+                  speedDbscan.open3d / speedDbscan.pave);
+    std::printf("\n");
+  };
+  if (seeds == 0) { // PAVE_BENCH_SEEDS=0: the speed section alone
+    printSpeed();
+    return 0;
   }
 
   // Table 3.
@@ -660,18 +680,7 @@ int run() {
     std::printf(" (built without Open3D: install libopen3d-dev and reconfigure for ClusterDBSCAN)");
   std::printf("\n");
 
-  std::printf("\nSpeed on a %.2f M point section (a 4.5 m lane, 10 frames, merged by the true poses): "
-              "segmentRuts %.3f s "
-              "(reference %.3f, "
-              "candidates %.3f, Eps/MinPts by silhouette %.3f, DBSCAN %.3f, measure and filter %.3f); its "
-              "%zu candidates: "
-              "pavecloud DBSCAN %.4f s",
-              1e-6 * static_cast<double>(speedPoints), speed.total, speed.reference, speed.candidates,
-              speed.choice, speed.dbscan, speed.measure, speedDbscan.candidates, speedDbscan.pave);
-  if (std::isfinite(speedDbscan.open3d))
-    std::printf(", Open3D ClusterDBSCAN %.4f s (%.1f×)", speedDbscan.open3d,
-                speedDbscan.open3d / speedDbscan.pave);
-  std::printf("\n");
+  printSpeed();
 
   // Issue 5's acceptance, reported, not assumed.
   const double margin = meanF1[0] - std::max({meanF1[1], meanF1[2], meanF1[3]});

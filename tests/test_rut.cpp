@@ -1,6 +1,7 @@
 // Rut segmentation (issue 5, structured-light paper §2.3): the RANSAC reference surface against
 // closed forms, the measurements against shapes of known size, and the whole RANSAC–DBSCAN chain
 // against the truth of synthetic lanes (per-point precision, recall and F1 as in §3.3.1).
+#include "measure/distress_detail.hpp"
 #include "pave/rut.hpp"
 #include "pave/synth.hpp"
 
@@ -16,6 +17,7 @@
 #include <map>
 #include <numbers>
 #include <random>
+#include <set>
 #include <vector>
 
 namespace {
@@ -588,3 +590,46 @@ TEST(RutSegment, SameResultOnAnyThreadCount) {
   EXPECT_TRUE(std::isnan(fixed.silhouette));
   EXPECT_GE(score(s, fixed, PointClass::Rut, DistressClass::Rut).f1, 0.95);
 }
+
+namespace {
+
+// The footprint's cells of a cluster's points, and the cells within r of them, against a brute force
+// over every cell: clusters dense and sparse (a diagonal line, whose box is mostly empty), at the
+// raster's edges.
+TEST(DistressCells, CellsOfAndDilatedMatchABruteForce) {
+  pave::DepthRaster R;
+  R.cols = 37, R.rows = 23;
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 40; ++trial) {
+    std::vector<std::uint32_t> members;
+    R.cellOf.clear();
+    const int n = 1 + static_cast<int>(rng() % 300);
+    for (int t = 0; t < n; ++t) {
+      std::int64_t i, j;
+      if (trial % 3 == 0) { // a diagonal line
+        i = t % R.cols, j = (t * 7 / 11) % R.rows;
+      } else { // a blob, clipped at the raster's edges
+        i = std::clamp<std::int64_t>(trial + static_cast<std::int64_t>(rng() % 13) - 6, 0, R.cols - 1);
+        j = std::clamp<std::int64_t>(static_cast<std::int64_t>(rng() % 9) - 2, 0, R.rows - 1);
+      }
+      R.cellOf.push_back(static_cast<std::uint32_t>(R.index(i, j)));
+      members.push_back(static_cast<std::uint32_t>(t));
+    }
+    const std::set<std::uint32_t> distinct(R.cellOf.begin(), R.cellOf.end());
+    const std::vector<std::uint32_t> own = pave::detail::cellsOf(R, members);
+    ASSERT_EQ(own, std::vector<std::uint32_t>(distinct.begin(), distinct.end())) << "trial " << trial;
+    for (const int r : {0, 1, 2, 3}) {
+      std::vector<std::uint32_t> expected;
+      for (std::int64_t j = 0; j < R.rows; ++j)
+        for (std::int64_t i = 0; i < R.cols; ++i)
+          if (std::any_of(own.begin(), own.end(), [&](std::uint32_t k) {
+                return std::max(std::abs(static_cast<std::int64_t>(k % R.cols) - i),
+                                std::abs(static_cast<std::int64_t>(k / R.cols) - j)) <= r;
+              }))
+            expected.push_back(static_cast<std::uint32_t>(R.index(i, j)));
+      EXPECT_EQ(pave::detail::dilated(R, own, r), expected) << "trial " << trial << ", r " << r;
+    }
+  }
+}
+
+} // namespace

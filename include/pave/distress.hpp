@@ -226,12 +226,14 @@ Distress measureDistress(const DistressScene& scene, std::span<const std::uint32
 // A pothole's own points among its cluster's: those of the cells at least outlineLevel deep (the
 // hole) and of its walls, the cells deeper than the candidate depth within the walls' run of the hole
 // ((outlineLevel − candidate depth) / wall slope, and a cell). Ground around it that is shallower
-// (ravelled, settled) but that DBSCAN joined to it is not the pothole. Ascending point indices.
+// (ravelled, settled) but that DBSCAN joined to it is not the pothole. Ascending point indices, as
+// `members` must be.
 std::vector<std::uint32_t> potholePoints(const DistressScene& scene, std::span<const std::uint32_t> members,
                                          const Distress& pothole);
 
 // A rut's points: its cluster's, and those of the cells joined to them (8-connected) whose filtered
-// depth is at least scene.extentDepth, within `reach` (m) of its footprint. Ascending.
+// depth is at least scene.extentDepth, within `reach` (m) of its footprint. Ascending, as `members`
+// must be.
 std::vector<std::uint32_t> rutPoints(const DistressScene& scene, std::span<const std::uint32_t> members,
                                      double reach);
 

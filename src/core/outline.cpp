@@ -16,7 +16,7 @@ std::vector<CellRing> traceCellBoundary(std::span<const std::uint8_t> occupied, 
   const auto vid = [W](std::int64_t x, std::int64_t y) { return static_cast<std::size_t>(y * W + x); };
   for (std::int64_t y = 0; y < h; ++y)
     for (std::int64_t x = 0; x < w; ++x) {
-      if (!at(x, y)) continue;
+      if (!occupied[static_cast<std::size_t>(y * w + x)]) continue;
       if (!at(x, y - 1)) exists[vid(x, y)] |= 1;         // bottom edge, +x
       if (!at(x + 1, y)) exists[vid(x + 1, y)] |= 2;     // right edge, +y
       if (!at(x, y + 1)) exists[vid(x + 1, y + 1)] |= 4; // top edge, −x
@@ -26,7 +26,7 @@ std::vector<CellRing> traceCellBoundary(std::span<const std::uint8_t> occupied, 
   std::vector<CellRing> rings;
   for (std::int64_t vy = 0; vy < H; ++vy)
     for (std::int64_t vx = 0; vx < W; ++vx)
-      for (int d = 0; d < 4; ++d) {
+      for (int d = 0; d < 4 && exists[vid(vx, vy)]; ++d) {
         if (!(exists[vid(vx, vy)] & (1 << d)) || (used[vid(vx, vy)] & (1 << d))) continue;
         CellRing ring;
         std::int64_t cx = vx, cy = vy;

@@ -53,25 +53,49 @@ double candidateField(const DistressScene& s, std::int64_t i, std::int64_t j) {
 
 // Sample points a `sub`-th of a cell apart, near the footprint's cells (sorted), where the candidate
 // field (bilinear between cell centres) is at least `level`: their boundary is the contour at that
-// level, not the outer edges of whole cells.
+// level, not the outer edges of whole cells. A cell whose every neighbour within 3 cells has its
+// centre at `level` gives none: its samples, and all those of the two rings of cells around it, would
+// pass, so they only fill the inside of what alphaShape closes, and its outer rings stay the same.
 std::vector<Eigen::Vector2d> contourSamples(const DistressScene& s, std::span<const std::uint32_t> own,
                                             double level, int sub) {
   const DepthRaster& R = *s.raster;
-  std::vector<std::uint32_t> cells;
-  for (std::uint32_t k : own) {
-    const std::int64_t ci = k % R.cols, cj = k / R.cols;
-    for (std::int64_t dj = -1; dj <= 1; ++dj)
-      for (std::int64_t di = -1; di <= 1; ++di) {
-        const std::int64_t a = ci + di, b = cj + dj;
-        if (a >= 0 && b >= 0 && a < R.cols && b < R.rows)
-          cells.push_back(static_cast<std::uint32_t>(R.index(a, b)));
-      }
-  }
-  std::sort(cells.begin(), cells.end());
-  cells.erase(std::unique(cells.begin(), cells.end()), cells.end());
+  const std::vector<std::uint32_t> cells = dilated(R, own, 1);
   std::vector<Eigen::Vector2d> out;
-  for (std::uint32_t k : cells) {
+  if (cells.empty()) return out;
+  // The field on the cells' box and 3 cells around it.
+  constexpr std::int64_t kPad = 3;
+  std::int64_t i0 = R.cols, i1 = -1;
+  for (const std::uint32_t k : cells)
+    i0 = std::min<std::int64_t>(i0, k % R.cols), i1 = std::max<std::int64_t>(i1, k % R.cols);
+  i0 -= kPad, i1 += kPad;
+  const std::int64_t j0 = cells.front() / R.cols - kPad, j1 = cells.back() / R.cols + kPad;
+  const std::int64_t w = i1 - i0 + 1, h = j1 - j0 + 1;
+  std::vector<double> field(static_cast<std::size_t>(w * h));
+  for (std::int64_t y = 0; y < h; ++y)
+    for (std::int64_t x = 0; x < w; ++x)
+      field[static_cast<std::size_t>(y * w + x)] = candidateField(s, i0 + x, j0 + y);
+  const auto box = [&](std::int64_t i, std::int64_t j) {
+    return static_cast<std::size_t>((j - j0) * w + (i - i0));
+  };
+  std::vector<std::uint8_t> inner(field.size(), 0); // of `cells`, at `level`: then eroded by kPad
+  for (const std::uint32_t k : cells) {
+    const std::size_t q = box(k % R.cols, k / R.cols);
+    inner[q] = field[q] >= level;
+  }
+  // Eroded by kPad cells along the rows, then along the columns: all 1 over [t − kPad, t + kPad].
+  std::vector<int> run;
+  const auto erode = [&](std::uint8_t* line, std::int64_t n, std::int64_t stride) {
+    run.assign(static_cast<std::size_t>(n) + 1, 0); // run[t + 1]: ones in line[0 … t]
+    for (std::int64_t t = 0; t < n; ++t) run[t + 1] = run[t] + line[t * stride];
+    for (std::int64_t t = 0; t < n; ++t)
+      line[t * stride] = t >= kPad && t + kPad < n && run[t + kPad + 1] - run[t - kPad] == 2 * kPad + 1;
+  };
+  for (std::int64_t y = 0; y < h; ++y) erode(inner.data() + y * w, w, 1);
+  for (std::int64_t x = 0; x < w; ++x) erode(inner.data() + x, h, w);
+  const auto at = [&](std::int64_t i, std::int64_t j) { return field[box(i, j)]; };
+  for (const std::uint32_t k : cells) {
     const auto a = static_cast<std::int64_t>(k % R.cols), b = static_cast<std::int64_t>(k / R.cols);
+    if (inner[box(a, b)]) continue;
     for (int sj = 0; sj < sub; ++sj)
       for (int si = 0; si < sub; ++si) {
         // In cell units from the centre of cell (0, 0).
@@ -80,9 +104,8 @@ std::vector<Eigen::Vector2d> contourSamples(const DistressScene& s, std::span<co
         const auto ia = static_cast<std::int64_t>(std::floor(fa)),
                    ib = static_cast<std::int64_t>(std::floor(fb));
         const double u = fa - static_cast<double>(ia), v = fb - static_cast<double>(ib);
-        const double z =
-            (1 - u) * (1 - v) * candidateField(s, ia, ib) + u * (1 - v) * candidateField(s, ia + 1, ib) +
-            (1 - u) * v * candidateField(s, ia, ib + 1) + u * v * candidateField(s, ia + 1, ib + 1);
+        const double z = (1 - u) * (1 - v) * at(ia, ib) + u * (1 - v) * at(ia + 1, ib) +
+                         (1 - u) * v * at(ia, ib + 1) + u * v * at(ia + 1, ib + 1);
         if (z >= level)
           out.push_back(R.across * (R.a0 + (fa + 0.5) * R.cell) + R.along * (R.b0 + (fb + 0.5) * R.cell));
       }
@@ -256,21 +279,9 @@ constexpr int kPotholeMargin = 2; // cells
 
 double marginVolume(const DepthRaster& R, std::span<const std::uint32_t> foot, const RobustPlane& rim,
                     int margin) {
-  std::vector<std::uint32_t> ring;
-  for (const std::uint32_t k : foot) {
-    const std::int64_t i = k % R.cols, j = k / R.cols;
-    for (std::int64_t dj = -margin; dj <= margin; ++dj)
-      for (std::int64_t di = -margin; di <= margin; ++di) {
-        const std::int64_t a = i + di, b = j + dj;
-        if (a < 0 || b < 0 || a >= R.cols || b >= R.rows) continue;
-        const auto q = static_cast<std::uint32_t>(R.index(a, b));
-        if (!std::isnan(R.mean[q]) && !std::binary_search(foot.begin(), foot.end(), q)) ring.push_back(q);
-      }
-  }
-  std::sort(ring.begin(), ring.end());
-  ring.erase(std::unique(ring.begin(), ring.end()), ring.end());
   double volume = 0;
-  for (const std::uint32_t q : ring) {
+  for (const std::uint32_t q : detail::dilated(R, foot, margin)) {
+    if (std::isnan(R.mean[q]) || std::binary_search(foot.begin(), foot.end(), q)) continue;
     const Eigen::Vector2d c = R.centre(q % R.cols, q / R.cols);
     volume += R.mean[q] + rim.height(c.x(), c.y());
   }
@@ -419,11 +430,7 @@ Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> 
 
   // The footprint: the members' cells, and empty cells between two of them along a row or a column
   // (where the spacing is near the cell, whole rows of cells fall between the points).
-  std::vector<std::uint32_t> own;
-  own.reserve(count);
-  for (const std::uint32_t i : members) own.push_back(R.cellOf[i]);
-  std::sort(own.begin(), own.end());
-  own.erase(std::unique(own.begin(), own.end()), own.end());
+  const std::vector<std::uint32_t> own = cellsOf(R, members);
   const Footprint f = footprintOf(R, own);
   const std::vector<std::uint32_t>& foot = f.cells;
 
@@ -521,10 +528,7 @@ std::vector<std::uint32_t> potholePoints(const DistressScene& s, std::span<const
                                          const Distress& d) {
   using namespace detail;
   const DepthRaster& R = *s.raster;
-  std::vector<std::uint32_t> own;
-  for (const std::uint32_t i : members) own.push_back(R.cellOf[i]);
-  std::sort(own.begin(), own.end());
-  own.erase(std::unique(own.begin(), own.end()), own.end());
+  const std::vector<std::uint32_t> own = cellsOf(R, members);
   const auto field = [&](std::uint32_t k) { return candidateField(s, k % R.cols, k / R.cols); };
   // Chebyshev steps from the hole through the walls' cells, at most `reach`.
   const double run = (d.outlineLevel - s.candidateDepth) / std::max(d.wallSlope, 0.05);
@@ -566,10 +570,7 @@ std::vector<std::uint32_t> potholePoints(const DistressScene& s, std::span<const
 std::vector<std::uint32_t> rutPoints(const DistressScene& s, std::span<const std::uint32_t> members,
                                      double reach) {
   const DepthRaster& R = *s.raster;
-  std::vector<std::uint32_t> own;
-  for (const std::uint32_t i : members) own.push_back(R.cellOf[i]);
-  std::sort(own.begin(), own.end());
-  own.erase(std::unique(own.begin(), own.end()), own.end());
+  const std::vector<std::uint32_t> own = detail::cellsOf(R, members);
   if (!(s.extentDepth < s.candidateDepth) || own.empty()) return {members.begin(), members.end()};
   // Breadth-first from the footprint through cells at least extentDepth deep, `steps` rings at most.
   const auto steps = static_cast<int>(std::ceil(reach / R.cell));
@@ -594,10 +595,13 @@ std::vector<std::uint32_t> rutPoints(const DistressScene& s, std::span<const std
     frontier = std::move(next);
   }
   std::vector<std::uint32_t> out(members.begin(), members.end());
+  if (added.empty()) return out;
   for (const std::uint32_t k : added)
     for (std::uint32_t t = R.cellStart[k]; t != R.cellStart[k + 1]; ++t) out.push_back(R.order[t]);
-  std::sort(out.begin(), out.end());
-  out.erase(std::unique(out.begin(), out.end()), out.end());
+  // The added cells' points are none of the members (their cells were outside the footprint).
+  const auto grown = out.begin() + static_cast<std::ptrdiff_t>(members.size());
+  std::sort(grown, out.end());
+  std::inplace_merge(out.begin(), grown, out.end());
   return out;
 }
 

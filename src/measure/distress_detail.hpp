@@ -24,6 +24,13 @@ struct Footprint {
   }
 };
 
+// The distinct cells of the points `members` (R.cellOf), sorted.
+std::vector<std::uint32_t> cellsOf(const DepthRaster& R, std::span<const std::uint32_t> members);
+
+// The distinct cells within `r` cells (Chebyshev distance) of the sorted cells `cells`, sorted,
+// `cells` among them.
+std::vector<std::uint32_t> dilated(const DepthRaster& R, std::span<const std::uint32_t> cells, int r);
+
 // The cells `own` (sorted) and the empty cells between two of them along a row or a column.
 Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own);
 

@@ -15,6 +15,82 @@ namespace pave {
 
 namespace detail {
 
+namespace {
+
+// Cells marked on their bounding box [i0, i0 + w) × [j0, j0 + h), read back in raster order: sorted
+// and distinct in one pass over the box.
+struct CellBox {
+  std::int64_t i0 = 0, j0 = 0, w = 0, h = 0;
+  std::vector<std::uint8_t> mark;
+
+  template <class Cells> CellBox(const DepthRaster& R, const Cells& cells, std::int64_t pad) {
+    std::int64_t i1 = -1, j1 = -1;
+    i0 = R.cols, j0 = R.rows;
+    for (const std::uint32_t k : cells) {
+      const std::int64_t i = k % R.cols, j = k / R.cols;
+      i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j), j1 = std::max(j1, j);
+    }
+    if (i1 < 0) return;
+    i0 = std::max<std::int64_t>(0, i0 - pad), j0 = std::max<std::int64_t>(0, j0 - pad);
+    w = std::min(R.cols - 1, i1 + pad) - i0 + 1, h = std::min(R.rows - 1, j1 + pad) - j0 + 1;
+    mark.assign(static_cast<std::size_t>(w * h), 0);
+  }
+  std::uint8_t& at(const DepthRaster& R, std::uint32_t k) {
+    return mark[static_cast<std::size_t>((k / R.cols - j0) * w + (k % R.cols - i0))];
+  }
+  std::vector<std::uint32_t> cells(const DepthRaster& R) const {
+    std::vector<std::uint32_t> out;
+    for (std::int64_t y = 0; y < h; ++y)
+      for (std::int64_t x = 0; x < w; ++x)
+        if (mark[static_cast<std::size_t>(y * w + x)])
+          out.push_back(static_cast<std::uint32_t>(R.index(i0 + x, j0 + y)));
+    return out;
+  }
+};
+
+} // namespace
+
+std::vector<std::uint32_t> cellsOf(const DepthRaster& R, std::span<const std::uint32_t> members) {
+  std::vector<std::uint32_t> own;
+  own.reserve(members.size());
+  for (const std::uint32_t i : members) own.push_back(R.cellOf[i]);
+  CellBox box(R, own, 0);
+  // A box much larger than the cells (a long diagonal crack, a sparse cluster) is sorted instead.
+  if (box.mark.size() > 16 * own.size() + 4096) {
+    std::sort(own.begin(), own.end());
+    own.erase(std::unique(own.begin(), own.end()), own.end());
+    return own;
+  }
+  for (const std::uint32_t k : own) box.at(R, k) = 1;
+  return box.cells(R);
+}
+
+std::vector<std::uint32_t> dilated(const DepthRaster& R, std::span<const std::uint32_t> cells, int r) {
+  CellBox box(R, cells, r);
+  for (const std::uint32_t k : cells) box.at(R, k) = 1;
+  // Separable: a run of r to either side along the rows, then along the columns.
+  std::vector<std::uint8_t> row(box.mark.size(), 0);
+  const auto spread = [r](const std::uint8_t* in, std::uint8_t* out, std::int64_t n, std::int64_t stride) {
+    std::int64_t last = -(std::int64_t{1} << 40); // the last marked position seen
+    for (std::int64_t t = 0; t < n; ++t)
+      if (in[t * stride])
+        last = t;
+      else if (t - last <= r)
+        out[t * stride] = 1;
+    last = std::int64_t{1} << 40;
+    for (std::int64_t t = n; t-- > 0;)
+      if (in[t * stride])
+        out[t * stride] = 1, last = t;
+      else if (last - t <= r)
+        out[t * stride] = 1;
+  };
+  for (std::int64_t y = 0; y < box.h; ++y)
+    spread(box.mark.data() + y * box.w, row.data() + y * box.w, box.w, 1);
+  std::fill(box.mark.begin(), box.mark.end(), 0);
+  for (std::int64_t x = 0; x < box.w; ++x) spread(row.data() + x, box.mark.data() + x, box.h, box.w);
+  return box.cells(R);
+}
+
 Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own) {
   Footprint f;
   std::int64_t i0 = R.cols, i1 = -1, j0 = R.rows, j1 = -1;

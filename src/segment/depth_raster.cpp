@@ -220,9 +220,10 @@ SurfaceNoise estimateNoise(const PointsView& p, std::span<const float> depth, co
   out.cellSigma = spread(filtered).first;
   out.meanSigma = spread(mean).first;
   out.intactCells = mean.size();
-  // Points on the intact cells, at most about a million, evenly strided.
+  // Points on the intact cells, at most about 250 000, evenly strided (the σ of a robust σ from m
+  // points is about 1.1 / √m of it: 0.2 %).
   std::vector<float> d;
-  const std::size_t step = std::max<std::size_t>(1, p.size() / 1000000);
+  const std::size_t step = std::max<std::size_t>(1, p.size() / 250000);
   for (std::size_t i = 0; i < p.size(); i += step)
     if (g.cellOf[i] != DepthRaster::kNoCell && intact[g.cellOf[i]]) d.push_back(depth[i]);
   const auto [sigma, median] = spread(d);

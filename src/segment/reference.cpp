@@ -316,12 +316,14 @@ HeightGrid medianResiduals(const PointsView& p, const std::vector<float>& depth,
   // The residuals grouped by cell (a counting sort), then each cell's median.
   const std::size_t cells = g.z.size();
   std::vector<std::uint32_t> cellOf(n), start(cells + 1, 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto c = std::min(g.cols - 1, static_cast<int>((A(i) - x0) / cell));
-    const auto r = std::min(g.rows - 1, static_cast<int>((B(i) - y0) / cell));
-    cellOf[i] = static_cast<std::uint32_t>(static_cast<std::size_t>(r) * g.cols + c);
-    ++start[cellOf[i] + 1];
-  }
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 65536), [&](const auto& range) {
+    for (std::size_t i = range.begin(); i != range.end(); ++i) {
+      const auto c = std::min(g.cols - 1, static_cast<int>((A(i) - x0) / cell));
+      const auto r = std::min(g.rows - 1, static_cast<int>((B(i) - y0) / cell));
+      cellOf[i] = static_cast<std::uint32_t>(static_cast<std::size_t>(r) * g.cols + c);
+    }
+  });
+  for (std::size_t i = 0; i < n; ++i) ++start[cellOf[i] + 1];
   for (std::size_t k = 0; k < cells; ++k) start[k + 1] += start[k];
   std::vector<float> grouped(n);
   {
