@@ -91,3 +91,18 @@ TEST(DetectSensors, OrganisedCloudWithNaNPixelsIsDetected) {
   EXPECT_GT(s.f1, 0.9);
   EXPECT_NEAR(s.foundVolume, s.truthVolume, 0.1 * s.truthVolume);
 }
+
+// A phone scan's pothole cut by the scan's border, 45 % of whose samples (its floor, where it meets
+// the border) returned nothing: the dark floor is the pothole's, up to the scan's field of view, and
+// its volume that of the sand filling the part in view (14 % short when the floor's bay at the
+// border was taken as outside the scan).
+TEST(DetectSensors, PhoneLidarPotholeWithADarkFloorAtTheBorderHasItsVolumeInView) {
+  const Patch patch = patchOf(12, PatchSensor::PhoneLidar);
+  ASSERT_GT(patch.draw.potholeHoles, 0.4);
+  const Scored s = detectPatch(patch);
+  ASSERT_EQ(s.detection.segmentation.distresses.size(), 1u);
+  const Distress& d = s.detection.segmentation.distresses.front();
+  EXPECT_EQ(d.cls, DistressClass::Pothole);
+  EXPECT_TRUE(d.truncated);
+  EXPECT_NEAR(s.foundVolume, s.truthVolume, 0.05 * s.truthVolume);
+}

@@ -3,6 +3,7 @@
 // against the truth of synthetic lanes (per-point precision, recall and F1 as in §3.3.1).
 #include "measure/distress_detail.hpp"
 #include "pave/rut.hpp"
+#include "pave/surface.hpp"
 #include "pave/synth.hpp"
 
 #include <gtest/gtest.h>
@@ -628,6 +629,66 @@ TEST(DistressCells, CellsOfAndDilatedMatchABruteForce) {
               }))
             expected.push_back(static_cast<std::uint32_t>(R.index(i, j)));
       EXPECT_EQ(pave::detail::dilated(R, own, r), expected) << "trial " << trial << ", r " << r;
+    }
+  }
+}
+
+// The contour samples leave out the cells deep inside a footprint; the alpha shape's outer rings
+// must stay those of every sample (the brute force below), also where the footprint has an island
+// of shallower cells with a deep spot in it (a ring of its own inside the island's hole).
+TEST(DistressOutline, SkippedInteriorLeavesTheOuterRingsOfEverySample) {
+  pave::DepthRaster R;
+  R.cols = 64, R.rows = 44, R.cell = 0.005;
+  const double level = 0.010;
+  for (const bool island : {false, true}) {
+    R.filtered.assign(R.cols * R.rows, 0.0f);
+    R.mean = R.filtered;
+    const auto box = [&](std::int64_t i0, std::int64_t i1, std::int64_t j0, std::int64_t j1, float depth) {
+      for (std::int64_t j = j0; j <= j1; ++j)
+        for (std::int64_t i = i0; i <= i1; ++i) R.filtered[R.index(i, j)] = R.mean[R.index(i, j)] = depth;
+    };
+    box(8, 52, 4, 36, 0.020f);
+    box(52, 60, 18, 24, 0.015f); // a tongue to the raster's edge
+    if (island) {
+      box(24, 36, 14, 26, 0.002f);
+      box(29, 31, 19, 21, 0.030f);
+    }
+    std::vector<std::uint32_t> own;
+    for (std::size_t k = 0; k < R.filtered.size(); ++k)
+      if (R.filtered[k] >= level) own.push_back(static_cast<std::uint32_t>(k));
+    pave::DistressScene scene;
+    scene.raster = &R;
+    scene.strongDepth = 1.0;
+    constexpr int kSub = 4;
+    const std::vector<Eigen::Vector2d> skipped = pave::detail::contourSamples(scene, own, level, kSub);
+    std::vector<Eigen::Vector2d> every;
+    const auto field = [&](std::int64_t i, std::int64_t j) {
+      return i < 0 || j < 0 || i >= R.cols || j >= R.rows ? 0.0
+                                                          : static_cast<double>(R.filtered[R.index(i, j)]);
+    };
+    for (const std::uint32_t k : pave::detail::dilated(R, own, 1))
+      for (int sj = 0; sj < kSub; ++sj)
+        for (int si = 0; si < kSub; ++si) {
+          const double fa = static_cast<double>(k % R.cols) - 0.5 + (si + 0.5) / kSub;
+          const double fb = static_cast<double>(k / R.cols) - 0.5 + (sj + 0.5) / kSub;
+          const auto ia = static_cast<std::int64_t>(std::floor(fa)),
+                     ib = static_cast<std::int64_t>(std::floor(fb));
+          const double u = fa - static_cast<double>(ia), v = fb - static_cast<double>(ib);
+          const double z = (1 - u) * (1 - v) * field(ia, ib) + u * (1 - v) * field(ia + 1, ib) +
+                           (1 - u) * v * field(ia, ib + 1) + u * v * field(ia + 1, ib + 1);
+          if (z >= level) every.emplace_back((fa + 0.5) * R.cell, (fb + 0.5) * R.cell);
+        }
+    if (!island) {
+      EXPECT_LT(skipped.size(), every.size() / 2) << "the interior was not left out";
+    }
+    const double step = R.cell / kSub;
+    const auto a = pave::alphaShape(skipped, {.alpha = step, .cell = step / 2});
+    const auto b = pave::alphaShape(every, {.alpha = step, .cell = step / 2});
+    ASSERT_EQ(a.size(), b.size()) << "island " << island;
+    EXPECT_EQ(b.size(), island ? 2u : 1u);
+    for (std::size_t r = 0; r < a.size(); ++r) {
+      ASSERT_EQ(a[r].size(), b[r].size()) << "island " << island << ", ring " << r;
+      for (std::size_t q = 0; q < a[r].size(); ++q) EXPECT_LT((a[r][q] - b[r][q]).norm(), 1e-12);
     }
   }
 }

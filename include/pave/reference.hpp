@@ -184,6 +184,9 @@ struct DepthRaster {
   // cells: outside the cloud. Empty cells enclosed by the cloud are holes in it, not its border.
   std::vector<std::uint8_t> exterior;
   std::vector<std::uint8_t> empty; // per cell: no point of the cloud at all (exterior, or a hole in it)
+  // The convex hull of the centres of the cells with a point of the cloud, in cell units (i, j),
+  // counter-clockwise: the scan's field of view, where it is convex (a frame, a patch).
+  std::vector<Eigen::Vector2d> hull;
 
   std::size_t cells() const { return mean.size(); }
   std::size_t index(std::int64_t i, std::int64_t j) const { return static_cast<std::size_t>(j * cols + i); }

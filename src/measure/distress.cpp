@@ -92,6 +92,14 @@ std::vector<Eigen::Vector2d> contourSamples(const DistressScene& s, std::span<co
   };
   for (std::int64_t y = 0; y < h; ++y) erode(inner.data() + y * w, w, 1);
   for (std::int64_t x = 0; x < w; ++x) erode(inner.data() + x, h, w);
+  // Samples enclosed by skipped cells (around an island of shallower cells inside the footprint)
+  // would be rings of their own inside the hole the skipped cells leave: then none is skipped.
+  const std::vector<std::uint8_t> outside = floodFromEdge(w, h, [&](std::size_t q) { return inner[q] != 0; });
+  for (std::size_t q = 0; q < inner.size(); ++q)
+    if (!outside[q] && !inner[q]) {
+      std::fill(inner.begin(), inner.end(), 0);
+      break;
+    }
   const auto at = [&](std::int64_t i, std::int64_t j) { return field[box(i, j)]; };
   for (const std::uint32_t k : cells) {
     const auto a = static_cast<std::int64_t>(k % R.cols), b = static_cast<std::int64_t>(k / R.cols);
@@ -431,7 +439,7 @@ Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> 
   // The footprint: the members' cells, and empty cells between two of them along a row or a column
   // (where the spacing is near the cell, whole rows of cells fall between the points).
   const std::vector<std::uint32_t> own = cellsOf(R, members);
-  const Footprint f = footprintOf(R, own);
+  Footprint f = footprintOf(R, own);
   const std::vector<std::uint32_t>& foot = f.cells;
 
   // Holes: inside the footprint's outer rings and not in it (before the outline fills them).
@@ -478,6 +486,10 @@ Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> 
   // which its heave and the other wheel path's rut would pull a rim plane off. No longer deeper than
   // the noise allows against its rim, it is none.
   RobustPlane rim = flat;
+  if (d.cls == DistressClass::Pothole) {
+    addDarkFloor(R, f);
+    d.area = static_cast<double>(foot.size()) * R.cell * R.cell;
+  }
   if (d.cls == DistressClass::Pothole || d.cls == DistressClass::Crack) {
     rim = rimPlane(s, foot, P);
     d.rimPoints = rim.points;

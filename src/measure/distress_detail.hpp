@@ -34,6 +34,12 @@ std::vector<std::uint32_t> dilated(const DepthRaster& R, std::span<const std::ui
 // The cells `own` (sorted) and the empty cells between two of them along a row or a column.
 Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own);
 
+// Adds to a pothole's footprint its dark floor: the cells without any point of the cloud inside the
+// convex hull of its cells and inside the scan's field of view (DepthRaster::hull), also where they
+// meet the scan's border in a bay wider than the border's closing (a floor that returned nothing,
+// cut by the frame's edge: sand would fill it).
+void addDarkFloor(const DepthRaster& R, Footprint& f);
+
 // m/m, the 90th percentile slope of the filtered depth (central differences, ±1 cell) over the
 // cells on either side of the footprint's boundary.
 double wallSlope(const DepthRaster& R, const Footprint& f);
@@ -60,6 +66,11 @@ struct DepthMeasures {
 DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Distress& d, double sLo,
                             double sHi, const RobustPlane& rim, const MeasureParams& P);
 void setDepths(Distress& d, const DepthMeasures& m);
+
+// Sample points a `sub`-th of a cell apart near the cells `own` (sorted) where the candidate field,
+// bilinear between cell centres, is at least `level`: what outlineAt traces the alpha shape of.
+std::vector<Eigen::Vector2d> contourSamples(const DistressScene& s, std::span<const std::uint32_t> own,
+                                            double level, int sub);
 
 struct Outline {
   std::vector<Eigen::Vector2d> polygon;            // the largest ring, counter-clockwise

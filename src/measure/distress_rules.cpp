@@ -1,6 +1,7 @@
 // The footprint's walls and border, the classes (LTPP, ASTM D6433), crack pieces linked, severity.
 #include "distress_detail.hpp"
 #include "pave/profile.hpp"
+#include "pave/surface.hpp"
 
 #include <Eigen/Eigenvalues>
 
@@ -132,6 +133,29 @@ Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own) 
     for (std::int64_t x = 0; x < f.w; ++x)
       if (f.at(x, y)) f.cells.push_back(static_cast<std::uint32_t>(R.index(f.i0 + x, f.j0 + y)));
   return f;
+}
+
+void addDarkFloor(const DepthRaster& R, Footprint& f) {
+  if (f.cells.size() < 3 || R.hull.size() < 3) return;
+  std::vector<Eigen::Vector2d> centres;
+  for (const std::uint32_t k : f.cells)
+    centres.emplace_back(static_cast<double>(k % R.cols), static_cast<double>(k / R.cols));
+  const std::vector<Eigen::Vector2d> own = convexHull(std::move(centres));
+  if (own.size() < 3) return;
+  bool added = false;
+  for (std::int64_t y = 0; y < f.h; ++y)
+    for (std::int64_t x = 0; x < f.w; ++x) {
+      const std::size_t q = static_cast<std::size_t>(y * f.w + x);
+      const std::int64_t i = f.i0 + x, j = f.j0 + y;
+      if (f.occupied[q] || !R.empty[R.index(i, j)]) continue;
+      const Eigen::Vector2d c(static_cast<double>(i), static_cast<double>(j));
+      if (insideConvex(own, c) && insideConvex(R.hull, c)) f.occupied[q] = 1, added = true;
+    }
+  if (!added) return;
+  f.cells.clear();
+  for (std::int64_t y = 0; y < f.h; ++y)
+    for (std::int64_t x = 0; x < f.w; ++x)
+      if (f.at(x, y)) f.cells.push_back(static_cast<std::uint32_t>(R.index(f.i0 + x, f.j0 + y)));
 }
 
 double wallSlope(const DepthRaster& R, const Footprint& f) {

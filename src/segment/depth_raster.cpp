@@ -3,6 +3,7 @@
 #include "pave/reference.hpp"
 
 #include "core/cell_grid.hpp"
+#include "pave/surface.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -177,6 +178,18 @@ DepthRaster depthRaster(const PointsView& p, std::span<const float> depth, std::
   // it meets the frame's edge), are holes in it, not outside it.
   g.empty.resize(cells);
   for (std::size_t k = 0; k < cells; ++k) g.empty[k] = !occupied[k];
+  {
+    std::vector<Eigen::Vector2d> ends; // the first and last occupied cell of every row
+    for (std::int64_t j = 0; j < g.rows; ++j) {
+      std::int64_t lo = 0, hi = g.cols - 1;
+      while (lo < g.cols && !occupied[g.index(lo, j)]) ++lo;
+      if (lo == g.cols) continue;
+      while (!occupied[g.index(hi, j)]) --hi;
+      ends.emplace_back(static_cast<double>(lo), static_cast<double>(j));
+      ends.emplace_back(static_cast<double>(hi), static_cast<double>(j));
+    }
+    g.hull = convexHull(std::move(ends));
+  }
   const auto pad = static_cast<std::int64_t>(std::ceil(std::max(0.0, params.borderClosing) / g.cell));
   if (pad == 0) {
     g.exterior = detail::floodFromEdge(g.cols, g.rows, [&](std::size_t k) { return occupied[k] != 0; });
