@@ -618,8 +618,23 @@ TEST(LasBadInput, HeaderFieldsNameTheirByte) {
   expectLasError(with([](Bytes& b) { b.put<std::uint32_t>(107, 4); }), "byte 107", "4 points");
   expectLasError(with([](Bytes& b) { b.put(131, 0.0); }), "byte 131", "scale");
   expectLasError(with([](Bytes& b) { b.put(139, std::nan("")); }), "byte 139", "scale");
-  expectLasError(with([](Bytes& b) { b.put(147, 1e300); }), "byte 147", "not finite");
+  expectLasError(with([](Bytes& b) { b.put(147, 1e300); }), "byte 147", "absurd");
   expectLasError(with([](Bytes& b) { b.put(163, HUGE_VAL); }), "byte 163", "offset");
+  expectLasError(with([](Bytes& b) { b.put(139, 1e6); }), "byte 139", "y scale factor 1e+06 is absurd");
+  expectLasError(with([](Bytes& b) { b.put(163, -2e15); }), "byte 163", "y offset -2e+15 is absurd");
+}
+
+// What a fuzzer found (../shared/data/fuzz-findings, kept as a seed of the LAS corpus): scale factors
+// and offsets of −7.8·10²⁹⁸, whose coordinates are finite but whose bounds and area overflowed.
+TEST(LasBadInput, HugeScaleAndOffsetFoundByTheFuzzerAreRefusedAtTheScale) {
+  const std::string path = std::string(PAVE_SOURCE_DIR) + "/fuzz/seeds/las/fuzz_huge_scale_offset.las";
+  try {
+    pave::readCloud(path);
+    FAIL() << "read";
+  } catch (const pave::Error& e) {
+    EXPECT_NE(std::string(e.what()).find("byte 131"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("absurd"), std::string::npos) << e.what();
+  }
 }
 
 TEST(LasBadInput, VlrsRunningPastThePointDataAreRefused) {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -34,6 +35,17 @@ constexpr std::uint16_t kWktEncodingBit = 1 << 4; // global encoding, 1.4
 constexpr std::array<std::uint16_t, 11> kRecordSize{20, 28, 26, 34, 57, 63,
                                                     30, 36, 38, 59, 67}; // Tables 7–17
 constexpr double kScanAngleStep = 0.006; // degrees per step of the 1.4 scan angle (Table 13)
+
+// A value in a message, to 3 significant digits.
+std::string shortNumber(double v) {
+  std::array<char, 32> b{};
+  const auto r = std::to_chars(b.data(), b.data() + b.size(), v, std::chars_format::general, 3);
+  return {b.data(), r.ptr};
+}
+
+// m (or the CRS's unit): no coordinate a LAS file can hold reaches this (a planet's in millimetres
+// is 10¹⁰); beyond it, differences, areas and bounds overflow.
+constexpr double kMaxCoordinate = 1e15;
 
 [[noreturn]] void fail(const std::string& name, std::uint64_t byte, const std::string& message) {
   throw Error(kStage, name, io::bytePlace(byte), message);
@@ -434,9 +446,14 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
     if (!std::isfinite(scale[k]) || scale[k] == 0)
       fail(name, hdr::scale + 8 * k, axis + " scale factor is zero or not finite");
     if (!std::isfinite(offset[k])) fail(name, hdr::offset + 8 * k, axis + " offset is not finite");
-    // Every int32 then maps to a finite world coordinate.
-    if (!std::isfinite(std::abs(offset[k]) + 2147483648.0 * std::abs(scale[k])))
-      fail(name, hdr::scale + 8 * k, axis + " scale and offset give coordinates that are not finite");
+    // Every int32 then maps to a coordinate within ±2·kMaxCoordinate.
+    if (2147483648.0 * std::abs(scale[k]) > kMaxCoordinate)
+      fail(name, hdr::scale + 8 * k,
+           axis + " scale factor " + shortNumber(scale[k]) + " is absurd: int32 coordinates would reach " +
+               shortNumber(2147483648.0 * std::abs(scale[k])) + ", beyond ±" + shortNumber(kMaxCoordinate));
+    if (std::abs(offset[k]) > kMaxCoordinate)
+      fail(name, hdr::offset + 8 * k,
+           axis + " offset " + shortNumber(offset[k]) + " is absurd: beyond ±" + shortNumber(kMaxCoordinate));
   }
   std::uint64_t count = io::loadLE<std::uint32_t>(&h[hdr::legacyCount]);
   std::size_t countPlace = hdr::legacyCount;
