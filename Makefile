@@ -40,8 +40,9 @@ $(BUILD)/CMakeCache.txt: | deps
 build: deps $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j $(JOBS)
 
-demo: build
-	@mkdir -p $(BUILD)/demo
+# Only the command the demo runs (the tests are built by `make test`).
+demo: deps $(BUILD)/CMakeCache.txt
+	cmake --build $(BUILD) -j $(JOBS) --target pavecloud-cli
 	./$(BUILD)/pavecloud demo -o pavecloud-demo
 
 test: build

@@ -147,4 +147,25 @@ TEST_F(ReportGis, DetectReportDirKeepsTheCrsOfALasInput) {
   EXPECT_EQ(epsg(json->GetLayer(0)->GetSpatialRef()), "32633");
 }
 
+// A cloud without a CRS (local metres): its GeoPackage declares GeoPackage's undefined Cartesian SRS
+// (srs_id −1), not the undefined geographic one (0) that a GIS reads as degrees.
+TEST_F(ReportGis, GeoPackageOfALocalCloudDeclaresTheUndefinedCartesianSrs) {
+  pave::PointCloud local = patch_->cloud;
+  local.crs = {};
+  const pave::Detection d = pave::detectDistresses(local);
+  pave::test::Scratch dir;
+  std::ofstream(dir / "local.gpkg", std::ios::binary) << pave::distressesGeoPackage(local, d);
+  const Dataset ds(
+      GDALDataset::Open((dir / "local.gpkg").string().c_str(), GDAL_OF_VECTOR | GDAL_OF_READONLY));
+  ASSERT_TRUE(ds);
+  OGRLayer* sql = ds->ExecuteSQL("SELECT srs_id FROM gpkg_geometry_columns", nullptr, nullptr);
+  ASSERT_TRUE(sql);
+  const std::unique_ptr<OGRFeature> row(sql->GetNextFeature());
+  ASSERT_TRUE(row);
+  EXPECT_EQ(row->GetFieldAsInteger(0), -1);
+  ds->ReleaseResultSet(sql);
+  const OGRSpatialReference* srs = ds->GetLayer(0)->GetSpatialRef();
+  EXPECT_TRUE(!srs || !srs->IsGeographic());
+}
+
 } // namespace

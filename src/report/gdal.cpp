@@ -97,7 +97,15 @@ std::string vectorFile(const char* driverName, const char* extension, const Poin
   const MemoryFile file(extension);
   {
     Dataset ds = create(driverName, file.name(), 0, 0, 0, GDT_Unknown);
-    const auto srs = spatialReference(input.crs);
+    auto srs = spatialReference(input.crs);
+    // A GeoPackage layer without an SRS gets GeoPackage's "undefined geographic SRS" (srs_id 0):
+    // a GIS then reads a local cloud's metres as degrees off 0° N 0° E. Its undefined Cartesian one
+    // (srs_id −1, which GDAL gives a local CS of that name) says what a local cloud is.
+    if (!srs && std::string_view(driverName) == "GPKG") {
+      srs = std::make_unique<OGRSpatialReference>();
+      srs->SetLocalCS("Undefined cartesian SRS");
+      srs->SetLinearUnits(SRS_UL_METER, 1.0);
+    }
     // GeoJSON: 0.1 mm in a projected CRS or local metres, 1e-9° (0.1 mm) in a geographic one.
     CPLStringList options;
     if (std::string_view(driverName) == "GeoJSON")
