@@ -37,6 +37,9 @@ add_library(pavecloud
   src/core/stats.cpp
   src/core/memory.cpp
   src/core/outline.cpp
+  src/geometry/polygon.cpp
+  src/geometry/alpha_shape.cpp
+  src/geometry/plane.cpp
   src/io/detail.cpp
   src/io/io.cpp
   src/io/ply.cpp
@@ -68,11 +71,10 @@ add_library(pavecloud
   src/segment/region_growing.cpp
   src/measure/profile.cpp
   src/measure/severity.cpp
-  src/measure/geometry.cpp
   src/measure/distress.cpp
   src/measure/distress_rules.cpp
   src/surface/normals.cpp
-  src/surface/hull.cpp
+  src/surface/voxel.cpp
   src/surface/road.cpp
   src/pipeline/detect.cpp
   src/pipeline/ruts.cpp

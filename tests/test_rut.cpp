@@ -2,8 +2,8 @@
 // closed forms, the measurements against shapes of known size, and the whole RANSAC–DBSCAN chain
 // against the truth of synthetic lanes (per-point precision, recall and F1 as in §3.3.1).
 #include "measure/distress_detail.hpp"
+#include "pave/geometry.hpp"
 #include "pave/rut.hpp"
-#include "pave/surface.hpp"
 #include "pave/synth.hpp"
 
 #include <gtest/gtest.h>

@@ -2,7 +2,7 @@
 // brute-force connected components, hulls against their definitions, road extraction against the
 // truth of a synthetic road.
 #include "pave/cluster.hpp"
-#include "pave/measure.hpp"
+#include "pave/geometry.hpp"
 #include "pave/surface.hpp"
 #include "pave/synth.hpp"
 

@@ -3,7 +3,7 @@
 #include "cli_run.hpp"
 #include "pave/eval.hpp"
 #include "pave/io.hpp"
-#include "pave/measure.hpp"
+#include "pave/geometry.hpp"
 #include "pave/synth.hpp"
 #include "pave/uav.hpp"
 

@@ -28,4 +28,9 @@ struct CrackSeverityBands {
 };
 Severity crackSeverity(double width, const CrackSeverityBands& bands = {});
 
+// ASTM D6433 pothole severity from the max depth and the diameter (Table: depth 13–25, 25–50, > 50 mm ×
+// diameter 100–200, 200–450, 450–750 mm). A pothole wider than 750 mm rates medium up to 25 mm deep
+// and high beyond; None below 13 mm deep or 100 mm across (not a pothole by D6433).
+Severity potholeSeverityAstm(double maxDepth, double diameter);
+
 } // namespace pave

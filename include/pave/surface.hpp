@@ -85,24 +85,6 @@ Voxels voxelGrid(const PointCloud& cloud, double cell, std::span<const std::uint
 // a cloud resampled to `cell` spacing (paper §3.1: 5 mm resampled to 10, 15 and 20 mm).
 std::vector<std::uint32_t> resampleIndices(const PointCloud& cloud, double cell);
 
-// Convex hull (Andrew's monotone chain), counter-clockwise, no repeated or collinear vertices.
-std::vector<Eigen::Vector2d> convexHull(std::vector<Eigen::Vector2d> points);
-// A convex polygon (counter-clockwise) grown outward by `distance` (edges offset, mitred corners
-// clipped at 2·distance).
-std::vector<Eigen::Vector2d> offsetConvex(const std::vector<Eigen::Vector2d>& hull, double distance);
-// Point in a convex counter-clockwise polygon, O(log n); on the boundary counts as inside.
-bool insideConvex(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& p);
-
-struct AlphaShapeParams {
-  double alpha = 0.05; // m, disc radius: gaps narrower than 2·alpha are closed, bays wider stay open
-  double cell = 0;     // m, raster of the discs; 0: alpha / 4
-};
-// Concave hull of points on the plane as the alpha shape's region: the union of discs of radius
-// alpha around the points, eroded by alpha (a morphological closing), traced by marching squares.
-// Returns the outer boundaries, counter-clockwise, the largest first. Empty for no points.
-std::vector<std::vector<Eigen::Vector2d>> alphaShape(std::span<const Eigen::Vector2d> points,
-                                                     const AlphaShapeParams& params = {});
-
 // ---------------------------------------------------------------------------------------------
 // Robust local surface (height normalisation)
 

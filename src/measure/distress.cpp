@@ -4,8 +4,7 @@
 
 #include "core/outline.hpp"
 #include "distress_detail.hpp"
-#include "pave/measure.hpp"
-#include "pave/surface.hpp"
+#include "pave/geometry.hpp"
 
 #include <Eigen/Eigenvalues>
 

@@ -3,7 +3,7 @@
 #pragma once
 
 #include "pave/distress.hpp"
-#include "pave/measure.hpp"
+#include "pave/geometry.hpp"
 
 #include "core/cell_grid.hpp"
 

@@ -2,7 +2,7 @@
 #include "pave/uav.hpp"
 #include "clusters.hpp"
 
-#include "pave/measure.hpp"
+#include "pave/geometry.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

@@ -3,7 +3,7 @@
 #include "pave/reference.hpp"
 
 #include "core/cell_grid.hpp"
-#include "pave/surface.hpp"
+#include "pave/geometry.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>

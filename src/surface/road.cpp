@@ -1,5 +1,5 @@
 // The robust local surface (height normalisation) and the road extraction of UAV paper §3.2.
-#include "pave/measure.hpp"
+#include "pave/geometry.hpp"
 #include "pave/surface.hpp"
 
 #include <tbb/blocked_range.h>

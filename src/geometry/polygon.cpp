@@ -1,8 +1,5 @@
-// The bisquare (IRLS) robust plane, outline measures and ASTM D6433 pothole severity (UAV paper §3.3).
-#include "pave/measure.hpp"
-
-#include "pave/core.hpp"
-#include "pave/surface.hpp"
+// Polygon measures, ring smoothing and simplification, and convex hulls.
+#include "pave/geometry.hpp"
 
 #include <Eigen/Dense>
 
@@ -14,78 +11,11 @@ namespace pave {
 
 namespace {
 
-double median(std::vector<double>& v) {
-  if (v.empty()) return 0;
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
+double cross(const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
+  return (a.x() - o.x()) * (b.y() - o.y()) - (a.y() - o.y()) * (b.x() - o.x());
 }
 
 } // namespace
-
-RobustPlane fitBisquarePlane(std::span<const double> x, std::span<const double> y, std::span<const double> z,
-                             const BisquareParams& p, std::span<const double> weights) {
-  const std::size_t n = x.size();
-  if (y.size() != n || z.size() != n || (!weights.empty() && weights.size() != n))
-    throw Error("measure", {}, {}, "bisquare plane: x, y, z and weights hold different numbers of points");
-  RobustPlane out;
-  out.points = n;
-  if (n < 3) return out;
-  Eigen::Vector2d c = Eigen::Vector2d::Zero();
-  for (std::size_t i = 0; i < n; ++i) c += Eigen::Vector2d(x[i], y[i]);
-  out.centre = c / static_cast<double>(n);
-  std::vector<double> w(n, 1.0), residual(n), scratch(n);
-  const auto prior = [&](std::size_t i) { return weights.empty() ? 1.0 : weights[i]; };
-  Eigen::Vector3d coef = Eigen::Vector3d::Zero();
-  bool have = false;
-  for (int it = 0; it <= p.maxIterations; ++it) {
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < n; ++i) {
-      const double wi = w[i] * prior(i);
-      if (wi <= 0) continue;
-      const Eigen::Vector3d r(1, x[i] - out.centre.x(), y[i] - out.centre.y());
-      A.noalias() += wi * r * r.transpose();
-      b += wi * z[i] * r;
-    }
-    Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
-    if (ldlt.info() != Eigen::Success || std::abs(ldlt.vectorD().minCoeff()) < 1e-12 * A.trace()) break;
-    const Eigen::Vector3d next = ldlt.solve(b);
-    if (!next.allFinite()) break;
-    const bool converged = have && it > p.l1Iterations && (next - coef).cwiseAbs().maxCoeff() < p.tolerance;
-    coef = next;
-    have = true;
-    out.iterations = it;
-    for (std::size_t i = 0; i < n; ++i)
-      residual[i] = z[i] - (coef[0] + coef[1] * (x[i] - out.centre.x()) + coef[2] * (y[i] - out.centre.y()));
-    for (std::size_t i = 0; i < n; ++i) scratch[i] = std::abs(residual[i]);
-    out.scale = std::max(1.4826 * median(scratch), p.minScale);
-    if (converged) break;
-    if (it < p.l1Iterations) { // least absolute deviations first: a start the outliers do not pull
-      for (std::size_t i = 0; i < n; ++i) w[i] = 1 / std::max(std::abs(residual[i]), p.minScale);
-      continue;
-    }
-    const double cut = p.tuning * out.scale;
-    for (std::size_t i = 0; i < n; ++i) {
-      const double u = residual[i] / cut;
-      w[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
-    }
-  }
-  out.coefficients = coef;
-  out.valid = have;
-  return out;
-}
-
-Severity potholeSeverityAstm(double d, double diameter) {
-  if (d < 0.013 || diameter < 0.1) return Severity::None;
-  if (diameter > 0.75) return d <= 0.025 ? Severity::Moderate : Severity::High;
-  const int row = d <= 0.025 ? 0 : d <= 0.05 ? 1 : 2;
-  const int col = diameter <= 0.2 ? 0 : diameter <= 0.45 ? 1 : 2;
-  static constexpr Severity table[3][3] = {{Severity::Low, Severity::Low, Severity::Moderate},
-                                           {Severity::Low, Severity::Moderate, Severity::High},
-                                           {Severity::Moderate, Severity::Moderate, Severity::High}};
-  return table[row][col];
-}
 
 double polygonArea(std::span<const Eigen::Vector2d> q) {
   double a = 0;
@@ -204,6 +134,60 @@ std::vector<Eigen::Vector2d> simplifyRing(const std::vector<Eigen::Vector2d>& ri
   for (std::size_t i = 0; i + 1 < closed.size(); ++i)
     if (keep[i]) out.push_back(closed[i]);
   return out;
+}
+
+std::vector<Eigen::Vector2d> convexHull(std::vector<Eigen::Vector2d> p) {
+  std::sort(p.begin(), p.end(),
+            [](const auto& a, const auto& b) { return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y()); });
+  p.erase(std::unique(p.begin(), p.end()), p.end());
+  if (p.size() < 3) return p;
+  std::vector<Eigen::Vector2d> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+std::vector<Eigen::Vector2d> offsetConvex(const std::vector<Eigen::Vector2d>& hull, double d) {
+  const std::size_t n = hull.size();
+  if (n < 3 || d == 0) return hull;
+  std::vector<Eigen::Vector2d> out;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector2d& a = hull[(i + n - 1) % n];
+    const Eigen::Vector2d& b = hull[i];
+    const Eigen::Vector2d& c = hull[(i + 1) % n];
+    const Eigen::Vector2d e1 = (b - a).normalized(), e2 = (c - b).normalized();
+    const Eigen::Vector2d n1(e1.y(), -e1.x()), n2(e2.y(), -e2.x()); // outward for counter-clockwise
+    const Eigen::Vector2d bis = (n1 + n2).normalized();
+    const double cosHalf = bis.dot(n1);
+    if (cosHalf > 0.5) {
+      out.push_back(b + bis * (d / cosHalf)); // mitre within 2·d
+    } else {
+      out.push_back(b + n1 * d);
+      out.push_back(b + bis * d * 2);
+      out.push_back(b + n2 * d);
+    }
+  }
+  return convexHull(out);
+}
+
+bool insideConvex(const std::vector<Eigen::Vector2d>& h, const Eigen::Vector2d& p) {
+  const std::size_t n = h.size();
+  if (n < 3) return false;
+  if (cross(h[0], h[1], p) < 0 || cross(h[0], h[n - 1], p) > 0) return false;
+  std::size_t lo = 1, hi = n - 1; // the wedge h[0], h[lo], h[lo + 1] holding p
+  while (hi - lo > 1) {
+    const std::size_t mid = (lo + hi) / 2;
+    (cross(h[0], h[mid], p) >= 0 ? lo : hi) = mid;
+  }
+  return cross(h[lo], h[lo + 1], p) >= 0;
 }
 
 } // namespace pave
