@@ -60,10 +60,10 @@ add_library(pavecloud
   src/registration/correlate.cpp
   src/registration/rim.cpp
   src/registration/fpfh.cpp
-  src/segment/cell_grid.cpp
-  src/segment/dbscan.cpp
-  src/segment/dbscan_params.cpp
-  src/segment/silhouette.cpp
+  src/cluster/cell_grid.cpp
+  src/cluster/dbscan.cpp
+  src/cluster/dbscan_params.cpp
+  src/cluster/silhouette.cpp
   src/segment/reference.cpp
   src/segment/intact.cpp
   src/segment/depth_raster.cpp

@@ -16,7 +16,7 @@
 #pragma once
 
 #include "pave/core.hpp"
-#include "pave/rut.hpp"
+#include "pave/reference.hpp"
 
 #include <cstddef>
 #include <cstdint>

@@ -205,4 +205,9 @@ PointCloud transformed(const PointCloud& cloud, const Eigen::Affine3d& T);
 // call before starting threads.
 void retainFreedMemory();
 
+// The classes of CONTRACT.md (LABELS.ply `int class`) that every detection path labels points with,
+// the same values as synth::PointClass.
+enum class DistressClass : std::int8_t { NotRoad = -1, Intact = 0, Rut = 1, Pothole = 2, Crack = 3 };
+std::string_view distressClassName(DistressClass c); // "not_road", "intact", "rut", "pothole", "crack"
+
 } // namespace pave

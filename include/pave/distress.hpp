@@ -27,10 +27,6 @@
 
 namespace pave {
 
-// The classes of CONTRACT.md (LABELS.ply `int class`), the same values as synth::PointClass.
-enum class DistressClass : std::int8_t { NotRoad = -1, Intact = 0, Rut = 1, Pothole = 2, Crack = 3 };
-std::string_view distressClassName(DistressClass c); // "not_road", "intact", "rut", "pothole", "crack"
-
 // ---------------------------------------------------------------------------------------------
 // The rules
 

@@ -189,4 +189,15 @@ PointCloud transformed(const PointCloud& cloud, const Eigen::Affine3d& T) {
   return out;
 }
 
+std::string_view distressClassName(DistressClass c) {
+  switch (c) {
+  case DistressClass::NotRoad: return "not_road";
+  case DistressClass::Intact: return "intact";
+  case DistressClass::Rut: return "rut";
+  case DistressClass::Pothole: return "pothole";
+  case DistressClass::Crack: return "crack";
+  }
+  return "unknown";
+}
+
 } // namespace pave

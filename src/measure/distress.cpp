@@ -14,17 +14,6 @@
 
 namespace pave {
 
-std::string_view distressClassName(DistressClass c) {
-  switch (c) {
-  case DistressClass::NotRoad: return "not_road";
-  case DistressClass::Intact: return "intact";
-  case DistressClass::Rut: return "rut";
-  case DistressClass::Pothole: return "pothole";
-  case DistressClass::Crack: return "crack";
-  }
-  return "unknown";
-}
-
 namespace detail {
 
 namespace {

@@ -12,7 +12,7 @@
 // reach a border point is the lowest-numbered one (structured-light paper §2.3.2 steps 2–8 alike).
 #include "pave/cluster.hpp"
 
-#include "segment/cell_grid.hpp"
+#include "cluster/cell_grid.hpp"
 
 #include <algorithm>
 #include <atomic>

@@ -2,7 +2,7 @@
 // §2.3.2 step 1), or from the point density (UAV paper §3.3 and its proposal in §5).
 #include "pave/cluster.hpp"
 
-#include "segment/cell_grid.hpp"
+#include "cluster/cell_grid.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,4 +1,4 @@
-#include "segment/cell_grid.hpp"
+#include "cluster/cell_grid.hpp"
 
 #include <tbb/parallel_reduce.h>
 
