@@ -15,7 +15,7 @@ FUZZ_DEPS  := $(DEPS) clang libclang-rt-14-dev
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: all deps build demo test bench fuzz format clean
+.PHONY: all deps build demo test bench fuzz format architecture clean
 
 all: build
 
@@ -68,6 +68,10 @@ fuzz:
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
+
+# The module picture in docs/architecture.md, written anew from the includes (and the layer check).
+architecture:
+	cmake -DSOURCE=$(CURDIR) -DDOC=docs/architecture.md -DWRITE=ON -P cmake/check_layers.cmake
 
 clean:
 	rm -rf $(BUILD) $(BUILD)-bench $(BUILD)-fuzz

@@ -49,3 +49,9 @@ gtest_discover_tests(pavecloud-tests DISCOVERY_TIMEOUT 60)
 add_test(NAME package.find_package
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DBINARY=${PROJECT_BINARY_DIR}
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-test -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
+
+# The layers of docs/architecture.md: no module includes one above it, and the module picture there
+# is the code's.
+add_test(NAME Layers.EveryIncludeReachesDown
+  COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DDOC=docs/architecture.md
+          -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
