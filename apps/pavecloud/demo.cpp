@@ -11,7 +11,6 @@
 #include "pave/synth.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -20,9 +19,6 @@
 namespace pave::cli {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 void line(const char* fmt, double a, double b, double seconds) {
   char buf[256];
@@ -41,11 +37,11 @@ void addDemo(CLI::App& app, const Globals&) {
     namespace fs = std::filesystem;
     const fs::path out(*dir);
     fs::create_directories(out);
-    const auto start = Clock::now();
+    const Stopwatch start;
     std::printf("pavecloud demo → %s\n", out.string().c_str());
 
     // 1. A structured-light sweep across a lane with ruts, a pothole and a crack.
-    auto t = Clock::now();
+    Stopwatch t;
     synth::FrameSweepParams sweepParams;
     sweepParams.seed = 1;
     const synth::FrameSweep sweep = synth::makeFrameSweep(sweepParams);
@@ -53,10 +49,10 @@ void addDemo(CLI::App& app, const Globals&) {
     std::size_t points = 0;
     for (const auto& f : sweep.frames) points += f.cloud.size();
     line("synthetic sweep: %.0f frames of 640×512, %.0f points (frames/)",
-         static_cast<double>(sweep.frames.size()), static_cast<double>(points), since(t));
+         static_cast<double>(sweep.frames.size()), static_cast<double>(points), t.seconds());
 
     // 2. Stitched into one levelled section.
-    t = Clock::now();
+    t.restart();
     std::vector<PointCloud> frames;
     std::vector<std::string> files;
     for (std::size_t i = 0; i < sweep.frames.size(); ++i) {
@@ -80,10 +76,10 @@ void addDemo(CLI::App& app, const Globals&) {
       worstRms = std::max(worstRms, stitched.pairs[i].icpRms);
     }
     line("stitched: %.0f of 7 adjacent pairs registered, worst ICP RMS %.3f mm (section.ply)",
-         static_cast<double>(registered), worstRms * 1e3, since(t));
+         static_cast<double>(registered), worstRms * 1e3, t.seconds());
 
     // 3. Ruts, potholes and cracks in the section: RANSAC–DBSCAN, rut depth by straightedge and wire.
-    t = Clock::now();
+    t.restart();
     const PointCloud& section = stitched.sections[0].cloud;
     const Detection detection = detectDistresses(section);
     writeReportSet(out, section, detection, sectionFiles[0], "ransac-dbscan");
@@ -91,10 +87,10 @@ void addDemo(CLI::App& app, const Globals&) {
     for (const Distress& d : detection.segmentation.distresses)
       if (d.cls == DistressClass::Rut) deepest = std::max(deepest, d.maxDepth);
     line("detected: %.0f distresses, deepest rut %.1f mm (report.html, report.json, maps: report set)",
-         static_cast<double>(detection.segmentation.distresses.size()), deepest * 1e3, since(t));
+         static_cast<double>(detection.segmentation.distresses.size()), deepest * 1e3, t.seconds());
 
     // 4. A UAV photogrammetry road segment in UTM zone 37N.
-    t = Clock::now();
+    t.restart();
     synth::RoadParams roadParams;
     roadParams.length = 10.0;
     const synth::RoadSurvey road = synth::makeRoad(roadParams);
@@ -102,10 +98,10 @@ void addDemo(CLI::App& app, const Globals&) {
     const PointCloud back = readCloud(out / "road" / "road.las");
     const CloudStats s = cloudStats(back);
     line("synthetic UAV road: %.0f points, %.0f points/m² (road/road.las, EPSG:32637)",
-         static_cast<double>(s.points), s.density, since(t));
+         static_cast<double>(s.points), s.density, t.seconds());
     std::printf("  %zu true distresses in the sweep, %zu on the road (truth.json beside each)\n",
                 sweep.distresses.size(), road.distresses.size());
-    std::printf("demo finished in %.1f s\n", since(start));
+    std::printf("demo finished in %.1f s\n", start.seconds());
   });
 }
 

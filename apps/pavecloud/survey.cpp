@@ -7,7 +7,6 @@
 #include "pave/report_set.hpp"
 #include "pave/stitch.hpp"
 
-#include <chrono>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
@@ -46,7 +45,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
   addStrictFlag(*cmd, opt->read);
   cmd->callback([opt, &globals] {
     namespace fs = std::filesystem;
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     const fs::path dir(opt->dir);
     ProgressBar bar("survey", globals.verbosity > 0);
     std::vector<PointCloud> frames;
@@ -106,8 +105,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
     globals.log() << "survey: " << opt->frames.size() << " frames → " << s.sections.size() << " section(s); "
                   << count[DistressClass::Rut] << " rut(s), " << count[DistressClass::Pothole]
                   << " pothole(s), " << count[DistressClass::Crack] << " crack(s); " << files << " files in "
-                  << dir.string() << " (" << std::fixed << std::setprecision(1)
-                  << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()
+                  << dir.string() << " (" << std::fixed << std::setprecision(1) << start.seconds()
                   << std::defaultfloat << " s)\n";
   });
 }

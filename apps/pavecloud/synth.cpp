@@ -4,7 +4,6 @@
 
 #include "pave/synth.hpp"
 
-#include <chrono>
 #include <memory>
 #include <optional>
 #include <ostream>
@@ -44,10 +43,6 @@ struct SectionOptions {
   std::string output, texture;
   std::optional<double> noise, dropout;
 };
-
-double seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
 
 void addFrames(CLI::App& synthCmd, const Globals& globals) {
   auto o = std::make_shared<FramesOptions>();
@@ -103,7 +98,7 @@ void addFrames(CLI::App& synthCmd, const Globals& globals) {
   c->add_option("--outliers", p.camera.outliers, "pixels returned as spikes (fraction)")
       ->capture_default_str();
   c->callback([o, &globals] {
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     synth::FrameSweepParams params = o->params;
     params.lane.scenario = synth::parseScenario(o->scenario);
     if (!o->texture.empty()) params.lane.texture = synth::parseTexturePreset(o->texture);
@@ -113,7 +108,7 @@ void addFrames(CLI::App& synthCmd, const Globals& globals) {
     for (const auto& f : sweep.frames) points += f.cloud.size();
     globals.log() << "synth frames: " << sweep.frames.size() << " frames, " << points << " points, "
                   << sweep.distresses.size() << " distresses (" << o->scenario << ") -> " << o->output
-                  << " in " << seconds(start) << " s\n";
+                  << " in " << start.seconds() << " s\n";
   });
 }
 
@@ -163,7 +158,7 @@ void addRoad(CLI::App& synthCmd, const Globals& globals) {
       "draw the road from the seed: grades, superelevation, noise, spacing, texture, kerbs, wall, verge, "
       "distress counts (options given explicitly still win)");
   c->callback([o, c, &globals] {
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     synth::RoadParams params = o->params;
     params.units = synth::parseLengthUnit(o->units);
     if (params.units != synth::LengthUnit::Metre) { // the state plane's start unless one is given
@@ -194,7 +189,7 @@ void addRoad(CLI::App& synthCmd, const Globals& globals) {
     synth::writeRoad(road, o->output, o->format == "ply" ? synth::RoadFormat::Ply : synth::RoadFormat::Las);
     globals.log() << "synth road: " << road.cloud.size() << " points, " << road.distresses.size()
                   << " distresses, EPSG:" << road.cloud.crs.epsg << " -> " << o->output << " in "
-                  << seconds(start) << " s\n";
+                  << start.seconds() << " s\n";
   });
 }
 
@@ -220,7 +215,7 @@ void addPatch(CLI::App& synthCmd, const Globals& globals) {
   c->add_option("--noise", o->noise, "σ of the noise (m; default: drawn for the sensor)");
   c->add_option("--truth-cell", p.truth.cell, "truth integration cell (m)")->capture_default_str();
   c->callback([o, &globals] {
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     synth::PatchParams params = o->params;
     params.sensor = synth::parsePatchSensor(o->sensor);
     if (!o->texture.empty()) params.texture = synth::parseTexturePreset(o->texture);
@@ -233,7 +228,7 @@ void addPatch(CLI::App& synthCmd, const Globals& globals) {
     globals.log() << "synth patch: " << o->sensor << ", " << patch.cloud.size() << " points, "
                   << patch.distresses.size() << " distresses (" << truncated << " cut by the border), "
                   << synth::texturePresetName(patch.draw.texture) << " -> " << o->output << " in "
-                  << seconds(start) << " s\n";
+                  << start.seconds() << " s\n";
   });
 }
 
@@ -259,7 +254,7 @@ void addSection(CLI::App& synthCmd, const Globals& globals) {
                 "fraction of points lost (default 0.02, drawn 0.005–0.05 with --variety)");
   c->add_option("--texture-cell", p.textureCell, "texture raster cell (m)")->capture_default_str();
   c->callback([o, &globals] {
-    const auto start = std::chrono::steady_clock::now();
+    const Stopwatch start;
     synth::SectionParams params = o->params;
     if (!o->texture.empty()) params.texture = synth::parseTexturePreset(o->texture);
     if (o->noise) params.noise = *o->noise;
@@ -268,7 +263,7 @@ void addSection(CLI::App& synthCmd, const Globals& globals) {
     synth::writeSection(section, o->output);
     globals.log() << "synth section: " << section.cloud.size() << " points, " << section.distresses.size()
                   << " distresses, " << synth::texturePresetName(section.draw.texture) << " -> " << o->output
-                  << " in " << seconds(start) << " s\n";
+                  << " in " << start.seconds() << " s\n";
   });
 }
 

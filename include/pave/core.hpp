@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 
+#include <chrono>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -21,6 +22,19 @@
 #include <vector>
 
 namespace pave {
+
+// Wall time on the steady clock, for the timings every step reports: seconds since it was made or
+// last restarted.
+class Stopwatch {
+public:
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+  void restart() { start_ = std::chrono::steady_clock::now(); }
+
+private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
 
 // The one error type. what() reads "stage: file: place: message", e.g.
 // "ply: scan.ply: byte 4096: vertex 310 of 1000 is truncated". Any part may be empty.

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -14,9 +13,6 @@
 namespace pave {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 double degrees(double rad) { return rad * 180.0 / std::numbers::pi; }
 
@@ -106,7 +102,7 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   if (input.size() == 0) fail("the cloud has no points");
   input.validate();
   Detection out;
-  auto t = Clock::now();
+  Stopwatch t;
   char buf[512];
 
   // Into metres: a CRS in feet is scaled, its world coordinates with it.
@@ -191,11 +187,11 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
         fromOrigin ? "the side of a sensor at the origin" : "the side of the axis nearest the normal");
   }
   out.orientationNote = buf;
-  out.timings.orient = since(t);
+  out.timings.orient = t.seconds();
 
   // The method: the UAV paper's for a survey with more than road in it, the structured-light paper's
   // for a patch or section of road.
-  t = Clock::now();
+  t.restart();
   out.method = p.method != DetectMethod::Auto ? p.method
                : looksLikeUavCloud(*cloud)    ? DetectMethod::Verticality
                                               : DetectMethod::RansacDbscan;
@@ -210,14 +206,14 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
     out.segmentation = std::move(uav.detection.segmentation);
     out.severity = std::move(uav.detection.severity);
     out.orientationNote += "; " + uav.detection.orientationNote;
-    out.timings.segment = since(t);
+    out.timings.segment = t.seconds();
     return out;
   }
   out.segmentation = segmentRuts(*cloud, p.ruts);
   for (const Distress& d : out.segmentation.distresses) out.severity.push_back(distressSeverity(d));
-  out.timings.segment = since(t);
+  out.timings.segment = t.seconds();
 
-  t = Clock::now();
+  t.restart();
   const HeightGrid grid = profileGrid(*cloud, p.profileCell, out.segmentation.spacing);
   ProfileParams profiles = p.profiles;
   if (p.ruts.measure.laneAxis) profiles.along = *p.ruts.measure.laneAxis;
@@ -229,7 +225,7 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   out.grid = grid;
   out.transverse = lines;
   out.intervals = rutSummaries(out.profiles, p.summary);
-  out.timings.profiles = since(t);
+  out.timings.profiles = t.seconds();
   return out;
 }
 

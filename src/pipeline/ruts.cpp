@@ -9,7 +9,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <random>
@@ -18,9 +17,6 @@
 namespace pave {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds(Clock::time_point from) { return std::chrono::duration<double>(Clock::now() - from).count(); }
 
 [[noreturn]] void fail(const std::string& message) { throw Error("ruts", {}, {}, message); }
 
@@ -46,7 +42,7 @@ void check(const PointCloud& cloud, const RutParams& p) {
 } // namespace
 
 RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
-  const auto started = Clock::now();
+  const Stopwatch started;
   check(cloud, params);
   const PointsView points = pointsView(cloud);
   const std::size_t n = points.size();
@@ -55,7 +51,7 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   out.pointDistress.assign(n, 0);
 
   // 1. Reference surface and depths (§2.3.1).
-  auto t = Clock::now();
+  Stopwatch t;
   // A cell of 2 point spacings at least: a sparser scan (a phone's LiDAR at 5–10 mm) on a finer
   // raster leaves most cells empty, and a footprint of a few occupied cells has a fraction of its area.
   out.spacing = cloudStats(cloud).spacing;
@@ -63,11 +59,11 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   ReferenceParams reference = params.reference;
   if (reference.intact && !(reference.intact->cell > 0)) reference.intact->cell = cell;
   out.reference = fitReferenceSurface(points, reference);
-  out.timings.reference = seconds(t);
+  out.timings.reference = t.seconds();
 
   // Candidates: deeper than the candidate depth on the filtered raster (or deep in their own cell),
   // both set from the intact surface's own noise.
-  t = Clock::now();
+  t.restart();
   const DepthRaster grid =
       depthRaster(points, out.reference.depth, {},
                   {.cell = cell, .filterRadius = params.smoothing, .along = params.measure.laneAxis});
@@ -109,10 +105,10 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
       }
   });
   const PointsView candidateView{cx, cy, {}};
-  out.timings.candidates = seconds(t);
+  out.timings.candidates = t.seconds();
 
   // 2. DBSCAN on the candidates' footprint (§2.3.2).
-  t = Clock::now();
+  t.restart();
   Clusters clusters;
   if (nc > 0) {
     if (params.dbscan) {
@@ -143,18 +139,18 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
         out.dbscan = {e.densityEps * scale, params.fallbackMinPts};
       }
     }
-    out.timings.choice = seconds(t);
-    t = Clock::now();
+    out.timings.choice = t.seconds();
+    t.restart();
     if (std::isfinite(out.dbscan.eps) && out.dbscan.eps > 0)
       clusters = dbscan(candidateView, out.dbscan);
     else
       clusters.labels.assign(nc, kNoise);
   }
   out.clusters = clusters.count;
-  out.timings.dbscan = seconds(t);
+  out.timings.dbscan = t.seconds();
 
   // 3–4. Measure, class and label (distress.hpp).
-  t = Clock::now();
+  t.restart();
   const DistressScene scene{
       .points = points,
       .depth = out.reference.depth,
@@ -165,8 +161,8 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
       .slopeNoise = intactSlopeNoise(grid, out.reference.cellBand),
       .extentDepth = std::max(params.reference.candidateDepth, params.extentSigmas * out.noise.cellSigma)};
   detail::measureClusters(scene, candidates, clusters.labels, clusters.count, params.measure, out);
-  out.timings.measure = seconds(t);
-  out.timings.total = seconds(started);
+  out.timings.measure = t.seconds();
+  out.timings.total = started.seconds();
   return out;
 }
 

@@ -8,7 +8,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -18,9 +17,6 @@
 namespace pave {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 [[noreturn]] void fail(const std::string& message) { throw Error("detect", {}, {}, message); }
 
@@ -98,7 +94,7 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   cloud.validate();
   checkProjected(cloud);
   UavDetection out;
-  auto t = Clock::now();
+  Stopwatch t;
   const CloudStats st = cloudStats(cloud);
   out.spacing = st.spacing;
   out.density = st.density;
@@ -123,18 +119,18 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   }
   const NormalField normals = gridNormals(cloud, {.radius = out.normalRadius, .reach = p.normalReach});
   const std::vector<float> V = verticality(normals);
-  out.timings.normals = since(t);
+  out.timings.normals = t.seconds();
 
-  t = Clock::now();
+  t.restart();
   RoadExtractionParams rp = p.road;
   rp.grow = out.normalRadius;
   out.road = extractRoad(cloud, V, normals, rp);
   out.cell = p.cell > 0 ? p.cell : std::max(0.005, 2 * st.spacing);
-  out.timings.road = since(t);
+  out.timings.road = t.seconds();
 
   // The reference surface of the road points (RANSAC, the intact surface), their depths below it,
   // and the depth raster in the frame of the road hull's least width.
-  t = Clock::now();
+  t.restart();
   const std::size_t n = cloud.size();
   std::vector<double> rx, ry, rz;
   rx.reserve(out.road.roadPoints), ry.reserve(out.road.roadPoints), rz.reserve(out.road.roadPoints);
@@ -157,10 +153,10 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   out.noise = estimateNoise(points, depth, R, reference.cellBand);
   const double candidateDepth = std::max(p.minCandidateDepth, p.depthSigmas * out.noise.cellSigma);
   const double strongDepth = std::max(candidateDepth, p.strongSigmas * out.noise.meanSigma);
-  out.timings.road += since(t);
+  out.timings.road += t.seconds();
 
   // Distress points.
-  t = Clock::now();
+  t.restart();
   std::vector<std::uint8_t> isCandidate(n, 0);
   out.rule = p.rule;
   if (p.rule == CandidateRule::Depth) {
@@ -188,10 +184,10 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   }
   for (std::size_t i = 0; i < n; ++i)
     if (isCandidate[i]) out.candidates.push_back(static_cast<std::uint32_t>(i));
-  out.timings.candidates = since(t);
+  out.timings.candidates = t.seconds();
 
   // DBSCAN on the candidates' x, y.
-  t = Clock::now();
+  t.restart();
   if (p.dbscan) {
     out.dbscan = *p.dbscan;
   } else {
@@ -202,10 +198,10 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   for (std::size_t k = 0; k < out.candidates.size(); ++k)
     cx[k] = cloud.x[out.candidates[k]], cy[k] = cloud.y[out.candidates[k]];
   const Clusters cl = dbscan(PointsView{cx, cy, {}}, out.dbscan);
-  out.timings.dbscan = since(t);
+  out.timings.dbscan = t.seconds();
 
   // Every cluster measured and classed (distress.hpp), in parallel.
-  t = Clock::now();
+  t.restart();
   Detection& det = out.detection;
   RutSegmentation& seg = det.segmentation;
   seg.pointClass.assign(n, DistressClass::NotRoad);
@@ -226,7 +222,7 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
     out.astm.push_back(d.cls == DistressClass::Pothole ? potholeSeverityAstm(d.maxDepth, d.diameter)
                                                        : distressSeverity(d));
   }
-  out.timings.measure = since(t);
+  out.timings.measure = t.seconds();
 
   seg.reference = std::move(reference);
   seg.noise = out.noise;

@@ -5,7 +5,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -13,9 +12,6 @@
 namespace pave {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 struct Frame {
   Levelling levelling;
@@ -105,7 +101,7 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
 PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransform>& hypotheses,
                             const Frame& source, const Frame& target, const StitchParams& p,
                             StageTimes& times, bool alwaysDistinct = false) {
-  const auto t = Clock::now();
+  const Stopwatch t;
   struct Fit {
     IcpResult icp;
     RigidTransform coarse;
@@ -121,7 +117,7 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     usable.push_back({icp, h});
     if (icp.rms <= p.acceptIcpRms && judge(out, icp, h, source, p).registered) break;
   }
-  times.icp += since(t);
+  times.icp += t.seconds();
   if (usable.empty()) return first ? judge(out, first->icp, first->coarse, source, p) : out;
   const auto best = std::min_element(usable.begin(), usable.end(),
                                      [](const Fit& a, const Fit& b) { return a.icp.rms < b.icp.rms; });
@@ -157,11 +153,11 @@ PairRegistration byFeatures(const Frame& source, const Frame& target, const Stit
                             StageTimes& times) {
   PairRegistration out;
   out.coarse = "features";
-  auto t = Clock::now();
+  Stopwatch t;
   const std::vector<Match> matches = matchFeatures(source.features, target.features, p.match);
-  times.match += since(t);
+  times.match += t.seconds();
   out.matches = matches.size();
-  t = Clock::now();
+  t.restart();
   std::vector<Eigen::Vector3d> s, d;
   for (const Match& m : matches) {
     s.push_back(source.features.point[static_cast<std::size_t>(m.source)]);
@@ -182,7 +178,7 @@ PairRegistration byFeatures(const Frame& source, const Frame& target, const Stit
     RigidEstimate second = ransacRigid(rs, rd, p.ransac);
     if (second.found) consensus.push_back(std::move(second));
   }
-  times.ransac += since(t);
+  times.ransac += t.seconds();
   out.inliers = consensus[0].inliers.size();
   out.coarseRms = consensus[0].rms;
   if (!consensus[0].found) {
@@ -200,9 +196,9 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
                                StageTimes& times) {
   PairRegistration out;
   out.coarse = "correlation";
-  const auto t = Clock::now();
+  const Stopwatch t;
   const std::vector<CorrelationPeak> peaks = correlateFrames(source.bands, target.bands, p.correlation);
-  times.correlation += since(t);
+  times.correlation += t.seconds();
   if (peaks.empty()) {
     out.reason =
         "no shift overlaps " + std::to_string(static_cast<int>(100 * p.correlation.minOverlap)) + " %";
@@ -243,9 +239,9 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
 PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
   PairRegistration out;
   out.coarse = "fpfh";
-  auto t = Clock::now();
+  Stopwatch t;
   const RigidEstimate e = registerFpfh(source.fpfh, target.fpfh, p.fpfh);
-  times.ransac += since(t);
+  times.ransac += t.seconds();
   out.inliers = e.inliers.size();
   out.coarseRms = e.rms;
   if (!e.found) {
@@ -259,10 +255,10 @@ PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchPa
 PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
                               StageTimes& times) {
   if (p.method == RegistrationMethod::Icp) {
-    const auto t = Clock::now();
+    const Stopwatch t;
     const IcpResult icp =
         icpPointToPlane(source.raster.grid, target.raster.grid, RigidTransform::Identity(), p.icp);
-    times.icp += since(t);
+    times.icp += t.seconds();
     return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
   }
   if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
@@ -424,17 +420,17 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   Stitched out;
   const std::size_t n = input.size();
   std::vector<Frame> frames(n);
-  auto t = Clock::now();
+  Stopwatch t;
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
     frames[i].levelling = levelPlane(input[i], p.level);
     frames[i].cloud = levelled(input[i], frames[i].levelling);
   });
-  out.times.level = since(t);
-  t = Clock::now();
+  out.times.level = t.seconds();
+  t.restart();
   tbb::parallel_for(std::size_t{0}, n,
                     [&](std::size_t i) { frames[i].raster = rasterize(frames[i].cloud, p.raster); });
-  out.times.raster = since(t);
-  t = Clock::now();
+  out.times.raster = t.seconds();
+  t.restart();
   std::string note; // the wavelet's, about the levels a grid allows
   tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
     if (p.method == RegistrationMethod::Fpfh) frames[i].fpfh = describeFpfh(frames[i].cloud, p.fpfh);
@@ -448,13 +444,13 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
     if (p.denseFallback) frames[i].bands = correlationBands(frames[i].raster.grid, texture, p.correlation);
     if (p.coverRims) frames[i].rim = findCoverRim(frames[i].raster.grid, p.rim);
   });
-  out.times.features = since(t);
+  out.times.features = t.seconds();
   if (!note.empty()) out.notes.push_back("wavelet: " + note);
 
   out.pairs.resize(n);
   for (std::size_t i = 1; i < n; ++i) out.pairs[i] = registerPair(frames[i], frames[i - 1], p, out.times);
 
-  t = Clock::now();
+  t.restart();
   std::vector<RigidTransform> toSection(n, RigidTransform::Identity());
   out.sectionOf.assign(n, 0);
   int first = 0;
@@ -473,7 +469,7 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
     out.poses.push_back(toSection[i] * frames[i].levelling.transform);
     out.levelling.push_back(frames[i].levelling);
   }
-  out.times.merge = since(t);
+  out.times.merge = t.seconds();
   return out;
 }
 

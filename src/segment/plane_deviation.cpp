@@ -3,13 +3,12 @@
 // fitted surface".
 #include "pave/baselines.hpp"
 
-#include <chrono>
 #include <cmath>
 
 namespace pave {
 
 PlaneDeviation planeDeviation(const PointCloud& cloud, const PlaneDeviationParams& params) {
-  const auto started = std::chrono::steady_clock::now();
+  const Stopwatch started;
   if (!(params.depthThreshold >= 0) || !std::isfinite(params.depthThreshold))
     throw Error("plane deviation", {}, {}, "depthThreshold must be a non-negative number of metres");
   PlaneDeviation out;
@@ -32,7 +31,7 @@ PlaneDeviation planeDeviation(const PointCloud& cloud, const PlaneDeviationParam
       out.pointClass[i] = DistressClass::Rut;
       ++out.rutPoints;
     }
-  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  out.seconds = started.seconds();
   return out;
 }
 

@@ -10,7 +10,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <numeric>
 #include <string>
@@ -18,9 +17,6 @@
 namespace pave {
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds(Clock::time_point from) { return std::chrono::duration<double>(Clock::now() - from).count(); }
 
 [[noreturn]] void fail(const std::string& message) { throw Error("region growing", {}, {}, message); }
 
@@ -93,7 +89,7 @@ Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGro
   Grown out;
 
   // Neighbours, normals (up) and curvature.
-  auto t = Clock::now();
+  Stopwatch t;
   const CloudSet set{&units};
   Tree tree(3, set, nanoflann::KDTreeSingleIndexAdaptorParams(16));
   std::vector<std::uint32_t> neighbours(n * k);
@@ -123,12 +119,12 @@ Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGro
       out.curvature[i] = sum > 0 ? static_cast<float>(std::max(0.0, eig.eigenvalues()[0]) / sum) : 0.0f;
     }
   });
-  timings.normals += seconds(t);
+  timings.normals += t.seconds();
 
   // Regions from the flattest unassigned unit (PCL: sorted by curvature), each neighbour within
   // `smoothness` of the normal of the unit it is reached from (or of the first seed) joins, and
   // seeds further when flat enough.
-  t = Clock::now();
+  t.restart();
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
   std::stable_sort(order.begin(), order.end(),
@@ -157,19 +153,19 @@ Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGro
     }
     out.size.push_back(count);
   }
-  timings.grow += seconds(t);
+  timings.grow += t.seconds();
   return out;
 }
 
 } // namespace
 
 RegionGrowing regionGrowing(const PointCloud& cloud, const RegionGrowingParams& params) {
-  const auto started = Clock::now();
+  const Stopwatch started;
   check(cloud, params);
   const std::size_t n = cloud.size();
   RegionGrowing out;
 
-  auto t = Clock::now();
+  Stopwatch t;
   Voxels voxels;
   if (params.voxel > 0) voxels = voxelise(cloud, params.voxel);
   const PointCloud& units = params.voxel > 0 ? voxels.means : cloud;
@@ -178,12 +174,12 @@ RegionGrowing regionGrowing(const PointCloud& cloud, const RegionGrowingParams& 
     fail("the cloud has " + std::to_string(units.size()) +
          (params.voxel > 0 ? " occupied cells" : " points") + ", fewer than the " +
          std::to_string(params.neighbours) + " neighbours of a normal");
-  out.timings.normals = seconds(t);
+  out.timings.normals = t.seconds();
   const Grown grown = grow(units, params, out.timings);
 
   // Kept regions (at least minRegion units) numbered by decreasing size in points (ties by the
   // order they were grown), the rest unassigned.
-  t = Clock::now();
+  t.restart();
   std::vector<std::size_t> points(grown.size.size(), 0);
   for (std::size_t i = 0; i < n; ++i) ++points[static_cast<std::size_t>(grown.region[unitOf(i)])];
   std::vector<std::size_t> rank(grown.size.size());
@@ -239,8 +235,8 @@ RegionGrowing regionGrowing(const PointCloud& cloud, const RegionGrowingParams& 
       }
     }
   }
-  out.timings.classify = seconds(t);
-  out.timings.total = seconds(started);
+  out.timings.classify = t.seconds();
+  out.timings.total = started.seconds();
   return out;
 }
 
