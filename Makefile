@@ -15,7 +15,7 @@ FUZZ_DEPS  := $(DEPS) clang libclang-rt-14-dev
 
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
-.PHONY: all deps build demo test bench fuzz format architecture clean
+.PHONY: all deps build demo test bench fuzz fuzz-run format architecture clean
 
 all: build
 
@@ -65,6 +65,19 @@ fuzz:
 	CXX=clang++ cmake -S . -B $(BUILD)-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPAVE_BUILD_TESTS=OFF \
 	  -DPAVE_BUILD_FUZZ=ON -DPAVE_WERROR=OFF
 	cmake --build $(BUILD)-fuzz -j $(JOBS) --target fuzz_ply fuzz_las fuzz_pcd fuzz_xyz
+
+# Each reader's fuzz target on its seed corpus (and what earlier runs kept) for FUZZ_SECONDS; a
+# finding (a crash, a sanitizer report, a hang, an abort on a malformed cloud) fails it. CI runs it.
+FUZZ_SECONDS ?= 60
+fuzz-run: fuzz
+	@for r in ply las pcd xyz; do \
+	  mkdir -p $(BUILD)-fuzz/corpus/$$r && \
+	  echo "fuzz_$$r: $(FUZZ_SECONDS) s" && \
+	  ./$(BUILD)-fuzz/fuzz/fuzz_$$r -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 -timeout=20 \
+	    -print_final_stats=1 $(BUILD)-fuzz/corpus/$$r fuzz/seeds/$$r > $(BUILD)-fuzz/fuzz_$$r.log 2>&1 || \
+	    { tail -40 $(BUILD)-fuzz/fuzz_$$r.log; exit 1; }; \
+	  grep -E "^stat::(number_of_executed_units|new_units_added)" $(BUILD)-fuzz/fuzz_$$r.log; \
+	done
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
