@@ -45,42 +45,6 @@ std::string field(double v, double scale = 1e3, int width = 9) {
 // ---------------------------------------------------------------------------------------------
 // eval registration
 
-// What a POSES.json says besides the transforms (which readPoses reads): the frame files and how
-// the frames fall into sections.
-struct PosesFile {
-  std::vector<RigidTransform> transforms;
-  std::vector<std::string> files; // as written, resolved against the POSES.json folder when relative
-  std::vector<int> sectionOf;     // from "section", else split where "registered" is false
-};
-
-PosesFile readPosesFile(const fs::path& file) {
-  PosesFile out;
-  out.transforms = readPoses(file);
-  std::ifstream in(file);
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  const nlohmann::json& frames = j.at("frames"); // readPoses checked it is an array
-  bool haveSections = true;
-  for (const auto& f : frames)
-    haveSections = haveSections && f.contains("section") && f["section"].is_number_integer();
-  int section = 0;
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    const auto& f = frames[i];
-    std::string name = f.contains("file") && f["file"].is_string() ? f["file"].get<std::string>() : "";
-    if (!name.empty() && fs::path(name).is_relative() && !fs::exists(name) &&
-        fs::exists(file.parent_path() / name))
-      name = (file.parent_path() / name).string();
-    out.files.push_back(name);
-    if (haveSections) {
-      out.sectionOf.push_back(f["section"].get<int>());
-    } else {
-      if (i > 0 && f.contains("registered") && f["registered"].is_boolean() && !f["registered"].get<bool>())
-        ++section;
-      out.sectionOf.push_back(section);
-    }
-  }
-  return out;
-}
-
 nlohmann::ordered_json registrationJson(const RegistrationErrors& r, const RegistrationEvalParams& p) {
   nlohmann::ordered_json pairs = nlohmann::ordered_json::array();
   for (const PairError& e : r.pairs)

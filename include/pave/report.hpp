@@ -17,8 +17,20 @@ namespace pave {
 void writePoses(const std::filesystem::path& file, const std::vector<std::string>& frameFiles,
                 const std::vector<std::string>& sectionFiles, const Stitched& stitched);
 
-// Reads the transforms back from a POSES.json (in frame order). Throws pave::Error naming the file
-// and the JSON place on a malformed file.
+// A POSES.json read back, in frame order: the transforms, the frame files, and how the frames fall
+// into sections.
+struct PosesFile {
+  std::vector<RigidTransform> transforms;
+  // "file" of each frame ("" when absent): a relative name that is not found as written is taken
+  // from the POSES.json's folder when it is there.
+  std::vector<std::string> files;
+  std::vector<int>
+      sectionOf; // from "section" when every frame has one, else split where "registered" is false
+};
+
+// Reads a POSES.json. Throws pave::Error naming the file and the JSON place on a malformed file.
+PosesFile readPosesFile(const std::filesystem::path& file);
+// Its transforms only.
 std::vector<RigidTransform> readPoses(const std::filesystem::path& file);
 
 // REPORT.json of CONTRACT.md ("schema": "pavecloud.report/1"): every distress with its class,

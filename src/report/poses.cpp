@@ -61,7 +61,7 @@ void writePoses(const std::filesystem::path& file, const std::vector<std::string
   writeAtomically(file, [&](std::ostream& out) { out << text; });
 }
 
-std::vector<RigidTransform> readPoses(const std::filesystem::path& file) {
+PosesFile readPosesFile(const std::filesystem::path& file) {
   std::ifstream in(file);
   if (!in) throw Error("poses", file.string(), {}, "cannot open");
   nlohmann::json j;
@@ -72,9 +72,10 @@ std::vector<RigidTransform> readPoses(const std::filesystem::path& file) {
   }
   if (!j.contains("frames") || !j["frames"].is_array())
     throw Error("poses", file.string(), {}, "no \"frames\" array");
-  std::vector<RigidTransform> out;
-  for (std::size_t i = 0; i < j["frames"].size(); ++i) {
-    const auto& m = j["frames"][i]["transform"];
+  PosesFile out;
+  const nlohmann::json& frames = j["frames"];
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const auto& m = frames[i]["transform"];
     const std::string place = "frames[" + std::to_string(i) + "].transform";
     if (!m.is_array() || m.size() != 4) throw Error("poses", file.string(), place, "not a 4 × 4 matrix");
     RigidTransform T = RigidTransform::Identity();
@@ -86,9 +87,32 @@ std::vector<RigidTransform> readPoses(const std::filesystem::path& file) {
         T.matrix()(r, c) = m[r][c].get<double>();
       }
     }
-    out.push_back(T);
+    out.transforms.push_back(T);
+  }
+  bool haveSections = true;
+  for (const auto& f : frames)
+    haveSections = haveSections && f.contains("section") && f["section"].is_number_integer();
+  int section = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const auto& f = frames[i];
+    std::string name = f.contains("file") && f["file"].is_string() ? f["file"].get<std::string>() : "";
+    if (!name.empty() && std::filesystem::path(name).is_relative() && !std::filesystem::exists(name) &&
+        std::filesystem::exists(file.parent_path() / name))
+      name = (file.parent_path() / name).string();
+    out.files.push_back(name);
+    if (haveSections) {
+      out.sectionOf.push_back(f["section"].get<int>());
+    } else {
+      if (i > 0 && f.contains("registered") && f["registered"].is_boolean() && !f["registered"].get<bool>())
+        ++section;
+      out.sectionOf.push_back(section);
+    }
   }
   return out;
+}
+
+std::vector<RigidTransform> readPoses(const std::filesystem::path& file) {
+  return readPosesFile(file).transforms;
 }
 
 } // namespace pave
