@@ -74,7 +74,7 @@ TEST(Stitch, DenseCorrelationAloneRegistersThePairsFromTheScreenedHypotheses) {
   const pave::Stitched st = pave::stitchFrames(frames, p);
   for (std::size_t i = 1; i < frames.size(); ++i) {
     EXPECT_TRUE(st.pairs[i].registered) << st.pairs[i].reason;
-    EXPECT_EQ(st.pairs[i].coarse, "correlation");
+    EXPECT_EQ(st.pairs[i].coarse, pave::CoarseMethod::Correlation);
   }
   const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truthOf(s));
   EXPECT_EQ(e.summary.succeeded, 2u);
@@ -106,7 +106,7 @@ TEST(Stitch, ACoversRimRegistersAPairOverARibLatticeWhoseFitsAPeriodApartAreAsGo
   EXPECT_NE(blind.pairs[1].reason.find("ambiguous"), std::string::npos) << blind.pairs[1].reason;
   const pave::Stitched st = pave::stitchFrames(frames);
   ASSERT_TRUE(st.pairs[1].registered) << st.pairs[1].reason;
-  EXPECT_EQ(st.pairs[1].coarse, "cover rim");
+  EXPECT_EQ(st.pairs[1].coarse, pave::CoarseMethod::CoverRim);
   const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truth);
   EXPECT_EQ(e.summary.succeeded, 1u);
   EXPECT_LT(e.summary.maxPointToPoint, 0.002);

@@ -15,7 +15,9 @@
 #include "pave/registration.hpp"
 #include "pave/wavelet.hpp"
 
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace pave {
@@ -71,16 +73,20 @@ struct StitchParams {
   double rimTolerance = 0.01; // m
 };
 
+// How a pair's coarse estimate was found (POSES.json "coarse").
+enum class CoarseMethod : std::uint8_t { None, CoverRim, Features, Correlation, Fpfh };
+std::string_view coarseMethodName(CoarseMethod m); // "", "cover rim", "features", "correlation", "fpfh"
+
 struct PairRegistration {
   bool registered = false;
-  std::string reason;      // why not, when not registered
-  std::string coarse;      // "cover rim", "features" or "correlation" (the last tried)
-  std::size_t matches = 0; // feature matches
-  std::size_t inliers = 0; // RANSAC-consistent matches
-  double coarseRms = 0;    // m, RANSAC inlier RMS
-  double correlation = 0;  // best band-image correlation, when tried
-  double icpRms = 0;       // m, point-to-plane RMS after ICP
-  double overlap = 0;      // fraction of the frame over its predecessor
+  std::string reason;                                     // why not, when not registered
+  CoarseMethod coarse = CoarseMethod::None;               // the last tried
+  std::size_t matches = 0;                                // feature matches
+  std::size_t inliers = 0;                                // RANSAC-consistent matches
+  double coarseRms = 0;                                   // m, RANSAC inlier RMS
+  double correlation = 0;                                 // best band-image correlation, when tried
+  double icpRms = 0;                                      // m, point-to-plane RMS after ICP
+  double overlap = 0;                                     // fraction of the frame over its predecessor
   RigidTransform toPrevious = RigidTransform::Identity(); // levelled frame i → levelled frame i − 1
 };
 

@@ -11,6 +11,17 @@
 
 namespace pave {
 
+std::string_view coarseMethodName(CoarseMethod m) {
+  switch (m) {
+  case CoarseMethod::None: return "";
+  case CoarseMethod::CoverRim: return "cover rim";
+  case CoarseMethod::Features: return "features";
+  case CoarseMethod::Correlation: return "correlation";
+  case CoarseMethod::Fpfh: return "fpfh";
+  }
+  return "";
+}
+
 namespace {
 
 struct Frame {
@@ -152,7 +163,7 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
 PairRegistration byFeatures(const Frame& source, const Frame& target, const StitchParams& p,
                             StageTimes& times) {
   PairRegistration out;
-  out.coarse = "features";
+  out.coarse = CoarseMethod::Features;
   Stopwatch t;
   const std::vector<Match> matches = matchFeatures(source.features, target.features, p.match);
   times.match += t.seconds();
@@ -195,7 +206,7 @@ PairRegistration byFeatures(const Frame& source, const Frame& target, const Stit
 PairRegistration byCorrelation(const Frame& source, const Frame& target, const StitchParams& p,
                                StageTimes& times) {
   PairRegistration out;
-  out.coarse = "correlation";
+  out.coarse = CoarseMethod::Correlation;
   const Stopwatch t;
   const std::vector<CorrelationPeak> peaks = correlateFrames(source.bands, target.bands, p.correlation);
   times.correlation += t.seconds();
@@ -216,7 +227,7 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
 // with the shift anchored, the best fit of the screen alone is refined, and must stay on the rim.
 PairRegistration byRims(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
   PairRegistration out;
-  out.coarse = "cover rim";
+  out.coarse = CoarseMethod::CoverRim;
   const CorrelationParams& c = p.correlation;
   std::vector<RigidTransform> hypotheses;
   const int turns = static_cast<int>(std::floor(c.maxYaw / c.yawStep));
@@ -238,7 +249,7 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
 
 PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
   PairRegistration out;
-  out.coarse = "fpfh";
+  out.coarse = CoarseMethod::Fpfh;
   Stopwatch t;
   const RigidEstimate e = registerFpfh(source.fpfh, target.fpfh, p.fpfh);
   times.ransac += t.seconds();

@@ -36,8 +36,8 @@ void writePoses(const std::filesystem::path& file, const std::vector<std::string
       const PairRegistration& p = s.pairs[i];
       f["registered"] = p.registered;
       if (!p.registered) f["reason"] = p.reason;
-      if (!p.coarse.empty()) f["coarse"] = p.coarse;
-      if (p.coarse == "correlation") f["correlation"] = p.correlation;
+      if (p.coarse != CoarseMethod::None) f["coarse"] = std::string(coarseMethodName(p.coarse));
+      if (p.coarse == CoarseMethod::Correlation) f["correlation"] = p.correlation;
       f["matches"] = p.matches;
       f["inliers"] = p.inliers;
       f["coarse_rms_m"] = p.coarseRms;
