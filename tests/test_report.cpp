@@ -93,7 +93,7 @@ std::vector<std::vector<std::string>> parseCsv(const std::string& text) {
 }
 
 TEST(Report, JsonFollowsTheCommittedSchemaAndCarriesEveryContractField) {
-  const json j = json::parse(pave::reportJson(patch().cloud, detection(), "patch.las", "ransac-dbscan"));
+  const json j = json::parse(pave::reportJson(patch().cloud, detection(), "patch.las"));
   EXPECT_EQ(schemaErrors(j), std::vector<std::string>{});
   // CONTRACT.md's fields are required by the schema: a report without one fails.
   const json schema = json::parse(std::ifstream(std::string(PAVE_SOURCE_DIR) + "/docs/report.schema.json"));
@@ -152,8 +152,7 @@ TEST(Report, SetFailingMidwayLeavesEarlierFilesWholeAndNoneOfTheRest) {
   const std::vector<std::string> names = pave::reportSetFiles({});
   // height.tif cannot be renamed into place: a directory (not empty) holds its name.
   std::filesystem::create_directories(dir / "height.tif" / "blocker");
-  EXPECT_THROW(pave::writeReportSet(dir.path(), patch().cloud, detection(), "patch", "ransac-dbscan"),
-               pave::Error);
+  EXPECT_THROW(pave::writeReportSet(dir.path(), patch().cloud, detection(), "patch"), pave::Error);
   const auto failed = std::find(names.begin(), names.end(), "height.tif");
   ASSERT_NE(failed, names.end());
   for (auto it = names.begin(); it != failed; ++it)

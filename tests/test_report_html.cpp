@@ -41,7 +41,7 @@ TEST(ReportHtml, LoadsInHeadlessChromiumWithoutConsoleMessagesAndShowsEveryDistr
   const pave::Detection d = pave::detectDistresses(patch.cloud);
   pave::ReportSetParams params;
   params.labels = false;
-  pave::writeReportSet(dir.path(), patch.cloud, d, "patch.las", "ransac-dbscan", params);
+  pave::writeReportSet(dir.path(), patch.cloud, d, "patch.las", params);
   const std::string html = slurp(dir / "report.html");
   // Self-contained: nothing for the browser to fetch.
   for (const char* remote : {"src=\"http", "href=\"http", "url(", "src=\"//"})

@@ -82,7 +82,7 @@ void addDemo(CLI::App& app, const Globals&) {
     t.restart();
     const PointCloud& section = stitched.sections[0].cloud;
     const Detection detection = detectDistresses(section);
-    writeReportSet(out, section, detection, sectionFiles[0], "ransac-dbscan");
+    writeReportSet(out, section, detection, sectionFiles[0]);
     double deepest = 0;
     for (const Distress& d : detection.segmentation.distresses)
       if (d.cls == DistressClass::Rut) deepest = std::max(deepest, d.maxDepth);

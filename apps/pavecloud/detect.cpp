@@ -99,12 +99,11 @@ void addDetect(CLI::App& app, const Globals& globals) {
     } catch (const Error& e) {
       throw Error(e.stage(), opt->cloud, e.place(), e.message());
     }
-    const std::string method(detectMethodName(d.method));
-    if (!opt->output.empty()) writeReport(opt->output, cloud, d, opt->cloud, method);
+    if (!opt->output.empty()) writeReport(opt->output, cloud, d, opt->cloud);
     if (!opt->reportDir.empty()) {
       ReportSetParams set;
       set.interval = opt->params.summary.interval;
-      writeReportSet(opt->reportDir, cloud, d, opt->cloud, method, set);
+      writeReportSet(opt->reportDir, cloud, d, opt->cloud, set);
     }
     if (!opt->labels.empty()) writeLabels(opt->labels, cloud, d);
     std::map<DistressClass, int> count;

@@ -89,8 +89,7 @@ void addSurvey(CLI::App& app, const Globals& globals) {
       bar.show(base + 0.4 * share, "making the reports");
       ReportSetParams params;
       params.interval = opt->detect.summary.interval;
-      files += writeReportSet(k == 0 ? dir : dir / name(k), s.sections[k].cloud, d, sectionFiles[k],
-                              std::string(detectMethodName(d.method)), params,
+      files += writeReportSet(k == 0 ? dir : dir / name(k), s.sections[k].cloud, d, sectionFiles[k], params,
                               [&](std::size_t done, std::size_t total) {
                                 bar.show(base + share * (0.5 + 0.5 * double(done) / double(total)),
                                          "writing reports");

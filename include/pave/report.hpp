@@ -36,11 +36,11 @@ std::vector<RigidTransform> readPoses(const std::filesystem::path& file);
 // REPORT.json of CONTRACT.md ("schema": "pavecloud.report/1"): every distress with its class,
 // measurements, severity and outline, the per-interval rut depths (`sections`), the transverse
 // profiles, how the cloud was oriented, and the stage times. Coordinates are the input's own
-// (results in a levelled frame are mapped back; no hidden offset).
-std::string reportJson(const PointCloud& input, const Detection& detection, const std::string& inputName,
-                       const std::string& method);
+// (results in a levelled frame are mapped back; no hidden offset). "method" is the one that ran
+// (Detection::method).
+std::string reportJson(const PointCloud& input, const Detection& detection, const std::string& inputName);
 void writeReport(const std::filesystem::path& file, const PointCloud& input, const Detection& detection,
-                 const std::string& inputName, const std::string& method);
+                 const std::string& inputName);
 
 // LABELS.ply of CONTRACT.md: every input point in input order, x y z as read (double unless the
 // input was float), int class, int distress. The points the reader dropped (PointCloud::dropped) are

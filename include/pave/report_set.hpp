@@ -93,8 +93,7 @@ struct ReportPictures {
 // One self-contained HTML page: the run, the pictures inline (data URIs), the distress and interval
 // tables; nothing loaded from the network. Each distress row has the element id "distress-N".
 std::string reportHtml(const PointCloud& input, const Detection& detection, const std::string& inputName,
-                       const std::string& method, std::span<const IntervalSummary> intervals,
-                       const ReportPictures& pictures);
+                       std::span<const IntervalSummary> intervals, const ReportPictures& pictures);
 
 // ---------------------------------------------------------------------------------------------
 // The whole set
@@ -113,7 +112,7 @@ std::vector<std::string> reportSetFiles(const ReportSetParams& params = {});
 // after each file. Returns the paths written.
 std::vector<std::filesystem::path>
 writeReportSet(const std::filesystem::path& dir, const PointCloud& input, const Detection& detection,
-               const std::string& inputName, const std::string& method, const ReportSetParams& params = {},
+               const std::string& inputName, const ReportSetParams& params = {},
                const std::function<void(std::size_t, std::size_t)>& progress = {});
 
 } // namespace pave

@@ -69,8 +69,7 @@ p.textContent='Page check: '+ok+' of '+imgs.length+' pictures shown, '+window.pa
 } // namespace
 
 std::string reportHtml(const PointCloud& input, const Detection& d, const std::string& inputName,
-                       const std::string& method, std::span<const IntervalSummary> intervals,
-                       const ReportPictures& pictures) {
+                       std::span<const IntervalSummary> intervals, const ReportPictures& pictures) {
   const RutSegmentation& s = d.segmentation;
   const std::string crs = input.crs.epsg      ? "EPSG:" + std::to_string(input.crs.epsg)
                           : input.crs.known() ? "WKT (see REPORT.json)"
@@ -87,7 +86,7 @@ std::string reportHtml(const PointCloud& input, const Detection& d, const std::s
   meta("input", escape(inputName));
   meta("points", std::to_string(input.size()));
   meta("CRS", escape(crs));
-  meta("method", escape(method));
+  meta("method", escape(std::string(detectMethodName(d.method))));
   meta("orientation", escape(d.orientationNote));
   meta("reference surface", s.reference.inliers == 0
                                 ? std::string("none for the whole cloud (each distress against its own)")

@@ -29,8 +29,7 @@ nlohmann::json rutDepth(const RutDepth& r) {
 
 } // namespace
 
-std::string reportJson(const PointCloud& input, const Detection& d, const std::string& inputName,
-                       const std::string& method) {
+std::string reportJson(const PointCloud& input, const Detection& d, const std::string& inputName) {
   const RutSegmentation& s = d.segmentation;
   nlohmann::json j;
   j["schema"] = "pavecloud.report/1";
@@ -38,7 +37,7 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
   j["crs"] = input.crs.known()
                  ? nlohmann::json(input.crs.epsg ? "EPSG:" + std::to_string(input.crs.epsg) : input.crs.wkt)
                  : nlohmann::json(nullptr);
-  j["method"] = method;
+  j["method"] = std::string(detectMethodName(d.method));
   j["points"] = input.size();
   j["dropped"] = {{"non_finite", input.dropped.nonFinite}, {"zero", input.dropped.zero}};
   j["orientation"] = {{"kind", orientationName(d.orientation)}, {"note", d.orientationNote}};
@@ -112,8 +111,8 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
 }
 
 void writeReport(const std::filesystem::path& file, const PointCloud& input, const Detection& d,
-                 const std::string& inputName, const std::string& method) {
-  const std::string text = reportJson(input, d, inputName, method);
+                 const std::string& inputName) {
+  const std::string text = reportJson(input, d, inputName);
   writeAtomically(file, [&](std::ostream& out) { out << text; });
 }
 

@@ -25,7 +25,7 @@ std::vector<std::string> reportSetFiles(const ReportSetParams& p) {
 
 std::vector<std::filesystem::path>
 writeReportSet(const std::filesystem::path& dir, const PointCloud& input, const Detection& d,
-               const std::string& inputName, const std::string& method, const ReportSetParams& p,
+               const std::string& inputName, const ReportSetParams& p,
                const std::function<void(std::size_t, std::size_t)>& progress) {
   const std::vector<IntervalSummary> intervals = intervalSummaries(d, p.interval);
   const ReportGrids grids = reportGrids(input, d);
@@ -33,7 +33,7 @@ writeReportSet(const std::filesystem::path& dir, const PointCloud& input, const 
   const Crs crs = grids.levelled ? Crs{} : input.crs;
   const ReportPictures pictures{heightMapPng(grids, d), depthMapPng(grids, d), profilesPng(d)};
   std::vector<std::pair<std::string, std::string>> files{
-      {"report.json", reportJson(input, d, inputName, method)},
+      {"report.json", reportJson(input, d, inputName)},
       {"distresses.csv", distressesCsv(d)},
       {"profiles.csv", profilesCsv(d)},
       {"intervals.csv", intervalsCsv(intervals)},
@@ -44,7 +44,7 @@ writeReportSet(const std::filesystem::path& dir, const PointCloud& input, const 
       {"height.png", pictures.heightMap},
       {"depth.png", pictures.depthMap},
       {"profiles.png", pictures.profiles},
-      {"report.html", reportHtml(input, d, inputName, method, intervals, pictures)}};
+      {"report.html", reportHtml(input, d, inputName, intervals, pictures)}};
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw Error("report", dir.string(), {}, "cannot create the directory: " + ec.message());
