@@ -2,8 +2,8 @@
 // a clear reason; the t distribution against table values; the commands.
 #include "cli_run.hpp"
 #include "pave/eval.hpp"
-#include "pave/io.hpp"
 #include "pave/geometry.hpp"
+#include "pave/io.hpp"
 #include "pave/synth.hpp"
 #include "pave/uav.hpp"
 
