@@ -18,6 +18,17 @@ namespace detail {
 
 namespace {
 
+// The raster indices of the marked cells of the box [i0, i0 + w) × [j0, j0 + h), in raster order.
+std::vector<std::uint32_t> markedCells(const DepthRaster& R, std::int64_t i0, std::int64_t j0, std::int64_t w,
+                                       std::int64_t h, const std::vector<std::uint8_t>& mark) {
+  std::vector<std::uint32_t> out;
+  for (std::int64_t y = 0; y < h; ++y)
+    for (std::int64_t x = 0; x < w; ++x)
+      if (mark[static_cast<std::size_t>(y * w + x)])
+        out.push_back(static_cast<std::uint32_t>(R.index(i0 + x, j0 + y)));
+  return out;
+}
+
 // Cells marked on their bounding box [i0, i0 + w) × [j0, j0 + h), read back in raster order: sorted
 // and distinct in one pass over the box.
 struct CellBox {
@@ -39,14 +50,7 @@ struct CellBox {
   std::uint8_t& at(const DepthRaster& R, std::uint32_t k) {
     return mark[static_cast<std::size_t>((k / R.cols - j0) * w + (k % R.cols - i0))];
   }
-  std::vector<std::uint32_t> cells(const DepthRaster& R) const {
-    std::vector<std::uint32_t> out;
-    for (std::int64_t y = 0; y < h; ++y)
-      for (std::int64_t x = 0; x < w; ++x)
-        if (mark[static_cast<std::size_t>(y * w + x)])
-          out.push_back(static_cast<std::uint32_t>(R.index(i0 + x, j0 + y)));
-    return out;
-  }
+  std::vector<std::uint32_t> cells(const DepthRaster& R) const { return markedCells(R, i0, j0, w, h, mark); }
 };
 
 } // namespace
@@ -94,16 +98,11 @@ std::vector<std::uint32_t> dilated(const DepthRaster& R, std::span<const std::ui
 
 Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own) {
   Footprint f;
-  std::int64_t i0 = R.cols, i1 = -1, j0 = R.rows, j1 = -1;
-  for (const std::uint32_t k : own) {
-    const std::int64_t i = k % R.cols, j = k / R.cols;
-    i0 = std::min(i0, i), i1 = std::max(i1, i), j0 = std::min(j0, j), j1 = std::max(j1, j);
-  }
-  if (i1 < 0) return f;
-  f.i0 = i0, f.j0 = j0, f.w = i1 - i0 + 1, f.h = j1 - j0 + 1;
-  f.occupied.assign(static_cast<std::size_t>(f.w * f.h), 0);
-  for (const std::uint32_t k : own)
-    f.occupied[static_cast<std::size_t>((k / R.cols - j0) * f.w + (k % R.cols - i0))] = 1;
+  CellBox box(R, own, 0);
+  if (box.mark.empty()) return f;
+  for (const std::uint32_t k : own) box.at(R, k) = 1;
+  f.i0 = box.i0, f.j0 = box.j0, f.w = box.w, f.h = box.h;
+  f.occupied = std::move(box.mark);
   std::vector<std::uint8_t> bridged(f.occupied.size(), 0);
   for (std::int64_t y = 0; y < f.h; ++y)
     for (std::int64_t x = 0; x < f.w; ++x)
@@ -129,9 +128,7 @@ Footprint footprintOf(const DepthRaster& R, std::span<const std::uint32_t> own) 
           f.occupied[q] = 1;
       }
   }
-  for (std::int64_t y = 0; y < f.h; ++y)
-    for (std::int64_t x = 0; x < f.w; ++x)
-      if (f.at(x, y)) f.cells.push_back(static_cast<std::uint32_t>(R.index(f.i0 + x, f.j0 + y)));
+  f.cells = markedCells(R, f.i0, f.j0, f.w, f.h, f.occupied);
   return f;
 }
 
@@ -151,11 +148,7 @@ void addDarkFloor(const DepthRaster& R, Footprint& f) {
       const Eigen::Vector2d c(static_cast<double>(i), static_cast<double>(j));
       if (insideConvex(own, c) && insideConvex(R.hull, c)) f.occupied[q] = 1, added = true;
     }
-  if (!added) return;
-  f.cells.clear();
-  for (std::int64_t y = 0; y < f.h; ++y)
-    for (std::int64_t x = 0; x < f.w; ++x)
-      if (f.at(x, y)) f.cells.push_back(static_cast<std::uint32_t>(R.index(f.i0 + x, f.j0 + y)));
+  if (added) f.cells = markedCells(R, f.i0, f.j0, f.w, f.h, f.occupied);
 }
 
 double wallSlope(const DepthRaster& R, const Footprint& f) {
