@@ -7,15 +7,11 @@
 #include "pave/synth.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cstdlib>
 #include <string>
 #include <vector>
 
 namespace bench {
-
-using Clock = std::chrono::steady_clock;
-inline double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 // PAVE_BENCH_SEEDS: the number of seeds (default 10); below `least` (or not a number) the default.
 inline int seedsFromEnvironment(int least = 1) {

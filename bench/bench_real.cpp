@@ -23,7 +23,6 @@
 #include "pave/synth.hpp"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -34,9 +33,6 @@
 namespace fs = std::filesystem;
 
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
 struct Counts {
   double tp = 0, fp = 0, fn = 0;
@@ -89,7 +85,7 @@ RealResult realScans(const fs::path& dir) {
     }
     const pave::Attribute* truth = cloud.attribute("truth_class");
     if (!truth) continue;
-    const auto t = Clock::now();
+    const pave::Stopwatch t;
     pave::Detection d;
     try {
       d = pave::detectDistresses(cloud);
@@ -98,7 +94,7 @@ RealResult realScans(const fs::path& dir) {
       out.pass = false;
       continue;
     }
-    const double seconds = since(t);
+    const double seconds = t.seconds();
     std::vector<double> z(cloud.z);
     const auto mid = z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2);
     std::nth_element(z.begin(), mid, z.end());
@@ -151,7 +147,7 @@ bool syntheticSensors() {
       pave::synth::writePatch(patch, tmp);
       const pave::PointCloud cloud =
           pave::readCloud(tmp / (sensor == PatchSensor::PhoneLidar ? "patch.las" : "patch.ply"));
-      const auto t = Clock::now();
+      const pave::Stopwatch t;
       pave::Detection d;
       try {
         d = pave::detectDistresses(cloud);
@@ -160,7 +156,7 @@ bool syntheticSensors() {
         ++refused;
         continue;
       }
-      seconds += since(t);
+      seconds += t.seconds();
       for (std::size_t i = 0; i < cloud.size(); ++i) {
         const pave::synth::PointClass truth = patch.cls[pave::inputIndex(cloud, i)];
         const pave::DistressClass found = d.segmentation.pointClass[i];

@@ -54,7 +54,6 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -67,9 +66,6 @@ namespace {
 
 // The one place that names the synthetic-data namespace (it may move; change it here only).
 namespace synth = pave::synth;
-
-using bench::Clock;
-using bench::since;
 
 using bench::scenariosFromEnvironment;
 using bench::seedsFromEnvironment;
@@ -146,12 +142,12 @@ Case makeCase(synth::Scenario scenario, int seed, bool truePoses) {
   synth::FrameSweepParams sp;
   sp.seed = static_cast<std::uint64_t>(seed);
   sp.lane.scenario = scenario;
-  auto t = Clock::now();
+  pave::Stopwatch t;
   c.sweep = synth::makeFrameSweep(sp);
-  c.sweepSeconds = since(t);
+  c.sweepSeconds = t.seconds();
   std::vector<pave::PointCloud> frames;
   for (const auto& f : c.sweep.frames) frames.push_back(f.cloud);
-  t = Clock::now();
+  t.restart();
   if (truePoses) {
     c.section = trueSection(c.sweep);
   } else {
@@ -161,7 +157,7 @@ Case makeCase(synth::Scenario scenario, int seed, bool truePoses) {
       if (st.sections[k].frames.size() > st.sections[best].frames.size()) best = k;
     c.section = std::move(st.sections[best]);
   }
-  c.stitchSeconds = since(t);
+  c.stitchSeconds = t.seconds();
   c.frames = static_cast<int>(c.section.frames.size());
   const std::size_t n = c.section.cloud.size();
   c.truthClass.resize(n);
@@ -253,18 +249,18 @@ DbscanTiming timeDbscan(const pave::PointCloud& cloud, const pave::RutSegmentati
   out.sameCandidates = idx.size() == seg.candidates;
   std::vector<double> x(idx.size()), y(idx.size());
   for (std::size_t j = 0; j < idx.size(); ++j) x[j] = cloud.x[idx[j]], y[j] = cloud.y[idx[j]];
-  auto t = Clock::now();
+  pave::Stopwatch t;
   const pave::Clusters c = pave::dbscan(pave::PointsView{x, y, {}}, seg.dbscan);
-  out.pave = since(t);
+  out.pave = t.seconds();
   out.paveClusters = c.count;
 #ifdef PAVE_HAVE_OPEN3D
   open3d::geometry::PointCloud o;
   o.points_.resize(idx.size());
   for (std::size_t j = 0; j < idx.size(); ++j) o.points_[j] = Eigen::Vector3d(x[j], y[j], 0.0);
-  t = Clock::now();
+  t.restart();
   const std::vector<int> labels =
       o.ClusterDBSCAN(seg.dbscan.eps, static_cast<std::size_t>(seg.dbscan.minPts), false);
-  out.open3d = since(t);
+  out.open3d = t.seconds();
   out.open3dClusters = labels.empty() ? 0 : *std::max_element(labels.begin(), labels.end()) + 1;
 #endif
   return out;
@@ -475,10 +471,10 @@ int run() {
   DepthErrors depth;
   std::vector<DbscanTiming> dbscans;
   int partial = 0;
-  const auto started = Clock::now();
+  const pave::Stopwatch started;
   for (std::size_t si = 0; si < scenarios.size(); ++si)
     for (int seed = 1; seed <= seeds; ++seed) {
-      const auto caseStarted = Clock::now();
+      const pave::Stopwatch caseStarted;
       const Case c = makeCase(scenarios[si], seed, truePoses);
       const std::size_t n = c.section.cloud.size();
       partial += c.frames != static_cast<int>(c.sweep.frames.size());
@@ -548,7 +544,7 @@ int run() {
       const pave::SegmentationScores ts = pave::segmentationScores(asInts(pcl.pointClass), c.truthClass);
       tally[{si, 3}].add(ts.positive, pcl.timings.total, n);
       std::fprintf(stderr, " PCL-tutorial growing F1 %.3f %.2f s; case %.0f s\n", ts.positive.f1,
-                   pcl.timings.total, since(caseStarted));
+                   pcl.timings.total, caseStarted.seconds());
     }
 
   // Speed on a section of 2 M points or more: a 4.5 m lane swept by 10 frames, merged by the true
@@ -696,8 +692,8 @@ int run() {
       timed && to >= 10 * tp ? "yes"
       : timed                ? "NO"
                              : "not measured");
-  std::printf("(total %.0f s, %.0f s per section including the sweep and stitching)\n", since(started),
-              since(started) / std::max(1, allPoints.sections));
+  std::printf("(total %.0f s, %.0f s per section including the sweep and stitching)\n", started.seconds(),
+              started.seconds() / std::max(1, allPoints.sections));
   return 0;
 }
 

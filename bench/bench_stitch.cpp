@@ -39,7 +39,6 @@
 #endif
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -52,9 +51,6 @@ namespace {
 
 // The one place that names the synthetic-data namespace (it may move; change it here only).
 namespace synth = pave::synth;
-
-using bench::Clock;
-using bench::since;
 
 // What a method returns for one sweep: the poses to score, its time and the time of its stages.
 struct Run {
@@ -69,10 +65,10 @@ struct Method {
 };
 
 Run runPave(const std::vector<pave::PointCloud>& frames, const pave::StitchParams& params) {
-  const auto t = Clock::now();
+  const pave::Stopwatch t;
   const pave::Stitched s = pave::stitchFrames(frames, params);
   Run out;
-  out.seconds = since(t);
+  out.seconds = t.seconds();
   out.poses = {s.poses, s.sectionOf};
   const pave::StageTimes& st = s.times;
   out.stages = {{"level", st.level}, {"raster", st.raster}, {"features", st.features},
@@ -129,13 +125,13 @@ Open3dFrame prepare(const pave::PointCloud& raw, const Open3dParams& p, bool fea
 // where a pair is not registered), as stitchFrames does.
 Run runOpen3d(const std::vector<pave::PointCloud>& frames, bool fpfh, const Open3dParams& p = {}) {
   Run out;
-  const auto t0 = Clock::now();
+  const pave::Stopwatch t0;
   double tPrepare = 0, tGlobal = 0, tIcp = 0;
   std::vector<Open3dFrame> f;
   for (const pave::PointCloud& c : frames) {
-    const auto t = Clock::now();
+    const pave::Stopwatch t;
     f.push_back(prepare(c, p, fpfh));
-    tPrepare += since(t);
+    tPrepare += t.seconds();
   }
   const std::size_t n = frames.size();
   out.poses.poses.resize(n);
@@ -146,25 +142,25 @@ Run runOpen3d(const std::vector<pave::PointCloud>& frames, bool fpfh, const Open
     Eigen::Matrix4d start = Eigen::Matrix4d::Identity();
     bool found = true;
     if (fpfh) {
-      const auto t = Clock::now();
+      const pave::Stopwatch t;
       const reg::CorrespondenceCheckerBasedOnEdgeLength edge(0.9);
       const reg::CorrespondenceCheckerBasedOnDistance distance(p.ransacDistance);
       const reg::RegistrationResult r = reg::RegistrationRANSACBasedOnFeatureMatching(
           *f[i].cloud, *f[i - 1].cloud, *f[i].fpfh, *f[i - 1].fpfh, p.mutualFilter, p.ransacDistance,
           reg::TransformationEstimationPointToPoint(false), 3, {edge, distance},
           reg::RANSACConvergenceCriteria(p.ransacIterations, 0.999));
-      tGlobal += since(t);
+      tGlobal += t.seconds();
       start = r.transformation_;
       found = r.correspondence_set_.size() >= 3;
     }
     reg::RegistrationResult icp;
     if (found) {
-      const auto t = Clock::now();
+      const pave::Stopwatch t;
       icp =
           reg::RegistrationICP(*f[i].cloud, *f[i - 1].cloud, fpfh ? p.icpDistance : p.icpFromIdentityDistance,
                                start, reg::TransformationEstimationPointToPlane(),
                                reg::ICPConvergenceCriteria(1e-7, 1e-7, p.icpIterations));
-      tIcp += since(t);
+      tIcp += t.seconds();
     }
     if (found && icp.fitness_ >= p.minFitness) {
       pave::RigidTransform toPrevious;
@@ -177,7 +173,7 @@ Run runOpen3d(const std::vector<pave::PointCloud>& frames, bool fpfh, const Open
     }
     out.poses.sectionOf[i] = section;
   }
-  out.seconds = since(t0);
+  out.seconds = t0.seconds();
   out.stages = {{fpfh ? "level+voxel+normals+fpfh" : "level+voxel+normals", tPrepare},
                 {"ransac", tGlobal},
                 {"icp", tIcp}};
@@ -295,7 +291,7 @@ int run() {
       synth::FrameSweepParams sp;
       sp.seed = static_cast<std::uint64_t>(seed);
       sp.lane.scenario = scenarios[si];
-      const auto t = Clock::now();
+      const pave::Stopwatch t;
       const synth::FrameSweep sweep = synth::makeFrameSweep(sp);
       std::vector<pave::PointCloud> frames;
       std::vector<pave::RigidTransform> truth;
@@ -304,7 +300,7 @@ int run() {
         truth.push_back(f.cameraToLane);
       }
       std::fprintf(stderr, "%s seed %d: sweep made in %.1f s;",
-                   std::string(synth::scenarioName(scenarios[si])).c_str(), seed, since(t));
+                   std::string(synth::scenarioName(scenarios[si])).c_str(), seed, t.seconds());
       for (std::size_t m = 0; m < methods.size(); ++m) {
         Run run;
         try {

@@ -41,8 +41,6 @@
 namespace {
 
 namespace synth = pave::synth;
-using bench::Clock;
-using bench::since;
 
 bool envFlag(const char* name, bool fallback) {
   const char* s = std::getenv(name);
@@ -164,24 +162,24 @@ void timeDbscan(const pave::PointCloud& cloud, const pave::UavDetection& r, Scor
   for (std::size_t k = 0; k < r.candidates.size(); ++k)
     x[k] = cloud.x[r.candidates[k]], y[k] = cloud.y[r.candidates[k]];
   s.candidates = x.size();
-  auto t = Clock::now();
+  pave::Stopwatch t;
   (void)pave::dbscan(pave::PointsView{x, y, {}}, r.dbscan);
-  s.dbscanPave = since(t);
+  s.dbscanPave = t.seconds();
 #ifdef PAVE_HAVE_OPEN3D
   open3d::geometry::PointCloud o;
   o.points_.resize(x.size());
   for (std::size_t k = 0; k < x.size(); ++k) o.points_[k] = Eigen::Vector3d(x[k], y[k], 0.0);
-  t = Clock::now();
+  t.restart();
   (void)o.ClusterDBSCAN(r.dbscan.eps, static_cast<std::size_t>(r.dbscan.minPts), false);
-  s.dbscanOpen3d = since(t);
+  s.dbscanOpen3d = t.seconds();
 #endif
 }
 
 Scores run(const pave::PointCloud& cloud, const std::vector<synth::DistressTruth>& truth,
            const pave::VerticalityParams& vp, bool verbose) {
-  const auto t = Clock::now();
+  const pave::Stopwatch t;
   const pave::UavDetection r = pave::detectByVerticality(cloud, vp);
-  const double seconds = since(t);
+  const double seconds = t.seconds();
   Scores s = score(cloud, truth, r);
   s.seconds = seconds;
   s.candidates = r.candidates.size();
