@@ -19,6 +19,7 @@ find_package(TBB REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(GDAL 3 REQUIRED) # GeoTIFF, GeoJSON, GeoPackage and PNG of the report set
+find_package(fmt 9 REQUIRED) # messages (GCC 12 has no std::format)
 
 if(PAVE_BUILD_FUZZ)
   # Everything instrumented for coverage and checked by ASan and UBSan; fuzz/ adds the driver.
@@ -31,89 +32,20 @@ if(PAVE_WERROR)
   list(APPEND PAVE_WARNINGS -Werror)
 endif()
 
-add_library(pavecloud
-  src/core/core.cpp
-  src/core/crs.cpp
-  src/core/stats.cpp
-  src/core/memory.cpp
-  src/core/outline.cpp
-  src/geometry/polygon.cpp
-  src/geometry/alpha_shape.cpp
-  src/geometry/plane.cpp
-  src/io/detail.cpp
-  src/io/io.cpp
-  src/io/ply.cpp
-  src/io/las.cpp
-  src/io/pcd.cpp
-  src/io/xyz.cpp
-  src/level/level.cpp
-  src/level/dominant.cpp
-  src/raster/raster.cpp
-  src/wavelet/filters.cpp
-  src/wavelet/kernel.cpp
-  src/wavelet/multilevel.cpp
-  src/wavelet/texture.cpp
-  src/registration/rigid.cpp
-  src/registration/icp.cpp
-  src/registration/match.cpp
-  src/registration/stitch.cpp
-  src/registration/correlate.cpp
-  src/registration/rim.cpp
-  src/registration/fpfh.cpp
-  src/cluster/cell_grid.cpp
-  src/cluster/dbscan.cpp
-  src/cluster/dbscan_params.cpp
-  src/cluster/silhouette.cpp
-  src/segment/reference.cpp
-  src/segment/intact.cpp
-  src/segment/depth_raster.cpp
-  src/segment/plane_deviation.cpp
-  src/segment/region_growing.cpp
-  src/measure/profile.cpp
-  src/measure/severity.cpp
-  src/measure/distress.cpp
-  src/measure/distress_rules.cpp
-  src/surface/normals.cpp
-  src/surface/voxel.cpp
-  src/surface/road.cpp
-  src/pipeline/detect.cpp
-  src/pipeline/ruts.cpp
-  src/pipeline/clusters.cpp
-  src/pipeline/uav.cpp
-  src/eval/registration.cpp
-  src/eval/segmentation.cpp
-  src/eval/measurements.cpp
-  src/synth/texture.cpp
-  src/synth/surface.cpp
-  src/synth/distress.cpp
-  src/synth/camera.cpp
-  src/synth/truth.cpp
-  src/synth/uav.cpp
-  src/synth/sampling.cpp
-  src/synth/patch.cpp
-  src/synth/section.cpp
-  src/report/poses.cpp
-  src/report/report.cpp
-  src/report/summary.cpp
-  src/report/csv.cpp
-  src/report/grids.cpp
-  src/report/gdal.cpp
-  src/report/image.cpp
-  src/report/font.cpp
-  src/report/colour.cpp
-  src/report/map_view.cpp
-  src/report/maps.cpp
-  src/report/plot.cpp
-  src/report/html.cpp
-  src/report/set.cpp
-)
+# The installed library: one folder per module, each listing its sources (docs/architecture.md).
+add_library(pavecloud)
+foreach(module core geometry io level raster wavelet surface cluster registration segment measure pipeline report)
+  add_subdirectory(src/${module})
+endforeach()
 add_library(pave::pavecloud ALIAS pavecloud)
 target_include_directories(pavecloud
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(pavecloud PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann TBB::tbb nlohmann_json::nlohmann_json GDAL::GDAL)
+target_link_libraries(pavecloud PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann TBB::tbb nlohmann_json::nlohmann_json GDAL::GDAL fmt::fmt)
 target_compile_options(pavecloud PRIVATE ${PAVE_WARNINGS})
 set_target_properties(pavecloud PROPERTIES POSITION_INDEPENDENT_CODE ON)
+add_subdirectory(src/synth)
+add_subdirectory(src/eval)
 
 add_executable(pavecloud-cli
   apps/pavecloud/main.cpp
@@ -128,14 +60,15 @@ add_executable(pavecloud-cli
 )
 set_target_properties(pavecloud-cli PROPERTIES OUTPUT_NAME pavecloud)
 target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pavecloud)
-target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_definitions(pavecloud-cli PRIVATE PAVE_VERSION="${PROJECT_VERSION}")
 target_compile_options(pavecloud-cli PRIVATE ${PAVE_WARNINGS})
 
 include(GNUInstallDirs)
 install(TARGETS pavecloud EXPORT pavecloudTargets)
 install(TARGETS pavecloud-cli)
-install(DIRECTORY include/pave DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/pave DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  PATTERN synth.hpp EXCLUDE PATTERN eval.hpp EXCLUDE)
 install(EXPORT pavecloudTargets NAMESPACE pave:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/pavecloud)
 include(CMakePackageConfigHelpers)
 configure_package_config_file(cmake/pavecloudConfig.cmake.in ${PROJECT_BINARY_DIR}/pavecloudConfig.cmake

@@ -5,7 +5,7 @@ CMAKE_ARGS ?=
 
 # Debian packages the library, the command and the tests need.
 DEPS       := cmake g++ make libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
-              libgtest-dev libbenchmark-dev libgdal-dev
+              libgtest-dev libbenchmark-dev libgdal-dev libfmt-dev
 # For `make test` only: headless Chromium loads the HTML report (that test skips, saying why, when the
 # package cannot be installed).
 TEST_DEPS  := chromium

@@ -4,7 +4,7 @@ add_executable(pavecloud-bench
   bench_io.cpp
   bench_synth.cpp
 )
-target_link_libraries(pavecloud-bench PRIVATE pave::pavecloud benchmark::benchmark_main)
+target_link_libraries(pavecloud-bench PRIVATE pave::pavecloud pave::synth benchmark::benchmark_main)
 target_compile_options(pavecloud-bench PRIVATE ${PAVE_WARNINGS})
 
 # Open3D (Debian libopen3d-dev) gives the baselines the benchmarks time beside pavecloud; without it
@@ -21,7 +21,7 @@ endif()
 # A benchmark with its own main() that prints a table and the issue's acceptance.
 function(pave_table_bench name source)
   add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE pave::pavecloud)
+  target_link_libraries(${name} PRIVATE pave::pavecloud pave::synth pave::eval)
   target_compile_options(${name} PRIVATE ${PAVE_WARNINGS})
   if(PAVE_BENCH_OPEN3D)
     target_link_libraries(${name} PRIVATE Open3D::Open3D)

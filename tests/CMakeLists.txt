@@ -32,17 +32,24 @@ add_executable(pavecloud-tests
   test_report_gis.cpp
   test_report_html.cpp
 )
-target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud GTest::gtest_main)
+target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud pave::synth pave::eval GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
 target_compile_options(pavecloud-tests PRIVATE ${PAVE_WARNINGS})
-target_compile_definitions(pavecloud-tests PRIVATE PAVE_CLI="$<TARGET_FILE:pavecloud-cli>")
 add_dependencies(pavecloud-tests pavecloud-cli)
-# committed reference outputs (tests/data), and tbb::global_control for the thread-count tests
-target_compile_definitions(pavecloud-tests PRIVATE PAVE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+# The command the CLI tests run, the committed reference outputs (tests/data) and the source tree
+# (fuzz seeds, docs/report.schema.json), in a header only the tests that use them include (so the
+# other test objects do not depend on where the tree is).
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/paths.hpp CONTENT "// Written by tests/CMakeLists.txt.
+#pragma once
+#define PAVE_CLI \"$<TARGET_FILE:pavecloud-cli>\"
+#define PAVE_TEST_DATA \"${CMAKE_CURRENT_SOURCE_DIR}/data\"
+#define PAVE_SOURCE_DIR \"${PROJECT_SOURCE_DIR}\"
+")
+target_include_directories(pavecloud-tests PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+# tbb::global_control for the thread-count tests
 target_link_libraries(pavecloud-tests PRIVATE TBB::tbb)
-# the report set's tests open its GIS files with GDAL and its schema from docs/
+# the report set's tests open its GIS files with GDAL
 target_link_libraries(pavecloud-tests PRIVATE GDAL::GDAL)
-target_compile_definitions(pavecloud-tests PRIVATE PAVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(pavecloud-tests DISCOVERY_TIMEOUT 60)
 
 # The packaging itself: a consumer project finds the installed library.

@@ -1,6 +1,7 @@
 // Runs the pavecloud command as users script it, capturing its exit status, stdout and stderr.
 #pragma once
 
+#include "paths.hpp"
 #include "scratch.hpp"
 
 #include <array>

@@ -1,4 +1,5 @@
 // The command as users script it: exit codes, one-line errors, info output.
+#include "paths.hpp"
 #include "pave/io.hpp"
 
 #include "cli_run.hpp"

@@ -1,3 +1,4 @@
+#include "paths.hpp"
 #include "pave/cluster.hpp"
 
 #include <gtest/gtest.h>

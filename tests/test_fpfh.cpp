@@ -1,6 +1,7 @@
 // FPFH baseline: descriptors against committed Open3D 0.16 output (tests/data/fpfh_reference.txt,
 // made by tests/data/make_fpfh_reference.cpp), normals, downsampling and matching against brute
 // force, and registration of a bumpy surface under a known motion.
+#include "paths.hpp"
 #include "pave/fpfh.hpp"
 
 #include "motion.hpp"

@@ -1,5 +1,6 @@
 // LAS reader and writer: round trips, hand-packed files of every header version, CRS records,
 // precision of projected coordinates, and every bad input the reader refuses.
+#include "paths.hpp"
 #include "pave/io.hpp"
 #include "pave/synth.hpp"
 

@@ -1,5 +1,6 @@
 // The report set's files: REPORT.json against its committed schema, the CSV tables, the interval
 // summaries, and the all-or-nothing writing of each file.
+#include "paths.hpp"
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"

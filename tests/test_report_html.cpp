@@ -1,6 +1,7 @@
 // The HTML report in a real browser (headless Chromium): it loads with no console message, every
 // picture decodes, every distress is on the page; and `pavecloud survey` makes the whole set, with a
 // progress bar only on a terminal.
+#include "paths.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report_set.hpp"
 

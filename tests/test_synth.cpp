@@ -1,5 +1,6 @@
 // Synthetic pavements (issue 3): the ground truth is self-consistent, oracles for the ray caster and
 // the measurements, and the same seed gives the same bytes.
+#include "paths.hpp"
 #include "pave/io.hpp"
 #include "pave/synth.hpp"
 

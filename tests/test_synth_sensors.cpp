@@ -1,5 +1,6 @@
 // Synthetic sensor scans (synth patch): each sensor's geometry and file as the real one writes it,
 // the truth consistent with the surface, and the same seed giving the same bytes.
+#include "paths.hpp"
 #include "pave/io.hpp"
 #include "pave/synth.hpp"
 

@@ -1,6 +1,7 @@
 // Wavelet module: the 1D DWT against committed PyWavelets output (tests/data/wavelet_reference.txt,
 // made by tests/data/make_wavelet_reference.py), and the 2D texture features against PyWavelets
 // and against the brute-force definition of Figure 4.
+#include "paths.hpp"
 #include "pave/wavelet.hpp"
 
 #include <gtest/gtest.h>

@@ -1,0 +1,7 @@
+target_sources(pavecloud PRIVATE
+  core.cpp
+  crs.cpp
+  stats.cpp
+  memory.cpp
+  outline.cpp
+)

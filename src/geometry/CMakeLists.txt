@@ -1,0 +1,5 @@
+target_sources(pavecloud PRIVATE
+  polygon.cpp
+  alpha_shape.cpp
+  plane.cpp
+)

@@ -1,0 +1,4 @@
+target_sources(pavecloud PRIVATE
+  level.cpp
+  dominant.cpp
+)

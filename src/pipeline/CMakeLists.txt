@@ -1,0 +1,6 @@
+target_sources(pavecloud PRIVATE
+  detect.cpp
+  ruts.cpp
+  clusters.cpp
+  uav.cpp
+)

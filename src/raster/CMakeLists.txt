@@ -1,0 +1,3 @@
+target_sources(pavecloud PRIVATE
+  raster.cpp
+)

@@ -1,0 +1,5 @@
+target_sources(pavecloud PRIVATE
+  normals.cpp
+  voxel.cpp
+  road.cpp
+)

@@ -1,0 +1,6 @@
+target_sources(pavecloud PRIVATE
+  filters.cpp
+  kernel.cpp
+  multilevel.cpp
+  texture.cpp
+)
