@@ -49,6 +49,7 @@ add_subdirectory(src/eval)
 
 add_executable(pavecloud-cli
   apps/pavecloud/main.cpp
+  apps/pavecloud/commands.cpp
   apps/pavecloud/info.cpp
   apps/pavecloud/stitch.cpp
   apps/pavecloud/detect.cpp

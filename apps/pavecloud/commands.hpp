@@ -3,14 +3,17 @@
 // one-line reason on stderr and exits non-zero.
 #pragma once
 
+#include "pave/distress.hpp"
 #include "pave/io.hpp"
 #include "pave/stitch.hpp"
 
 #include <CLI/CLI.hpp>
 
+#include <functional>
 #include <iosfwd>
 #include <map>
 #include <string>
+#include <vector>
 
 namespace pave::cli {
 
@@ -28,12 +31,36 @@ void addStrictFlag(CLI::App& cmd, ReadOptions& options);
 // notes one a line ("read: FILE: header bounds ...").
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals);
 
+// A sweep's frames, each read as readInput, in order; a frame of fewer than 100 points is refused
+// (pave::Error of `command`, naming the frame). onFrame(i), when given, is called before frame i.
+std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const ReadOptions& options,
+                                   const Globals& globals, const std::string& command,
+                                   const std::function<void(std::size_t)>& onFrame = {});
+
+// Where section k (from 0) of a split sweep goes: OUTPUT for the first, then OUTPUT's stem with
+// -2, -3 ... (section.ply, section-2.ply).
+std::string sectionFile(const std::string& output, std::size_t k);
+
+// "2 rut(s), 1 pothole(s), 0 crack(s)".
+std::string distressCounts(const std::vector<Distress>& distresses);
+
 // An option's names for an enum, case-insensitive: the help lists the names ({a, b, c}), not the
 // enum's values (CLI11 prints a std::uint8_t enum's as raw bytes).
 template <class E> CLI::Validator choices(const std::map<std::string, E>& names) {
   std::string list;
   for (const auto& [name, value] : names) list += (list.empty() ? "{" : ", ") + name;
   return CLI::CheckedTransformer(names, CLI::ignore_case).description(list + "}");
+}
+
+// An enum option: its names in the help, case-insensitive, and as its default the name of the value
+// the field holds when the option is added (the Params default, so it is declared once).
+template <class E>
+CLI::Option* addChoice(CLI::App& cmd, const std::string& name, E& field,
+                       const std::map<std::string, E>& names, const std::string& help) {
+  std::string current;
+  for (const auto& [n, value] : names)
+    if (value == field) current = n;
+  return cmd.add_option(name, field, help)->transform(choices(names))->default_str(current);
 }
 
 // The names of --method of `stitch` and `survey`.

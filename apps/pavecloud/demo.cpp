@@ -10,8 +10,9 @@
 #include "pave/stitch.hpp"
 #include "pave/synth.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
-#include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -20,11 +21,8 @@ namespace pave::cli {
 
 namespace {
 
-void line(const char* fmt, double a, double b, double seconds) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, fmt, a, b);
-  std::printf("  %-72s %6.2f s\n", buf, seconds);
-}
+// One step's line: what it made, and its time in a column.
+void line(const std::string& what, double seconds) { fmt::print("  {:<72} {:6.2f} s\n", what, seconds); }
 
 } // namespace
 
@@ -38,7 +36,7 @@ void addDemo(CLI::App& app, const Globals&) {
     const fs::path out(*dir);
     fs::create_directories(out);
     const Stopwatch start;
-    std::printf("pavecloud demo → %s\n", out.string().c_str());
+    fmt::print("pavecloud demo → {}\n", out.string());
 
     // 1. A structured-light sweep across a lane with ruts, a pothole and a crack.
     Stopwatch t;
@@ -48,24 +46,22 @@ void addDemo(CLI::App& app, const Globals&) {
     synth::writeFrameSweep(sweep, out / "frames");
     std::size_t points = 0;
     for (const auto& f : sweep.frames) points += f.cloud.size();
-    line("synthetic sweep: %.0f frames of 640×512, %.0f points (frames/)",
-         static_cast<double>(sweep.frames.size()), static_cast<double>(points), t.seconds());
+    line(fmt::format("synthetic sweep: {} frames of 640×512, {} points (frames/)", sweep.frames.size(),
+                     points),
+         t.seconds());
 
     // 2. Stitched into one levelled section.
     t.restart();
     std::vector<PointCloud> frames;
     std::vector<std::string> files;
     for (std::size_t i = 0; i < sweep.frames.size(); ++i) {
-      char name[32];
-      std::snprintf(name, sizeof name, "frame_%03zu.ply", i);
-      files.push_back((out / "frames" / name).string());
+      files.push_back((out / "frames" / fmt::format("frame_{:03}.ply", i)).string());
       frames.push_back(readCloud(files.back()));
     }
     const Stitched stitched = stitchFrames(frames);
     std::vector<std::string> sectionFiles;
     for (std::size_t k = 0; k < stitched.sections.size(); ++k) {
-      sectionFiles.push_back(
-          (out / (k == 0 ? "section.ply" : "section-" + std::to_string(k + 1) + ".ply")).string());
+      sectionFiles.push_back(sectionFile((out / "section.ply").string(), k));
       writePly(stitched.sections[k].cloud, sectionFiles.back(), {.coordinates = ScalarType::Float32});
     }
     writePoses(out / "poses.json", files, sectionFiles, stitched);
@@ -75,8 +71,9 @@ void addDemo(CLI::App& app, const Globals&) {
       registered += stitched.pairs[i].registered;
       worstRms = std::max(worstRms, stitched.pairs[i].icpRms);
     }
-    line("stitched: %.0f of 7 adjacent pairs registered, worst ICP RMS %.3f mm (section.ply)",
-         static_cast<double>(registered), worstRms * 1e3, t.seconds());
+    line(fmt::format("stitched: {} of {} adjacent pairs registered, worst ICP RMS {:.3f} mm (section.ply)",
+                     registered, stitched.pairs.size() - 1, worstRms * 1e3),
+         t.seconds());
 
     // 3. Ruts, potholes and cracks in the section: RANSAC–DBSCAN, rut depth by straightedge and wire.
     t.restart();
@@ -86,8 +83,10 @@ void addDemo(CLI::App& app, const Globals&) {
     double deepest = 0;
     for (const Distress& d : detection.segmentation.distresses)
       if (d.cls == DistressClass::Rut) deepest = std::max(deepest, d.maxDepth);
-    line("detected: %.0f distresses, deepest rut %.1f mm (report.html, report.json, maps: report set)",
-         static_cast<double>(detection.segmentation.distresses.size()), deepest * 1e3, t.seconds());
+    line(fmt::format(
+             "detected: {} distresses, deepest rut {:.1f} mm (report.html, report.json, maps: report set)",
+             detection.segmentation.distresses.size(), deepest * 1e3),
+         t.seconds());
 
     // 4. A UAV photogrammetry road segment in UTM zone 37N.
     t.restart();
@@ -97,11 +96,12 @@ void addDemo(CLI::App& app, const Globals&) {
     synth::writeRoad(road, out / "road");
     const PointCloud back = readCloud(out / "road" / "road.las");
     const CloudStats s = cloudStats(back);
-    line("synthetic UAV road: %.0f points, %.0f points/m² (road/road.las, EPSG:32637)",
-         static_cast<double>(s.points), s.density, t.seconds());
-    std::printf("  %zu true distresses in the sweep, %zu on the road (truth.json beside each)\n",
-                sweep.distresses.size(), road.distresses.size());
-    std::printf("demo finished in %.1f s\n", start.seconds());
+    line(fmt::format("synthetic UAV road: {} points, {:.0f} points/m² (road/road.las, EPSG:32637)", s.points,
+                     s.density),
+         t.seconds());
+    fmt::print("  {} true distresses in the sweep, {} on the road (truth.json beside each)\n",
+               sweep.distresses.size(), road.distresses.size());
+    fmt::print("demo finished in {:.1f} s\n", start.seconds());
   });
 }
 

@@ -9,11 +9,11 @@
 #include "pave/report.hpp"
 #include "pave/rut.hpp"
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -34,12 +34,7 @@ nlohmann::ordered_json number(double v) {
 
 // `v · scale` right-aligned in `width` characters with 3 decimals, or "-" when it has no value.
 std::string field(double v, double scale = 1e3, int width = 9) {
-  char buf[48];
-  if (std::isfinite(v))
-    std::snprintf(buf, sizeof buf, "%*.3f", width, scale * v);
-  else
-    std::snprintf(buf, sizeof buf, "%*s", width, "-");
-  return buf;
+  return std::isfinite(v) ? fmt::format("{:{}.3f}", scale * v, width) : fmt::format("{:>{}}", "-", width);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -97,11 +92,10 @@ void printRegistration(std::ostream& out, const RegistrationErrors& r,
   out << "pair      registered  overlap   points  P-P mean   P-P max P-Pl mean P-Pl floor   rotation\n"
          "                                              mm        mm        mm         mm       mrad\n";
   for (const PairError& e : r.pairs) {
-    char head[64];
-    std::snprintf(head, sizeof head, "%3d → %-3d %-11s %6.1f %% %7zu ", e.frame - 1, e.frame,
-                  e.registered ? (e.success ? "yes" : "yes (fail)") : "no", 100 * e.overlap, e.points);
-    out << head << field(e.pointToPoint) << ' ' << field(e.pointToPointMax) << ' ' << field(e.pointToPlane)
-        << ' ' << field(e.pointToPlaneTruth, 1e3, 10) << "  " << field(e.rotationError, 1e3, 10) << '\n';
+    out << fmt::format("{:3} → {:<3} {:<11} {:6.1f} % {:7} ", e.frame - 1, e.frame,
+                       e.registered ? (e.success ? "yes" : "yes (fail)") : "no", 100 * e.overlap, e.points)
+        << field(e.pointToPoint) << ' ' << field(e.pointToPointMax) << ' ' << field(e.pointToPlane) << ' '
+        << field(e.pointToPlaneTruth, 1e3, 10) << "  " << field(e.rotationError, 1e3, 10) << '\n';
   }
   for (const SectionError& s : r.sections) {
     out << "section " << s.section << " (frames";
@@ -110,10 +104,8 @@ void printRegistration(std::ostream& out, const RegistrationErrors& r,
         << " mm\n";
   }
   const RegistrationSummary& s = r.summary;
-  char line[256];
-  std::snprintf(line, sizeof line, "%zu of %zu pairs registered, %zu within the success distance (%.0f %%)\n",
-                s.registered, s.pairs, s.succeeded, s.pairs ? 100 * s.successFraction : 0.0);
-  out << line;
+  out << fmt::format("{} of {} pairs registered, {} within the success distance ({:.0f} %)\n", s.registered,
+                     s.pairs, s.succeeded, s.pairs ? 100 * s.successFraction : 0.0);
   out << "mean P-P " << field(s.meanPointToPoint, 1e3, 0) << " mm, mean P-Pl "
       << field(s.meanPointToPlane, 1e3, 0) << " mm (floor with the true motion "
       << field(s.meanPointToPlaneTruth, 1e3, 0) << " mm), max P-P " << field(s.maxPointToPoint, 1e3, 0)
@@ -236,11 +228,9 @@ void printSegmentation(std::ostream& out, const SegmentationScores& s) {
   out << "class          truth  predicted         TP         FP         FN precision    recall        F1     "
          "  IoU\n";
   for (const ClassScore& c : s.classes) {
-    char head[128];
-    std::snprintf(head, sizeof head, "%-9s %10zu %10zu %10zu %10zu %10zu ", className(c.cls).c_str(), c.truth,
-                  c.predicted, c.truePositives, c.falsePositives, c.falseNegatives);
-    out << head << ratio(c.precision) << ' ' << ratio(c.recall) << ' ' << ratio(c.f1) << ' ' << ratio(c.iou)
-        << '\n';
+    out << fmt::format("{:<9} {:10} {:10} {:10} {:10} {:10} ", className(c.cls), c.truth, c.predicted,
+                       c.truePositives, c.falsePositives, c.falseNegatives)
+        << ratio(c.precision) << ' ' << ratio(c.recall) << ' ' << ratio(c.f1) << ' ' << ratio(c.iou) << '\n';
   }
   const ClassScore& p = s.positive;
   out << className(p.cls) << " against the rest (§3.3.1): precision " << field(p.precision, 1.0, 0)

@@ -4,9 +4,9 @@
 
 #include "pave/io.hpp"
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
-#include <cstdio>
 #include <iostream>
 #include <memory>
 
@@ -41,7 +41,6 @@ nlohmann::json infoJson(const std::string& file, const PointCloud& cloud, const 
 }
 
 void printInfo(std::ostream& out, const std::string& file, const PointCloud& cloud, const CloudStats& s) {
-  char line[256];
   const Crs& crs = cloud.crs;
   out << file << '\n';
   out << "  points       " << s.points << " (coordinates " << scalarTypeName(cloud.coordinateType) << ")\n";
@@ -49,19 +48,11 @@ void printInfo(std::ostream& out, const std::string& file, const PointCloud& clo
     out << "  dropped      " << d.count() << " invalid of " << cloud.inputPoints() << " in the file ("
         << d.nonFinite << " NaN/inf, " << d.zero << " at (0, 0, 0))\n";
   if (!s.bounds.empty()) {
-    std::snprintf(line, sizeof line, "  bounds x     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.x(),
-                  s.bounds.max.x(), s.bounds.extent().x());
-    out << line;
-    std::snprintf(line, sizeof line, "  bounds y     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.y(),
-                  s.bounds.max.y(), s.bounds.extent().y());
-    out << line;
-    std::snprintf(line, sizeof line, "  bounds z     %.4f .. %.4f m (%.4f m)\n", s.bounds.min.z(),
-                  s.bounds.max.z(), s.bounds.extent().z());
-    out << line;
-    std::snprintf(line, sizeof line,
-                  "  density      %.1f points/m² on %.3f m² of the xy plane (spacing %.2f mm)\n", s.density,
-                  s.occupiedArea, s.spacing * 1000);
-    out << line;
+    for (int axis = 0; axis < 3; ++axis)
+      out << fmt::format("  bounds {}     {:.4f} .. {:.4f} m ({:.4f} m)\n", "xyz"[axis], s.bounds.min[axis],
+                         s.bounds.max[axis], s.bounds.extent()[axis]);
+    out << fmt::format("  density      {:.1f} points/m² on {:.3f} m² of the xy plane (spacing {:.2f} mm)\n",
+                       s.density, s.occupiedArea, s.spacing * 1000);
   }
   out << "  properties   x y z";
   for (const auto& a : cloud.attributes) out << ' ' << a.name << ':' << scalarTypeName(a.type);
@@ -72,9 +63,8 @@ void printInfo(std::ostream& out, const std::string& file, const PointCloud& clo
   if (!crs.wkt.empty()) out << crs.wkt.substr(0, 80) << (crs.wkt.size() > 80 ? "..." : "");
   out << '\n';
   if (crs.known()) {
-    std::snprintf(line, sizeof line, "  crs units    %.10g m (x, y), %.10g m (z) per coordinate unit\n",
-                  crs.horizontalUnit, crs.verticalUnit);
-    out << line;
+    out << fmt::format("  crs units    {:.10g} m (x, y), {:.10g} m (z) per coordinate unit\n",
+                       crs.horizontalUnit, crs.verticalUnit);
   }
   for (const std::string& note : cloud.notes) out << "  note         " << note << '\n';
 }

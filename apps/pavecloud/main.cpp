@@ -7,38 +7,6 @@
 #include <csignal>
 #include <iostream>
 #include <new>
-#include <ostream>
-#include <streambuf>
-
-namespace pave::cli {
-
-namespace {
-struct NullBuffer : std::streambuf {
-  int overflow(int c) override { return c; }
-};
-} // namespace
-
-std::ostream& Globals::log() const {
-  static NullBuffer nullBuffer;
-  static std::ostream sink(&nullBuffer);
-  return verbosity > 0 ? std::cerr : sink;
-}
-
-void addStrictFlag(CLI::App& cmd, ReadOptions& options) {
-  cmd.add_flag(
-      "--strict", options.strict,
-      "refuse a cloud holding invalid points (NaN, inf, exactly (0, 0, 0)) instead of dropping them");
-}
-
-PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals) {
-  PointCloud cloud = readCloud(file, options);
-  if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
-    globals.log() << "read: " << dropped << '\n';
-  for (const std::string& note : cloud.notes) globals.log() << "read: " << file << ": " << note << '\n';
-  return cloud;
-}
-
-} // namespace pave::cli
 
 // Interrupted: the temporary files of the outputs being written go, then the signal does its default.
 extern "C" {

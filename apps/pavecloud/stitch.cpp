@@ -5,30 +5,15 @@
 #include "pave/report.hpp"
 #include "pave/stitch.hpp"
 
-#include <filesystem>
 #include <iostream>
-#include <map>
 #include <memory>
 
 namespace pave::cli {
-
-namespace {
-
-// SECTION.ply for the first section, SECTION-2.ply, SECTION-3.ply ... where the sweep was split.
-std::string sectionFile(const std::string& output, std::size_t k) {
-  if (k == 0) return output;
-  const std::filesystem::path p(output);
-  return (p.parent_path() / (p.stem().string() + "-" + std::to_string(k + 1) + p.extension().string()))
-      .string();
-}
-
-} // namespace
 
 void addStitch(CLI::App& app, const Globals& globals) {
   struct Options {
     std::vector<std::string> frames;
     std::string output, poses;
-    RegistrationMethod method = RegistrationMethod::Wavelet;
     StitchParams params;
     ReadOptions read;
   };
@@ -40,12 +25,9 @@ void addStitch(CLI::App& app, const Globals& globals) {
   cmd->add_option("-o,--output", opt->output, "the stitched, levelled section (PLY, z up, metres)")
       ->required();
   cmd->add_option("--poses", opt->poses, "write POSES.json: each frame's raw → section transform");
-  cmd->add_option(
-         "--method", opt->method,
-         "registration: wavelet (texture features + SVD + ICP; pavecloud), fpfh (FPFH + RANSAC + ICP, as "
-         "Open3D) or icp (ICP from the identity)")
-      ->transform(choices(kRegistrationMethods))
-      ->default_str("wavelet");
+  addChoice(*cmd, "--method", opt->params.method, kRegistrationMethods,
+            "registration: wavelet (texture features + SVD + ICP; pavecloud), fpfh (FPFH + RANSAC + ICP, as "
+            "Open3D) or icp (ICP from the identity)");
   cmd->add_option("--cell", opt->params.raster.cell, "raster cell, m")->capture_default_str();
   addStrictFlag(*cmd, opt->read);
   cmd->add_option(
@@ -53,12 +35,7 @@ void addStitch(CLI::App& app, const Globals& globals) {
          "RANSAC samples of --method fpfh (Open3D's tutorial value; 10 000 000 registers more pairs)")
       ->capture_default_str();
   cmd->callback([opt, &globals] {
-    std::vector<PointCloud> frames;
-    for (const std::string& f : opt->frames) {
-      frames.push_back(readInput(f, opt->read, globals));
-      if (frames.back().size() < 100) throw Error("stitch", f, {}, "a frame needs at least 100 points");
-    }
-    opt->params.method = opt->method;
+    const std::vector<PointCloud> frames = readFrames(opt->frames, opt->read, globals, "stitch");
     const Stitched s = stitchFrames(frames, opt->params);
     std::vector<std::string> sectionFiles;
     for (std::size_t k = 0; k < s.sections.size(); ++k) sectionFiles.push_back(sectionFile(opt->output, k));

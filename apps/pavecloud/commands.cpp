@@ -1,0 +1,66 @@
+// What the subcommands share: the log, --strict, reading a cloud or a sweep's frames, the names of
+// the section files, and the one-line count of distresses.
+#include "commands.hpp"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <iostream>
+#include <ostream>
+#include <streambuf>
+
+namespace pave::cli {
+
+namespace {
+struct NullBuffer : std::streambuf {
+  int overflow(int c) override { return c; }
+};
+} // namespace
+
+std::ostream& Globals::log() const {
+  static NullBuffer nullBuffer;
+  static std::ostream sink(&nullBuffer);
+  return verbosity > 0 ? std::cerr : sink;
+}
+
+void addStrictFlag(CLI::App& cmd, ReadOptions& options) {
+  cmd.add_flag(
+      "--strict", options.strict,
+      "refuse a cloud holding invalid points (NaN, inf, exactly (0, 0, 0)) instead of dropping them");
+}
+
+PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals) {
+  PointCloud cloud = readCloud(file, options);
+  if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
+    globals.log() << "read: " << dropped << '\n';
+  for (const std::string& note : cloud.notes) globals.log() << "read: " << file << ": " << note << '\n';
+  return cloud;
+}
+
+std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const ReadOptions& options,
+                                   const Globals& globals, const std::string& command,
+                                   const std::function<void(std::size_t)>& onFrame) {
+  std::vector<PointCloud> frames;
+  for (std::size_t i = 0; i < files.size(); ++i) {
+    if (onFrame) onFrame(i);
+    frames.push_back(readInput(files[i], options, globals));
+    if (frames.back().size() < 100) throw Error(command, files[i], {}, "a frame needs at least 100 points");
+  }
+  return frames;
+}
+
+std::string sectionFile(const std::string& output, std::size_t k) {
+  if (k == 0) return output;
+  const std::filesystem::path p(output);
+  return (p.parent_path() / (p.stem().string() + "-" + std::to_string(k + 1) + p.extension().string()))
+      .string();
+}
+
+std::string distressCounts(const std::vector<Distress>& distresses) {
+  std::map<DistressClass, int> count;
+  for (const Distress& d : distresses) ++count[d.cls];
+  return fmt::format("{} rut(s), {} pothole(s), {} crack(s)", count[DistressClass::Rut],
+                     count[DistressClass::Pothole], count[DistressClass::Crack]);
+}
+
+} // namespace pave::cli
