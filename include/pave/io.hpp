@@ -94,7 +94,4 @@ void writeAtomically(const std::filesystem::path& file, const std::function<void
 // SIGINT or SIGTERM handler, so that an interrupted command leaves no partial file either.
 void removeTemporaryFiles() noexcept;
 
-// Bytes of physical memory on this machine (used to refuse absurd point counts early).
-std::uint64_t physicalMemoryBytes();
-
 } // namespace pave

@@ -1,4 +1,5 @@
 target_sources(pavecloud PRIVATE
+  atomic_write.cpp
   detail.cpp
   io.cpp
   ply.cpp

@@ -4,11 +4,19 @@
 #include <cmath>
 #include <limits>
 
+#include <unistd.h>
+
 #ifdef __linux__
 #include <sys/mman.h>
 #endif
 
 namespace pave::io {
+
+std::uint64_t physicalMemoryBytes() {
+  const long pages = ::sysconf(_SC_PHYS_PAGES), pageSize = ::sysconf(_SC_PAGE_SIZE);
+  if (pages <= 0 || pageSize <= 0) return std::uint64_t{1} << 34;
+  return static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(pageSize);
+}
 
 void checkRecordCount(std::uint64_t count, std::uint64_t recordBytes, std::uint64_t bytesAvailable,
                       std::uint64_t memoryPerRecord, const std::string& stage, const std::string& name,

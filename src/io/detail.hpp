@@ -40,6 +40,9 @@ void recordDropped(DroppedPoints& dropped, std::uint64_t index, const Eigen::Vec
 std::size_t removeEntries(const std::vector<double*>& arrays, std::size_t n,
                           const std::vector<std::size_t>& drop);
 
+// Bytes of physical memory on this machine (used to refuse absurd point counts early).
+std::uint64_t physicalMemoryBytes();
+
 // Refuses a declared record count that the remaining bytes cannot back or that would need more
 // memory than the machine has (`memoryPerRecord` bytes each once read).
 void checkRecordCount(std::uint64_t count, std::uint64_t recordBytes, std::uint64_t bytesAvailable,

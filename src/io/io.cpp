@@ -2,15 +2,9 @@
 
 #include "detail.hpp"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <array>
-#include <atomic>
 #include <cctype>
 #include <fstream>
-#include <mutex>
-#include <random>
 #include <system_error>
 
 namespace pave {
@@ -103,77 +97,6 @@ std::string droppedSummary(const PointCloud& cloud, const std::string& name) {
          " NaN/inf, " + std::to_string(d.zero) + " at (0, 0, 0)); " + std::to_string(cloud.size()) + " kept";
 }
 
-namespace {
-
-// The temporary files being written, in fixed slots that a signal handler can read: a slot's path
-// is written before it is marked in use, and it is marked free before it is reused.
-constexpr std::size_t kPathBytes = 4096;
-struct TemporaryFile {
-  std::atomic<bool> used{false};
-  std::array<char, kPathBytes> path{};
-};
-std::array<TemporaryFile, 32> temporaryFiles;
-
-// Claims a slot for `path` while alive; none when all are taken or the path is too long (the
-// file is then only removed on an exception).
-class TemporaryFileSlot {
-public:
-  explicit TemporaryFileSlot(const std::string& path) {
-    static std::mutex claiming;
-    const std::lock_guard lock(claiming);
-    if (path.size() >= kPathBytes) return;
-    for (TemporaryFile& t : temporaryFiles)
-      if (!t.used.load(std::memory_order_acquire)) {
-        std::copy(path.begin(), path.end(), t.path.begin());
-        t.path[path.size()] = '\0';
-        t.used.store(true, std::memory_order_release);
-        slot_ = &t;
-        return;
-      }
-  }
-  ~TemporaryFileSlot() {
-    if (slot_) slot_->used.store(false, std::memory_order_release);
-  }
-  TemporaryFileSlot(const TemporaryFileSlot&) = delete;
-  TemporaryFileSlot& operator=(const TemporaryFileSlot&) = delete;
-
-private:
-  TemporaryFile* slot_ = nullptr;
-};
-
-} // namespace
-
-void removeTemporaryFiles() noexcept {
-  for (TemporaryFile& t : temporaryFiles)
-    if (t.used.load(std::memory_order_acquire)) ::unlink(t.path.data());
-}
-
-void writeAtomically(const fs::path& file, const std::function<void(std::ostream&)>& write) {
-  const fs::path dir = file.has_parent_path() ? file.parent_path() : fs::path(".");
-  std::random_device rd;
-  std::string tmpName = file.filename().string();
-  tmpName.insert(0, 1, '.');
-  tmpName.append(".tmp").append(std::to_string(rd() % 1000000));
-  const fs::path tmp = dir / tmpName;
-  const TemporaryFileSlot slot(tmp.string());
-  try {
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      if (!out) throw Error("write", file.string(), {}, "cannot create file in " + dir.string());
-      write(out);
-      out.flush();
-      if (!out) throw Error("write", file.string(), {}, "write failed (disk full?)");
-    }
-    std::error_code ec;
-    fs::rename(tmp, file, ec);
-    if (ec) throw Error("write", file.string(), {}, "cannot rename into place: " + ec.message());
-  } catch (...) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    throw;
-  }
-}
-
 void writeCloud(const PointCloud& cloud, const fs::path& file) {
   std::string ext = file.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
@@ -181,12 +104,6 @@ void writeCloud(const PointCloud& cloud, const fs::path& file) {
   if (ext == ".las") return writeLas(cloud, file);
   if (ext == ".xyz" || ext == ".txt" || ext == ".csv") return writeXyz(cloud, file);
   throw Error("write", file.string(), {}, "unknown output extension '" + ext + "' (use .ply, .las or .xyz)");
-}
-
-std::uint64_t physicalMemoryBytes() {
-  const long pages = sysconf(_SC_PHYS_PAGES), pageSize = sysconf(_SC_PAGE_SIZE);
-  if (pages <= 0 || pageSize <= 0) return std::uint64_t{1} << 34;
-  return static_cast<std::uint64_t>(pages) * static_cast<std::uint64_t>(pageSize);
 }
 
 } // namespace pave

@@ -572,7 +572,7 @@ void checkAsciiCount(const Element& e, std::uint64_t bytes, std::uint64_t memory
          "element " + e.name + " declares " + std::to_string(e.count) + " records but the " +
              std::to_string(bytes) + " bytes after the header can hold at most " + std::to_string(most) +
              " (truncated file?)");
-  const std::uint64_t memory = physicalMemoryBytes();
+  const std::uint64_t memory = io::physicalMemoryBytes();
   if (memoryPerRecord > 0 && e.count > memory / memoryPerRecord)
     fail(name, io::linePlace(e.line),
          "element " + e.name + " declares " + std::to_string(e.count) + " records, more than the " +
