@@ -4,12 +4,13 @@
 
 #include "detail.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <cctype>
 #include <charconv>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
 #include <istream>
 #include <limits>
@@ -379,10 +380,8 @@ void checkHeaderBounds(const char* h, const Eigen::Vector3d& scale, const Eigen:
   }
   if (agree) return;
   const auto range = [](const Bounds& r) {
-    char text[256];
-    std::snprintf(text, sizeof text, "x %.4f .. %.4f, y %.4f .. %.4f, z %.4f .. %.4f", r.min.x(), r.max.x(),
-                  r.min.y(), r.max.y(), r.min.z(), r.max.z());
-    return std::string(text);
+    return fmt::format("x {:.4f} .. {:.4f}, y {:.4f} .. {:.4f}, z {:.4f} .. {:.4f}", r.min.x(), r.max.x(),
+                       r.min.y(), r.max.y(), r.min.z(), r.max.z());
   };
   const Bounds kept = cloud.empty() ? records : bounds(cloud);
   cloud.notes.push_back("header bounds (" + range(header) + ") disagree with the points' (" + range(kept) +
