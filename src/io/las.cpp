@@ -360,12 +360,27 @@ std::string geoKeyDirectory(int epsg) {
   return payload;
 }
 
+// ---------------------------------------------------------------------------------------------------
+// Reading, step by step: the public header, the VLRs, the point records, the EVLRs, the CRS.
+
+// The public header block as read and checked (Table 3), with what the later steps take from it.
+struct LasHeader {
+  std::array<char, hdr::size14> bytes{};
+  unsigned minor = 0, format = 0;
+  std::uint16_t headerSize = 0, recordLength = 0;
+  std::uint32_t pointOffset = 0;
+  Eigen::Vector3d scale, offset;             // stored X → world x = offset + scale · X
+  std::uint64_t count = 0;                   // point records declared
+  std::size_t countPlace = hdr::legacyCount; // the field that declares them
+};
+
 // Phone apps (libLAS 1.2) write the header's bounds as zeros. Bounds off the records' (dropped ones
 // included, as a writer counts them) by more than half a scale step are not refused, only noted with
 // the bounds of the points kept: nothing here reads them, every user computes its own.
-void checkHeaderBounds(const char* h, const Eigen::Vector3d& scale, const Eigen::Vector3d& offset,
-                       const std::array<std::int32_t, 3>& lo, const std::array<std::int32_t, 3>& hi,
-                       PointCloud& cloud) {
+void checkHeaderBounds(const LasHeader& lh, const std::array<std::int32_t, 3>& lo,
+                       const std::array<std::int32_t, 3>& hi, PointCloud& cloud) {
+  const char* h = lh.bytes.data();
+  const Eigen::Vector3d &scale = lh.scale, &offset = lh.offset;
   Bounds header, records;
   bool agree = true;
   for (int k = 0; k < 3; ++k) {
@@ -388,18 +403,9 @@ void checkHeaderBounds(const char* h, const Eigen::Vector3d& scale, const Eigen:
                         "): recomputed from the points");
 }
 
-} // namespace
-
-PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size,
-                   const ReadOptions& options) {
-  Source src{in, name, size};
-  std::array<char, hdr::size14> h{};
-  in.read(h.data(), static_cast<std::streamsize>(std::min<std::uint64_t>(size, hdr::size12)));
-  src.pos = static_cast<std::uint64_t>(in.gcount());
-  if (src.pos < 4 || std::memcmp(h.data(), "LASF", 4) != 0)
-    fail(name, 0, "not a LAS file (no \"LASF\" signature)");
-  if (src.pos < hdr::size12) fail(name, src.pos, "file ends inside the public header (truncated file?)");
-
+// LAZ's mark and the version (1.0–1.4), from the first 227 bytes every version shares.
+void checkVersion(const std::string& name, LasHeader& lh) {
+  const auto& h = lh.bytes;
   const auto formatByte = static_cast<unsigned char>(h[hdr::pointFormat]);
   if ((formatByte & 0xC0) != 0) // LASzip marks its compressed point formats with bit 7 (or 6)
     fail(name, hdr::pointFormat,
@@ -412,32 +418,49 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
     fail(name, major != 1 ? hdr::versionMajor : hdr::versionMinor,
          "LAS version " + std::to_string(major) + "." + std::to_string(minor) +
              " is not supported (1.0–1.4 are)");
-  const std::uint64_t minHeader = minor >= 4 ? hdr::size14 : minor == 3 ? hdr::size13 : hdr::size12;
-  const auto headerSize = io::loadLE<std::uint16_t>(&h[hdr::headerSize]);
-  const auto pointOffset = io::loadLE<std::uint32_t>(&h[hdr::pointOffset]);
-  if (headerSize < minHeader)
-    fail(name, hdr::headerSize,
-         "header size " + std::to_string(headerSize) + " is smaller than the " + std::to_string(minHeader) +
-             " bytes LAS 1." + std::to_string(minor) + " needs");
-  if (pointOffset < headerSize)
-    fail(name, hdr::pointOffset,
-         "offset to point data " + std::to_string(pointOffset) + " lies inside the " +
-             std::to_string(headerSize) + "-byte header");
-  if (pointOffset > size)
-    fail(name, hdr::pointOffset,
-         "offset to point data " + std::to_string(pointOffset) + " lies beyond the end of the file (" +
-             std::to_string(size) + " bytes)");
-  if (minHeader > hdr::size12) src.read(h.data() + hdr::size12, minHeader - hdr::size12, "the public header");
+  lh.minor = minor;
+  lh.format = formatByte;
+}
 
-  const unsigned format = formatByte;
+// The header's size and the point data's offset, then the rest of a 1.3 or 1.4 header.
+void readHeaderLayout(Source& src, LasHeader& lh) {
+  const auto& h = lh.bytes;
+  const unsigned minor = lh.minor;
+  const std::uint64_t minHeader = minor >= 4 ? hdr::size14 : minor == 3 ? hdr::size13 : hdr::size12;
+  lh.headerSize = io::loadLE<std::uint16_t>(&h[hdr::headerSize]);
+  lh.pointOffset = io::loadLE<std::uint32_t>(&h[hdr::pointOffset]);
+  if (lh.headerSize < minHeader)
+    fail(src.name, hdr::headerSize,
+         "header size " + std::to_string(lh.headerSize) + " is smaller than the " +
+             std::to_string(minHeader) + " bytes LAS 1." + std::to_string(minor) + " needs");
+  if (lh.pointOffset < lh.headerSize)
+    fail(src.name, hdr::pointOffset,
+         "offset to point data " + std::to_string(lh.pointOffset) + " lies inside the " +
+             std::to_string(lh.headerSize) + "-byte header");
+  if (lh.pointOffset > src.size)
+    fail(src.name, hdr::pointOffset,
+         "offset to point data " + std::to_string(lh.pointOffset) + " lies beyond the end of the file (" +
+             std::to_string(src.size) + " bytes)");
+  if (minHeader > hdr::size12)
+    src.read(lh.bytes.data() + hdr::size12, minHeader - hdr::size12, "the public header");
+}
+
+// Point data format (Tables 7–17) and its record length.
+void readRecordLayout(const std::string& name, LasHeader& lh) {
+  const auto& h = lh.bytes;
+  const unsigned format = lh.format;
   if (format > 10)
     fail(name, hdr::pointFormat, "point data format " + std::to_string(format) + " does not exist (0–10)");
-  const auto recordLength = io::loadLE<std::uint16_t>(&h[hdr::recordLength]);
-  if (recordLength < kRecordSize[format])
+  lh.recordLength = io::loadLE<std::uint16_t>(&h[hdr::recordLength]);
+  if (lh.recordLength < kRecordSize[format])
     fail(name, hdr::recordLength,
-         "point record length " + std::to_string(recordLength) + " is shorter than the " +
+         "point record length " + std::to_string(lh.recordLength) + " is shorter than the " +
              std::to_string(kRecordSize[format]) + " bytes of point format " + std::to_string(format));
-  Eigen::Vector3d scale, offset;
+}
+
+void readScaleAndOffset(const std::string& name, LasHeader& lh) {
+  const auto& h = lh.bytes;
+  Eigen::Vector3d &scale = lh.scale, &offset = lh.offset;
   for (int k = 0; k < 3; ++k) {
     const std::string axis(1, static_cast<char>('x' + k));
     scale[k] = io::loadLE<double>(&h[hdr::scale + 8 * k]);
@@ -454,24 +477,43 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
       fail(name, hdr::offset + 8 * k,
            axis + " offset " + shortNumber(offset[k]) + " is absurd: beyond ±" + shortNumber(kMaxCoordinate));
   }
-  std::uint64_t count = io::loadLE<std::uint32_t>(&h[hdr::legacyCount]);
-  std::size_t countPlace = hdr::legacyCount;
-  if (minor >= 4 && io::loadLE<std::uint64_t>(&h[hdr::count]) != 0) {
-    count = io::loadLE<std::uint64_t>(&h[hdr::count]);
-    countPlace = hdr::count;
-  }
+}
 
-  src.skipTo(headerSize, "the public header");
-  const auto vlrCount = io::loadLE<std::uint32_t>(&h[hdr::vlrCount]);
-  if (vlrCount > (pointOffset - headerSize) / kVlrHeader)
-    fail(name, hdr::vlrCount,
+LasHeader readPublicHeader(Source& src) {
+  LasHeader lh;
+  auto& h = lh.bytes;
+  src.in.read(h.data(), static_cast<std::streamsize>(std::min<std::uint64_t>(src.size, hdr::size12)));
+  src.pos = static_cast<std::uint64_t>(src.in.gcount());
+  if (src.pos < 4 || std::memcmp(h.data(), "LASF", 4) != 0)
+    fail(src.name, 0, "not a LAS file (no \"LASF\" signature)");
+  if (src.pos < hdr::size12) fail(src.name, src.pos, "file ends inside the public header (truncated file?)");
+  checkVersion(src.name, lh);
+  readHeaderLayout(src, lh);
+  readRecordLayout(src.name, lh);
+  readScaleAndOffset(src.name, lh);
+  // 1.4 declares the count in 64 bits; a zero there leaves the legacy count.
+  lh.count = io::loadLE<std::uint32_t>(&h[hdr::legacyCount]);
+  if (lh.minor >= 4 && io::loadLE<std::uint64_t>(&h[hdr::count]) != 0) {
+    lh.count = io::loadLE<std::uint64_t>(&h[hdr::count]);
+    lh.countPlace = hdr::count;
+  }
+  return lh;
+}
+
+// The VLRs between the header and the point data (§2.5).
+Records readVlrs(Source& src, const LasHeader& lh) {
+  const std::uint32_t pointOffset = lh.pointOffset;
+  src.skipTo(lh.headerSize, "the public header");
+  const auto vlrCount = io::loadLE<std::uint32_t>(&lh.bytes[hdr::vlrCount]);
+  if (vlrCount > (pointOffset - lh.headerSize) / kVlrHeader)
+    fail(src.name, hdr::vlrCount,
          std::to_string(vlrCount) + " VLRs cannot fit between the header and the point data at byte " +
              std::to_string(pointOffset));
   Records records;
   for (std::uint32_t k = 0; k < vlrCount; ++k) {
     const std::uint64_t start = src.pos;
     const auto pastPoints = [&] {
-      fail(name, start,
+      fail(src.name, start,
            "VLR " + std::to_string(k + 1) + " of " + std::to_string(vlrCount) +
                " runs past the offset to point data " + std::to_string(pointOffset));
     };
@@ -482,18 +524,22 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
     if (start + kVlrHeader + length > pointOffset) pastPoints();
     readRecord(src, records, recordUser(v.data()), io::loadLE<std::uint16_t>(&v[18]), length, false);
   }
+  return records;
+}
 
-  // Columns: x, y, z, then the format's fields, then described extra bytes.
-  PointCloud cloud;
+// Columns: x, y, z, then the format's fields, then described extra bytes; the cloud gets an attribute
+// for each column past z.
+std::vector<Column> planColumns(const LasHeader& lh, const Records& records, PointCloud& cloud) {
+  const unsigned format = lh.format;
   cloud.coordinateType = ScalarType::Int32;
   std::vector<Column> columns;
   for (int k = 0; k < 3; ++k)
-    columns.push_back({std::size_t(4 * k), ScalarType::Int32, 0, 0, scale[k], 0, nullptr});
+    columns.push_back({std::size_t(4 * k), ScalarType::Int32, 0, 0, lh.scale[k], 0, nullptr});
   for (const Field& f : recordFields(format)) {
     cloud.attributes.push_back({f.name, f.type, {}});
     columns.push_back({f.offset, f.type, f.shift, f.mask, 1, 0, nullptr});
   }
-  for (auto& e : parseExtraBytes(records.extraBytes, recordLength - kRecordSize[format])) {
+  for (auto& e : parseExtraBytes(records.extraBytes, lh.recordLength - kRecordSize[format])) {
     if (e.name.empty() || e.name == "x" || e.name == "y" || e.name == "z" || cloud.attribute(e.name))
       continue;
     cloud.attributes.push_back({e.name, e.type, {}});
@@ -504,88 +550,129 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
   columns[2].values = &cloud.z;
   for (std::size_t a = 0; a < cloud.attributes.size(); ++a)
     columns[3 + a].values = &cloud.attributes[a].values;
+  return columns;
+}
 
-  // Refuse counts the bytes or the memory cannot back before allocating anything.
-  io::checkRecordCount(count, recordLength, size - pointOffset, sizeof(double) * columns.size(), kStage, name,
-                       countPlace);
-  src.skipTo(pointOffset, "the VLRs");
-  const std::size_t perBlock = std::max<std::size_t>(1, (std::size_t{1} << 20) / recordLength);
-  std::vector<char> block(static_cast<std::size_t>(std::min<std::uint64_t>(count, perBlock)) * recordLength);
-  for (auto& c : columns) io::reserveForBulkFill(*c.values, static_cast<std::size_t>(count));
-  const std::string what = "the point data (" + std::to_string(count) + " points declared)";
-  // The stored integers that encode world 0 on each axis (within half a scale step), where one does:
-  // a depth camera's (0, 0, 0) "no return" written through scale and offset.
-  std::array<std::int64_t, 3> zero{};
-  for (int k = 0; k < 3; ++k) {
-    const double q = std::round(-offset[k] / scale[k]);
-    const bool encodes =
-        std::abs(q) <= 2147483647.0 && std::abs(offset[k] + scale[k] * q) <= 0.5 * std::abs(scale[k]);
-    zero[k] = encodes ? static_cast<std::int64_t>(q) : std::numeric_limits<std::int64_t>::max();
+std::int32_t storedAxis(const char* record, int k) { return io::loadLE<std::int32_t>(record + 4 * k); }
+
+// The point records, read a block at a time: each block's stored bounds taken, its (0, 0, 0) records
+// dropped (or refused), and the rest decoded into the columns past the points kept.
+class PointRecords {
+public:
+  PointRecords(Source& src, const LasHeader& lh, std::vector<Column>& columns, PointCloud& cloud,
+               const ReadOptions& options)
+      : src_(src), lh_(lh), columns_(columns), cloud_(cloud), options_(options), at_(columns.size()) {
+    lo.fill(std::numeric_limits<std::int32_t>::max());
+    hi.fill(std::numeric_limits<std::int32_t>::min());
+    // The stored integers that encode world 0 on each axis (within half a scale step), where one
+    // does: a depth camera's (0, 0, 0) "no return" written through scale and offset.
+    for (int k = 0; k < 3; ++k) {
+      const double q = std::round(-lh.offset[k] / lh.scale[k]);
+      const bool encodes = std::abs(q) <= 2147483647.0 &&
+                           std::abs(lh.offset[k] + lh.scale[k] * q) <= 0.5 * std::abs(lh.scale[k]);
+      zero_[k] = encodes ? static_cast<std::int64_t>(q) : std::numeric_limits<std::int64_t>::max();
+    }
   }
-  const auto stored = [&](const char* record, int k) { return io::loadLE<std::int32_t>(record + 4 * k); };
-  const auto isZero = [&](const char* r) {
-    return stored(r, 0) == zero[0] && stored(r, 1) == zero[1] && stored(r, 2) == zero[2];
-  };
+
+  void read() {
+    const std::uint64_t count = lh_.count;
+    const std::size_t recordLength = lh_.recordLength;
+    // Refuse counts the bytes or the memory cannot back before allocating anything.
+    io::checkRecordCount(count, recordLength, src_.size - lh_.pointOffset, sizeof(double) * columns_.size(),
+                         kStage, src_.name, lh_.countPlace);
+    src_.skipTo(lh_.pointOffset, "the VLRs");
+    const std::size_t perBlock = std::max<std::size_t>(1, (std::size_t{1} << 20) / recordLength);
+    std::vector<char> block(static_cast<std::size_t>(std::min<std::uint64_t>(count, perBlock)) *
+                            recordLength);
+    for (auto& c : columns_) io::reserveForBulkFill(*c.values, static_cast<std::size_t>(count));
+    const std::string what = "the point data (" + std::to_string(count) + " points declared)";
+    for (std::size_t done = 0; done < count;) {
+      const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(perBlock, count - done));
+      src_.read(block.data(), n * recordLength, what);
+      scan(block.data(), done, n);
+      if (done == 0) placeOrigin(block.data(), n);
+      decodeBlock(block.data(), n);
+      done += n;
+    }
+  }
+
   std::array<std::int32_t, 3> lo{}, hi{}; // of every record, for the header bounds
-  lo.fill(std::numeric_limits<std::int32_t>::max());
-  hi.fill(std::numeric_limits<std::int32_t>::min());
-  std::vector<double*> at(columns.size());
-  std::vector<std::size_t> drop;
-  std::size_t kept = 0;
-  for (std::size_t done = 0; done < count;) {
-    const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(perBlock, count - done));
-    src.read(block.data(), n * recordLength, what);
-    drop.clear();
+
+private:
+  bool isZero(const char* r) const {
+    return storedAxis(r, 0) == zero_[0] && storedAxis(r, 1) == zero_[1] && storedAxis(r, 2) == zero_[2];
+  }
+
+  // Bounds, and the records at (0, 0, 0) into drop_.
+  void scan(const char* block, std::size_t done, std::size_t n) {
+    const std::size_t recordLength = lh_.recordLength;
+    drop_.clear();
     for (std::size_t j = 0; j < n; ++j) {
-      const char* r = block.data() + j * recordLength;
+      const char* r = block + j * recordLength;
       for (int k = 0; k < 3; ++k) {
-        lo[k] = std::min(lo[k], stored(r, k));
-        hi[k] = std::max(hi[k], stored(r, k));
+        lo[k] = std::min(lo[k], storedAxis(r, k));
+        hi[k] = std::max(hi[k], storedAxis(r, k));
       }
       if (!isZero(r)) continue;
       const std::uint64_t index = done + j;
-      if (options.strict)
-        fail(name, pointOffset + index * recordLength,
-             io::invalidMessage("point " + std::to_string(index) + " of " + std::to_string(count),
+      if (options_.strict)
+        fail(src_.name, lh_.pointOffset + index * recordLength,
+             io::invalidMessage("point " + std::to_string(index) + " of " + std::to_string(lh_.count),
                                 io::Invalid::Zero));
       Eigen::Vector3d w;
-      for (int k = 0; k < 3; ++k) w[k] = offset[k] + scale[k] * stored(r, k);
-      io::recordDropped(cloud.dropped, index, w, io::Invalid::Zero);
-      drop.push_back(j);
+      for (int k = 0; k < 3; ++k) w[k] = lh_.offset[k] + lh_.scale[k] * storedAxis(r, k);
+      io::recordDropped(cloud_.dropped, index, w, io::Invalid::Zero);
+      drop_.push_back(j);
     }
-    if (done == 0) {
-      // Local coordinates keep precision as (offset − origin) + X·scale, around the first valid point.
-      std::size_t j = 0;
-      while (j + 1 < n && isZero(block.data() + j * recordLength)) ++j;
-      Eigen::Vector3d first;
-      for (int k = 0; k < 3; ++k)
-        first[k] = offset[k] + scale[k] * stored(block.data() + j * recordLength, k);
-      cloud.origin = suggestedOrigin(first);
-      for (int k = 0; k < 3; ++k) columns[k].add = offset[k] - cloud.origin[k];
-    }
-    // Growing each array by one block just before filling it keeps the zero-fill in cache.
-    for (std::size_t c = 0; c < columns.size(); ++c) {
-      columns[c].values->resize(kept + n);
-      at[c] = columns[c].values->data() + kept;
-      decode(columns[c], block.data(), recordLength, n, at[c]);
-    }
-    kept += io::removeEntries(at, n, drop);
-    if (!drop.empty())
-      for (const Column& c : columns) c.values->resize(kept);
-    done += n;
   }
-  if (count > 0) checkHeaderBounds(h.data(), scale, offset, lo, hi, cloud);
 
-  // EVLRs (1.4) follow the point data.
-  const auto evlrCount = minor >= 4 ? io::loadLE<std::uint32_t>(&h[hdr::evlrCount]) : 0;
-  const auto evlrStart = io::loadLE<std::uint64_t>(&h[hdr::evlrStart]);
+  // Local coordinates keep precision as (offset − origin) + X·scale, around the first valid point.
+  void placeOrigin(const char* block, std::size_t n) {
+    const std::size_t recordLength = lh_.recordLength;
+    std::size_t j = 0;
+    while (j + 1 < n && isZero(block + j * recordLength)) ++j;
+    Eigen::Vector3d first;
+    for (int k = 0; k < 3; ++k)
+      first[k] = lh_.offset[k] + lh_.scale[k] * storedAxis(block + j * recordLength, k);
+    cloud_.origin = suggestedOrigin(first);
+    for (int k = 0; k < 3; ++k) columns_[k].add = lh_.offset[k] - cloud_.origin[k];
+  }
+
+  // Growing each array by one block just before filling it keeps the zero-fill in cache.
+  void decodeBlock(const char* block, std::size_t n) {
+    for (std::size_t c = 0; c < columns_.size(); ++c) {
+      columns_[c].values->resize(kept_ + n);
+      at_[c] = columns_[c].values->data() + kept_;
+      decode(columns_[c], block, lh_.recordLength, n, at_[c]);
+    }
+    kept_ += io::removeEntries(at_, n, drop_);
+    if (!drop_.empty())
+      for (const Column& c : columns_) c.values->resize(kept_);
+  }
+
+  Source& src_;
+  const LasHeader& lh_;
+  std::vector<Column>& columns_;
+  PointCloud& cloud_;
+  const ReadOptions& options_;
+  std::array<std::int64_t, 3> zero_{};
+  std::vector<double*> at_;
+  std::vector<std::size_t> drop_;
+  std::size_t kept_ = 0;
+};
+
+// EVLRs (1.4) follow the point data.
+void readEvlrs(Source& src, const LasHeader& lh, Records& records) {
+  const std::uint64_t size = src.size;
+  const auto evlrCount = lh.minor >= 4 ? io::loadLE<std::uint32_t>(&lh.bytes[hdr::evlrCount]) : 0;
+  const auto evlrStart = io::loadLE<std::uint64_t>(&lh.bytes[hdr::evlrStart]);
   if (evlrCount > 0) {
     if (evlrStart < src.pos || evlrStart > size)
-      fail(name, hdr::evlrStart,
+      fail(src.name, hdr::evlrStart,
            "start of the first EVLR " + std::to_string(evlrStart) +
                " lies inside the header or point data or beyond the end of the file");
     if (evlrCount > (size - evlrStart) / kEvlrHeader)
-      fail(name, hdr::evlrCount,
+      fail(src.name, hdr::evlrCount,
            std::to_string(evlrCount) + " EVLRs cannot fit between byte " + std::to_string(evlrStart) +
                " and the end of the file");
     src.skipTo(evlrStart, "the data before the EVLRs");
@@ -596,21 +683,40 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
     src.read(v.data(), v.size(), "an EVLR header");
     const auto length = io::loadLE<std::uint64_t>(&v[20]);
     if (length > size - src.pos)
-      fail(name, start,
+      fail(src.name, start,
            "EVLR " + std::to_string(k + 1) + " of " + std::to_string(evlrCount) +
                " runs past the end of the file");
     readRecord(src, records, recordUser(v.data()), io::loadLE<std::uint16_t>(&v[18]), length, true);
   }
+}
 
+void setCrs(const LasHeader& lh, const Records& records, PointCloud& cloud) {
   cloud.crs.wkt = records.wkt;
   // 1.4 sets the WKT bit when the WKT is the authoritative description.
-  const bool wktFirst = minor >= 4 && (io::loadLE<std::uint16_t>(&h[hdr::globalEncoding]) & kWktEncodingBit);
+  const bool wktFirst =
+      lh.minor >= 4 && (io::loadLE<std::uint16_t>(&lh.bytes[hdr::globalEncoding]) & kWktEncodingBit);
   const int preferred = wktFirst ? records.wktEpsg : records.geoKeys.epsg;
   const int other = wktFirst ? records.geoKeys.epsg : records.wktEpsg;
   cloud.crs.epsg = preferred != 0 ? preferred : other;
   // The keys' units count where the keys are the CRS (before 1.4, or without the WKT bit).
   if (!setCrsUnits(cloud.crs, wktFirst ? CrsUnitCodes{} : records.geoKeys.units) && cloud.crs.known())
     cloud.notes.push_back("GDAL cannot read the CRS: its units are taken as metres");
+}
+
+} // namespace
+
+PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size,
+                   const ReadOptions& options) {
+  Source src{in, name, size};
+  const LasHeader header = readPublicHeader(src);
+  Records records = readVlrs(src, header);
+  PointCloud cloud;
+  std::vector<Column> columns = planColumns(header, records, cloud);
+  PointRecords points(src, header, columns, cloud, options);
+  points.read();
+  if (header.count > 0) checkHeaderBounds(header, points.lo, points.hi, cloud);
+  readEvlrs(src, header, records);
+  setCrs(header, records, cloud);
   return cloud;
 }
 
