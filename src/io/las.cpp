@@ -14,6 +14,7 @@
 #include <cstring>
 #include <istream>
 #include <limits>
+#include <optional>
 #include <ostream>
 
 namespace pave {
@@ -720,20 +721,26 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
   return cloud;
 }
 
-void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions& options) {
-  // The offset is the origin. A cloud holding large coordinates around a far origin (UTM values
-  // pushed into a zero-origin cloud) is written around the origin a reader would have chosen.
-  if (!cloud.empty() && options.scale > 0 && cloud.origin.allFinite()) {
-    const Eigen::Vector3d chosen = suggestedOrigin(cloud.world(0));
-    const Bounds b = bounds(cloud);
-    const double reach =
-        std::max((b.min - cloud.origin).cwiseAbs().maxCoeff(), (b.max - cloud.origin).cwiseAbs().maxCoeff());
-    if (chosen != cloud.origin && std::isfinite(reach) && reach / options.scale > 2e9) {
-      PointCloud shifted = cloud;
-      shifted.setOrigin(chosen);
-      return writeLas(shifted, out, options);
-    }
-  }
+namespace {
+
+// ---------------------------------------------------------------------------------------------------
+// Writing, step by step: the origin, the options, the stored bounds, the fields, the CRS, the header,
+// the point records.
+
+// The offset is the origin. A cloud holding large coordinates around a far origin (UTM values pushed
+// into a zero-origin cloud) is written around the origin a reader would have chosen: that origin, or
+// none when the cloud's own will do.
+std::optional<Eigen::Vector3d> originNearPoints(const PointCloud& cloud, const LasWriteOptions& options) {
+  if (cloud.empty() || !(options.scale > 0) || !cloud.origin.allFinite()) return std::nullopt;
+  const Eigen::Vector3d chosen = suggestedOrigin(cloud.world(0));
+  const Bounds b = bounds(cloud);
+  const double reach =
+      std::max((b.min - cloud.origin).cwiseAbs().maxCoeff(), (b.max - cloud.origin).cwiseAbs().maxCoeff());
+  if (chosen != cloud.origin && std::isfinite(reach) && reach / options.scale > 2e9) return chosen;
+  return std::nullopt;
+}
+
+void checkWritable(const PointCloud& cloud, const LasWriteOptions& options) {
   const int minor = options.minorVersion, format = options.pointFormat;
   if (minor != 2 && minor != 4)
     throw Error(kStage, {}, {}, "LAS 1." + std::to_string(minor) + " is not written (minorVersion 2 or 4)");
@@ -751,32 +758,44 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
   const std::size_t n = cloud.size();
   if (minor == 2 && n > std::numeric_limits<std::uint32_t>::max())
     throw Error(kStage, {}, {}, std::to_string(n) + " points need LAS 1.4 (minorVersion 4)");
+}
 
-  // Offset = origin, so X = round(local / scale). A first pass checks the range and finds the bounds.
+// What the header states of the points and the VLRs that follow it.
+struct WrittenHeader {
+  std::size_t points = 0;
+  std::array<std::int64_t, 3> lo{}, hi{}; // stored integers' bounds (0 for no point)
+  std::array<std::uint64_t, 16> byReturn{};
+  std::string vlrs;
+  std::uint16_t encoding = 0; // global encoding
+};
+
+// Offset = origin, so X = round(local / scale). A first pass checks the range and finds the bounds.
+void findStoredBounds(const PointCloud& cloud, double scale, WrittenHeader& w) {
   const std::array<const std::vector<double>*, 3> local{&cloud.x, &cloud.y, &cloud.z};
-  std::array<std::int64_t, 3> lo{}, hi{};
+  const std::size_t n = cloud.size();
   constexpr double int32Lo = -2147483648.5, int32Hi = 2147483647.5;
   for (int k = 0; k < 3; ++k) {
-    lo[k] = std::numeric_limits<std::int64_t>::max();
-    hi[k] = std::numeric_limits<std::int64_t>::min();
+    w.lo[k] = std::numeric_limits<std::int64_t>::max();
+    w.hi[k] = std::numeric_limits<std::int64_t>::min();
     for (std::size_t i = 0; i < n; ++i) {
-      const double q = (*local[k])[i] / options.scale;
+      const double q = (*local[k])[i] / scale;
       if (!(q > int32Lo && q < int32Hi))
         throw Error(kStage, {}, "point " + std::to_string(i),
                     std::string(1, static_cast<char>('x' + k)) + " = " + std::to_string(cloud.world(i)[k]) +
-                        " m does not fit a 32-bit integer at scale " + std::to_string(options.scale) +
+                        " m does not fit a 32-bit integer at scale " + std::to_string(scale) +
                         " around offset " + std::to_string(cloud.origin[k]));
       const std::int64_t X = roundHalfAway(q);
-      lo[k] = std::min(lo[k], X);
-      hi[k] = std::max(hi[k], X);
+      w.lo[k] = std::min(w.lo[k], X);
+      w.hi[k] = std::max(w.hi[k], X);
     }
-    if (n == 0) lo[k] = hi[k] = 0;
+    if (n == 0) w.lo[k] = w.hi[k] = 0;
   }
+}
 
-  const auto fields = recordFields(static_cast<unsigned>(format));
+// The format's fields the cloud's attributes fill, and the points counted by return number.
+std::vector<Sink> planSinks(const PointCloud& cloud, int format, WrittenHeader& w) {
   std::vector<Sink> sinks;
-  std::array<std::uint64_t, 16> byReturn{};
-  for (const Field& f : fields) {
+  for (const Field& f : recordFields(static_cast<unsigned>(format))) {
     const Attribute* a = cloud.attribute(f.name);
     const bool returns =
         f.name == std::string_view("return_number") || f.name == std::string_view("number_of_returns");
@@ -789,26 +808,34 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
     if (a || returns) sinks.push_back({f, a ? a->values.data() : nullptr, returns ? 1.0 : 0.0, scale});
     if (f.name != std::string_view("return_number")) continue;
     if (!a)
-      byReturn[1] = n;
+      w.byReturn[1] = w.points;
     else
-      for (double v : a->values) ++byReturn[static_cast<std::size_t>(clampRound(v, 0, f.mask))];
+      for (double v : a->values) ++w.byReturn[static_cast<std::size_t>(clampRound(v, 0, f.mask))];
   }
+  return sinks;
+}
 
-  const bool extended = minor >= 4;
-  std::string vlrs;
-  std::uint16_t encoding = 0;
+// The CRS as one VLR: the WKT when the cloud has one (flagged in 1.4's global encoding), else the
+// GeoTIFF keys of its EPSG code.
+void describeCrs(const PointCloud& cloud, bool extended, WrittenHeader& w) {
   if (!cloud.crs.wkt.empty()) {
     if (cloud.crs.wkt.size() + 1 > 65535) throw Error(kStage, {}, {}, "CRS WKT is too long for a VLR");
-    vlrs = vlr(kWktRecord, cloud.crs.wkt + '\0', "OGC coordinate system WKT");
-    encoding = extended ? kWktEncodingBit : 0;
+    w.vlrs = vlr(kWktRecord, cloud.crs.wkt + '\0', "OGC coordinate system WKT");
+    w.encoding = extended ? kWktEncodingBit : 0;
   } else if (cloud.crs.epsg != 0) {
-    vlrs = vlr(kGeoKeyRecord, geoKeyDirectory(cloud.crs.epsg), "GeoTIFF GeoKeyDirectoryTag");
+    w.vlrs = vlr(kGeoKeyRecord, geoKeyDirectory(cloud.crs.epsg), "GeoTIFF GeoKeyDirectoryTag");
   }
+}
 
+std::array<char, hdr::size14> publicHeader(const PointCloud& cloud, const LasWriteOptions& options,
+                                           const WrittenHeader& w) {
+  const int minor = options.minorVersion, format = options.pointFormat;
+  const bool extended = minor >= 4;
+  const std::size_t n = w.points;
   std::array<char, hdr::size14> h{};
   const std::size_t headerSize = extended ? hdr::size14 : hdr::size12;
   std::memcpy(h.data(), "LASF", 4);
-  io::storeLE(&h[hdr::globalEncoding], encoding);
+  io::storeLE(&h[hdr::globalEncoding], w.encoding);
   h[hdr::versionMajor] = 1;
   h[hdr::versionMinor] = static_cast<char>(minor);
   if (options.systemIdentifier.size() > 32 || options.generatingSoftware.size() > 32)
@@ -817,8 +844,8 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
   // Creation day and year stay 0 so output is reproducible.
   std::memcpy(&h[hdr::software], options.generatingSoftware.data(), options.generatingSoftware.size());
   io::storeLE(&h[hdr::headerSize], static_cast<std::uint16_t>(headerSize));
-  io::storeLE(&h[hdr::pointOffset], static_cast<std::uint32_t>(headerSize + vlrs.size()));
-  io::storeLE(&h[hdr::vlrCount], std::uint32_t{vlrs.empty() ? 0u : 1u});
+  io::storeLE(&h[hdr::pointOffset], static_cast<std::uint32_t>(headerSize + w.vlrs.size()));
+  io::storeLE(&h[hdr::vlrCount], std::uint32_t{w.vlrs.empty() ? 0u : 1u});
   h[hdr::pointFormat] = static_cast<char>(format);
   const std::size_t recordLength = kRecordSize[static_cast<std::size_t>(format)];
   io::storeLE(&h[hdr::recordLength], static_cast<std::uint16_t>(recordLength));
@@ -826,22 +853,27 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
   if (!extended || (format < 6 && n <= std::numeric_limits<std::uint32_t>::max())) {
     io::storeLE(&h[hdr::legacyCount], static_cast<std::uint32_t>(n));
     for (int r = 0; r < 5; ++r)
-      io::storeLE(&h[hdr::legacyByReturn + 4 * r], static_cast<std::uint32_t>(byReturn[r + 1]));
+      io::storeLE(&h[hdr::legacyByReturn + 4 * r], static_cast<std::uint32_t>(w.byReturn[r + 1]));
   }
   for (int k = 0; k < 3; ++k) {
     io::storeLE(&h[hdr::scale + 8 * k], options.scale);
     io::storeLE(&h[hdr::offset + 8 * k], cloud.origin[k]);
     if (options.zeroBounds) continue;
-    io::storeLE(&h[hdr::max + 16 * k], cloud.origin[k] + static_cast<double>(hi[k]) * options.scale);
-    io::storeLE(&h[hdr::max + 16 * k + 8], cloud.origin[k] + static_cast<double>(lo[k]) * options.scale);
+    io::storeLE(&h[hdr::max + 16 * k], cloud.origin[k] + static_cast<double>(w.hi[k]) * options.scale);
+    io::storeLE(&h[hdr::max + 16 * k + 8], cloud.origin[k] + static_cast<double>(w.lo[k]) * options.scale);
   }
   if (extended) {
     io::storeLE(&h[hdr::count], static_cast<std::uint64_t>(n));
-    for (int r = 0; r < 15; ++r) io::storeLE(&h[hdr::byReturn + 8 * r], byReturn[r + 1]);
+    for (int r = 0; r < 15; ++r) io::storeLE(&h[hdr::byReturn + 8 * r], w.byReturn[r + 1]);
   }
-  out.write(h.data(), static_cast<std::streamsize>(headerSize));
-  out.write(vlrs.data(), static_cast<std::streamsize>(vlrs.size()));
+  return h;
+}
 
+// The point records, a block of about 1 MiB at a time; stops at the stream's first failure.
+void writeRecords(const PointCloud& cloud, const std::vector<Sink>& sinks, std::size_t recordLength,
+                  double scale, std::ostream& out) {
+  const std::array<const std::vector<double>*, 3> local{&cloud.x, &cloud.y, &cloud.z};
+  const std::size_t n = cloud.size();
   const std::size_t perBlock = std::max<std::size_t>(1, (std::size_t{1} << 20) / recordLength);
   std::vector<char> block(std::min(n, perBlock) * recordLength);
   for (std::size_t done = 0; done < n && out; done += perBlock) {
@@ -851,11 +883,33 @@ void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions&
       char* p = block.data() + 4 * k;
       const double* v = local[k]->data() + done;
       for (std::size_t i = 0; i < m; ++i, p += recordLength)
-        io::storeLE(p, static_cast<std::int32_t>(roundHalfAway(v[i] / options.scale)));
+        io::storeLE(p, static_cast<std::int32_t>(roundHalfAway(v[i] / scale)));
     }
     for (const Sink& s : sinks) encode(s, block.data(), recordLength, done, m);
     out.write(block.data(), static_cast<std::streamsize>(m * recordLength));
   }
+}
+
+} // namespace
+
+void writeLas(const PointCloud& cloud, std::ostream& out, const LasWriteOptions& options) {
+  if (const auto origin = originNearPoints(cloud, options)) {
+    PointCloud shifted = cloud;
+    shifted.setOrigin(*origin);
+    return writeLas(shifted, out, options);
+  }
+  checkWritable(cloud, options);
+  const bool extended = options.minorVersion >= 4;
+  WrittenHeader w;
+  w.points = cloud.size();
+  findStoredBounds(cloud, options.scale, w);
+  const std::vector<Sink> sinks = planSinks(cloud, options.pointFormat, w);
+  describeCrs(cloud, extended, w);
+  const std::array<char, hdr::size14> h = publicHeader(cloud, options, w);
+  const std::size_t headerSize = extended ? hdr::size14 : hdr::size12;
+  out.write(h.data(), static_cast<std::streamsize>(headerSize));
+  out.write(w.vlrs.data(), static_cast<std::streamsize>(w.vlrs.size()));
+  writeRecords(cloud, sinks, kRecordSize[static_cast<std::size_t>(options.pointFormat)], options.scale, out);
   if (!out) throw Error(kStage, {}, {}, "write failed (disk full?)");
 }
 
