@@ -88,148 +88,210 @@ std::uint64_t parseWhole(std::string_view word, const std::string& what, const s
   return n;
 }
 
-Header readHeader(std::istream& in, const std::string& name, std::uint64_t size) {
-  Header h;
-  io::HeaderLines lines(in);
-  const std::uint64_t cap = std::min(size, kMaxHeaderBytes);
-  std::vector<std::string> sizes, types, counts; // as listed, one per field
-  std::uint64_t sizeLine = 0, typeLine = 0, countLine = 0, widthLine = 0, heightLine = 0;
-  bool haveWidth = false, haveHeight = false, havePoints = false;
-  for (;;) {
-    if (!lines.next(cap)) {
-      if (lines.bytes() >= kMaxHeaderBytes)
-        fail(name, io::linePlace(lines.lines() + 1), "header is longer than 1 MiB");
-      fail(name, io::linePlace(lines.lines() + 1), "file ends before the DATA line");
+// One keyword line of the header: its words, the keyword, and where it is.
+struct KeywordLine {
+  std::vector<std::string_view> w;
+  std::string key;
+  std::uint64_t number;
+  std::string place;
+};
+
+// Reads the header a keyword line at a time through DATA, then checks the lines against one another.
+class HeaderReader {
+public:
+  HeaderReader(std::istream& in, const std::string& name, std::uint64_t size)
+      : lines_(in), name_(name), cap_(std::min(size, kMaxHeaderBytes)) {}
+
+  Header read() {
+    while (!nextLine()) {
     }
-    const std::uint64_t lineNo = lines.lines();
-    const std::string place = io::linePlace(lineNo);
-    if (lineNo > kMaxHeaderLines) fail(name, place, "header has more than 10000 lines");
-    const auto w = io::words(lines.line());
-    if (w.empty() || w[0].front() == '#') continue;
-    const std::string key(w[0]);
-    const auto oneValue = [&] {
-      if (w.size() != 2) fail(name, place, key + " line must hold one value");
-      return parseWhole(w[1], key, name, place);
-    };
-    const auto perField = [&](std::vector<std::string>& out, std::uint64_t& at) {
-      if (h.fields.empty()) fail(name, place, key + " before FIELDS");
-      if (!out.empty()) fail(name, place, "second " + key + " line");
-      if (w.size() - 1 != h.fields.size())
-        fail(name, place,
-             key + " lists " + std::to_string(w.size() - 1) + " values for " +
-                 std::to_string(h.fields.size()) + " FIELDS");
-      out.assign(w.begin() + 1, w.end());
-      at = lineNo;
-    };
-    if (key == "VERSION") continue; // .5, .6 and 0.7 read alike
-    if (key == "FIELDS" || key == "COLUMNS") {
-      if (!h.fields.empty()) fail(name, place, "second FIELDS line");
-      if (w.size() < 2) fail(name, place, "FIELDS names no field");
-      if (w.size() - 1 > kMaxFields) fail(name, place, "more than 1024 FIELDS");
-      for (std::size_t k = 1; k < w.size(); ++k) {
-        for (const Field& f : h.fields)
-          if (f.name == w[k] && !f.padding()) fail(name, place, "two fields named " + io::quote(w[k]));
-        h.fields.push_back({std::string(w[k])});
-      }
-      h.fieldsLine = lineNo;
-    } else if (key == "SIZE") {
-      perField(sizes, sizeLine);
-    } else if (key == "TYPE") {
-      perField(types, typeLine);
-    } else if (key == "COUNT") {
-      perField(counts, countLine);
-    } else if (key == "WIDTH") {
-      h.width = oneValue();
-      haveWidth = true;
-      widthLine = lineNo;
-    } else if (key == "HEIGHT") {
-      h.height = oneValue();
-      haveHeight = true;
-      heightLine = lineNo;
-    } else if (key == "POINTS") {
-      h.points = oneValue();
-      havePoints = true;
-      h.pointsLine = lineNo;
-    } else if (key == "VIEWPOINT") {
-      constexpr std::array<double, 7> identity{0, 0, 0, 1, 0, 0, 0}; // tx ty tz qw qx qy qz
-      if (w.size() != 8) fail(name, place, "VIEWPOINT must hold 7 values (tx ty tz qw qx qy qz)");
-      bool moved = false;
-      for (std::size_t k = 1; k < w.size(); ++k) {
-        std::size_t pos = 0;
-        double v = 0;
-        if (io::nextNumber(w[k], pos, v) != io::Token::Value || !std::isfinite(v))
-          fail(name, place, "VIEWPOINT value " + io::quote(w[k]) + " is not a finite number");
-        moved = moved || v != identity[k - 1];
-      }
-      h.viewpoint.clear();
-      for (std::size_t k = 1; moved && k < w.size(); ++k) h.viewpoint.append(k > 1 ? " " : "").append(w[k]);
-    } else if (key == "DATA") {
-      if (w.size() != 2) fail(name, place, "DATA line must read 'DATA ascii|binary|binary_compressed'");
-      if (w[1] == "ascii")
-        h.data = Data::Ascii;
-      else if (w[1] == "binary")
-        h.data = Data::Binary;
-      else if (w[1] == "binary_compressed")
-        h.data = Data::Compressed;
-      else
-        fail(name, place,
-             "unknown DATA " + io::quote(w[1]) + " (expected ascii, binary or binary_compressed)");
-      break;
-    } else {
-      fail(name, place, "unknown header line starting with " + io::quote(w[0]));
-    }
+    h_.bytes = lines_.bytes();
+    h_.lines = lines_.lines();
+    if (h_.fields.empty()) fail(name_, io::linePlace(h_.lines), "header has no FIELDS line");
+    resolveFieldTypes();
+    checkAxes();
+    checkDimensions();
+    return h_;
   }
-  h.bytes = lines.bytes();
-  h.lines = lines.lines();
-  const std::string dataPlace = io::linePlace(h.lines);
-  if (h.fields.empty()) fail(name, dataPlace, "header has no FIELDS line");
+
+private:
+  // Reads the next line and takes in its keyword; true once it was DATA, the header's last line.
+  bool nextLine() {
+    if (!lines_.next(cap_)) {
+      if (lines_.bytes() >= kMaxHeaderBytes)
+        fail(name_, io::linePlace(lines_.lines() + 1), "header is longer than 1 MiB");
+      fail(name_, io::linePlace(lines_.lines() + 1), "file ends before the DATA line");
+    }
+    const std::uint64_t lineNo = lines_.lines();
+    const std::string place = io::linePlace(lineNo);
+    if (lineNo > kMaxHeaderLines) fail(name_, place, "header has more than 10000 lines");
+    auto w = io::words(lines_.line());
+    if (w.empty() || w[0].front() == '#') return false;
+    const std::string key(w[0]);
+    return keyword({std::move(w), key, lineNo, place});
+  }
+
+  bool keyword(const KeywordLine& l) {
+    const std::string& key = l.key;
+    if (key == "VERSION") return false; // .5, .6 and 0.7 read alike
+    if (key == "FIELDS" || key == "COLUMNS") {
+      fieldNames(l);
+    } else if (key == "SIZE") {
+      perField(l, sizes_, sizeLine_);
+    } else if (key == "TYPE") {
+      perField(l, types_, typeLine_);
+    } else if (key == "COUNT") {
+      perField(l, counts_, countLine_);
+    } else if (key == "WIDTH") {
+      h_.width = oneValue(l);
+      haveWidth_ = true;
+      widthLine_ = l.number;
+    } else if (key == "HEIGHT") {
+      h_.height = oneValue(l);
+      haveHeight_ = true;
+      heightLine_ = l.number;
+    } else if (key == "POINTS") {
+      h_.points = oneValue(l);
+      havePoints_ = true;
+      h_.pointsLine = l.number;
+    } else if (key == "VIEWPOINT") {
+      viewpoint(l);
+    } else if (key == "DATA") {
+      data(l);
+      return true;
+    } else {
+      fail(name_, l.place, "unknown header line starting with " + io::quote(l.w[0]));
+    }
+    return false;
+  }
+
+  std::uint64_t oneValue(const KeywordLine& l) const {
+    if (l.w.size() != 2) fail(name_, l.place, l.key + " line must hold one value");
+    return parseWhole(l.w[1], l.key, name_, l.place);
+  }
+
+  // SIZE, TYPE and COUNT list one value per field, as FIELDS named them.
+  void perField(const KeywordLine& l, std::vector<std::string>& out, std::uint64_t& at) const {
+    if (h_.fields.empty()) fail(name_, l.place, l.key + " before FIELDS");
+    if (!out.empty()) fail(name_, l.place, "second " + l.key + " line");
+    if (l.w.size() - 1 != h_.fields.size())
+      fail(name_, l.place,
+           l.key + " lists " + std::to_string(l.w.size() - 1) + " values for " +
+               std::to_string(h_.fields.size()) + " FIELDS");
+    out.assign(l.w.begin() + 1, l.w.end());
+    at = l.number;
+  }
+
+  void fieldNames(const KeywordLine& l) {
+    const auto& w = l.w;
+    if (!h_.fields.empty()) fail(name_, l.place, "second FIELDS line");
+    if (w.size() < 2) fail(name_, l.place, "FIELDS names no field");
+    if (w.size() - 1 > kMaxFields) fail(name_, l.place, "more than 1024 FIELDS");
+    for (std::size_t k = 1; k < w.size(); ++k) {
+      for (const Field& f : h_.fields)
+        if (f.name == w[k] && !f.padding()) fail(name_, l.place, "two fields named " + io::quote(w[k]));
+      h_.fields.push_back({std::string(w[k])});
+    }
+    h_.fieldsLine = l.number;
+  }
+
+  // The sensor's pose, kept only to be noted when it is not the identity.
+  void viewpoint(const KeywordLine& l) {
+    const auto& w = l.w;
+    constexpr std::array<double, 7> identity{0, 0, 0, 1, 0, 0, 0}; // tx ty tz qw qx qy qz
+    if (w.size() != 8) fail(name_, l.place, "VIEWPOINT must hold 7 values (tx ty tz qw qx qy qz)");
+    bool moved = false;
+    for (std::size_t k = 1; k < w.size(); ++k) {
+      std::size_t pos = 0;
+      double v = 0;
+      if (io::nextNumber(w[k], pos, v) != io::Token::Value || !std::isfinite(v))
+        fail(name_, l.place, "VIEWPOINT value " + io::quote(w[k]) + " is not a finite number");
+      moved = moved || v != identity[k - 1];
+    }
+    h_.viewpoint.clear();
+    for (std::size_t k = 1; moved && k < w.size(); ++k) h_.viewpoint.append(k > 1 ? " " : "").append(w[k]);
+  }
+
+  void data(const KeywordLine& l) {
+    const auto& w = l.w;
+    if (w.size() != 2) fail(name_, l.place, "DATA line must read 'DATA ascii|binary|binary_compressed'");
+    if (w[1] == "ascii")
+      h_.data = Data::Ascii;
+    else if (w[1] == "binary")
+      h_.data = Data::Binary;
+    else if (w[1] == "binary_compressed")
+      h_.data = Data::Compressed;
+    else
+      fail(name_, l.place,
+           "unknown DATA " + io::quote(w[1]) + " (expected ascii, binary or binary_compressed)");
+  }
 
   // Old headers may leave out SIZE, TYPE and COUNT: float fields of one value, as PCL reads them.
-  for (std::size_t k = 0; k < h.fields.size(); ++k) {
-    Field& f = h.fields[k];
-    f.size = sizes.empty() ? 4 : parseWhole(sizes[k], "SIZE", name, io::linePlace(sizeLine));
-    const std::string type = types.empty() ? "F" : types[k];
-    // Padding is bytes, whatever its TYPE (PCL writes "_" as F of SIZE 1).
-    const auto t =
-        f.padding() && f.size >= 1 && f.size <= 8 ? std::optional(ScalarType::UInt8) : pcdType(type, f.size);
-    if (!t)
-      fail(name, io::linePlace(types.empty() ? sizeLine : typeLine),
-           "field " + io::quote(f.name) + " has TYPE " + io::quote(type) + " of SIZE " +
-               std::to_string(f.size) + ", which is not a PCD type (F 4 or 8, I or U 1, 2, 4 or 8)");
-    f.type = *t;
-    if (!counts.empty()) {
-      f.count = parseWhole(counts[k], "COUNT", name, io::linePlace(countLine));
-      if (f.count == 0 || f.count > kMaxCount)
-        fail(name, io::linePlace(countLine),
-             "field " + io::quote(f.name) + " has COUNT " + std::to_string(f.count) + " (1 to 1048576 read)");
+  void resolveFieldTypes() {
+    for (std::size_t k = 0; k < h_.fields.size(); ++k) {
+      Field& f = h_.fields[k];
+      f.size = sizes_.empty() ? 4 : parseWhole(sizes_[k], "SIZE", name_, io::linePlace(sizeLine_));
+      const std::string type = types_.empty() ? "F" : types_[k];
+      // Padding is bytes, whatever its TYPE (PCL writes "_" as F of SIZE 1).
+      const auto t = f.padding() && f.size >= 1 && f.size <= 8 ? std::optional(ScalarType::UInt8)
+                                                               : pcdType(type, f.size);
+      if (!t)
+        fail(name_, io::linePlace(types_.empty() ? sizeLine_ : typeLine_),
+             "field " + io::quote(f.name) + " has TYPE " + io::quote(type) + " of SIZE " +
+                 std::to_string(f.size) + ", which is not a PCD type (F 4 or 8, I or U 1, 2, 4 or 8)");
+      f.type = *t;
+      if (!counts_.empty()) {
+        f.count = parseWhole(counts_[k], "COUNT", name_, io::linePlace(countLine_));
+        if (f.count == 0 || f.count > kMaxCount)
+          fail(name_, io::linePlace(countLine_),
+               "field " + io::quote(f.name) + " has COUNT " + std::to_string(f.count) +
+                   " (1 to 1048576 read)");
+      }
     }
   }
-  for (const char* axis : {"x", "y", "z"}) {
-    const auto f =
-        std::find_if(h.fields.begin(), h.fields.end(), [&](const Field& g) { return g.name == axis; });
-    if (f == h.fields.end())
-      fail(name, io::linePlace(h.fieldsLine), std::string("FIELDS has no '") + axis + "'");
-    if (f->count != 1)
-      fail(name, io::linePlace(countLine),
-           std::string("coordinate ") + axis + " has COUNT " + std::to_string(f->count) + ", not 1");
+
+  void checkAxes() const {
+    for (const char* axis : {"x", "y", "z"}) {
+      const auto f =
+          std::find_if(h_.fields.begin(), h_.fields.end(), [&](const Field& g) { return g.name == axis; });
+      if (f == h_.fields.end())
+        fail(name_, io::linePlace(h_.fieldsLine), std::string("FIELDS has no '") + axis + "'");
+      if (f->count != 1)
+        fail(name_, io::linePlace(countLine_),
+             std::string("coordinate ") + axis + " has COUNT " + std::to_string(f->count) + ", not 1");
+    }
   }
 
   // WIDTH × HEIGHT (an organised cloud's columns and rows) must be POINTS; old headers give only one.
-  if (haveHeight && !haveWidth) fail(name, io::linePlace(heightLine), "HEIGHT without WIDTH");
-  if (!haveWidth && !havePoints) fail(name, dataPlace, "header has neither POINTS nor WIDTH");
-  if (!haveWidth) h.width = h.points;
-  if (!haveHeight) h.height = 1;
-  if (h.height != 0 && h.width > std::numeric_limits<std::uint64_t>::max() / h.height)
-    fail(name, io::linePlace(widthLine), "WIDTH × HEIGHT is absurdly large");
-  if (!havePoints) {
-    h.points = h.width * h.height;
-    h.pointsLine = widthLine;
+  void checkDimensions() {
+    const std::string dataPlace = io::linePlace(h_.lines);
+    if (haveHeight_ && !haveWidth_) fail(name_, io::linePlace(heightLine_), "HEIGHT without WIDTH");
+    if (!haveWidth_ && !havePoints_) fail(name_, dataPlace, "header has neither POINTS nor WIDTH");
+    if (!haveWidth_) h_.width = h_.points;
+    if (!haveHeight_) h_.height = 1;
+    if (h_.height != 0 && h_.width > std::numeric_limits<std::uint64_t>::max() / h_.height)
+      fail(name_, io::linePlace(widthLine_), "WIDTH × HEIGHT is absurdly large");
+    if (!havePoints_) {
+      h_.points = h_.width * h_.height;
+      h_.pointsLine = widthLine_;
+    }
+    if (h_.width * h_.height != h_.points)
+      fail(name_, io::linePlace(h_.pointsLine),
+           "POINTS " + std::to_string(h_.points) + " is not WIDTH × HEIGHT = " + std::to_string(h_.width) +
+               " × " + std::to_string(h_.height));
   }
-  if (h.width * h.height != h.points)
-    fail(name, io::linePlace(h.pointsLine),
-         "POINTS " + std::to_string(h.points) + " is not WIDTH × HEIGHT = " + std::to_string(h.width) +
-             " × " + std::to_string(h.height));
-  return h;
+
+  io::HeaderLines lines_;
+  const std::string& name_;
+  const std::uint64_t cap_;
+  Header h_;
+  std::vector<std::string> sizes_, types_, counts_; // as listed, one per field
+  std::uint64_t sizeLine_ = 0, typeLine_ = 0, countLine_ = 0, widthLine_ = 0, heightLine_ = 0;
+  bool haveWidth_ = false, haveHeight_ = false, havePoints_ = false;
+};
+
+Header readHeader(std::istream& in, const std::string& name, std::uint64_t size) {
+  return HeaderReader(in, name, size).read();
 }
 
 // Where a kept field's values go.
