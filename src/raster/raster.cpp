@@ -43,9 +43,8 @@ void fillLine(const float* in, float* out, int n, std::ptrdiff_t stride, int max
   }
 }
 
-} // namespace
-
-Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
+// The grid over the cloud's bounds and margin; refuses one of more cells than an int32 counts.
+HeightGrid gridOver(const PointCloud& cloud, const RasterParams& p) {
   if (cloud.empty()) throw Error("raster", {}, {}, "cloud is empty");
   if (!(p.cell > 0)) throw Error("raster", {}, {}, "cell size must be positive");
   const Bounds b = bounds(cloud);
@@ -56,15 +55,24 @@ Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
     throw Error("raster", {}, {},
                 "grid of " + std::to_string(rows) + " × " + std::to_string(cols) +
                     " cells is too large; use a coarser cell");
-  Raster r;
-  r.grid = HeightGrid(x0, y0, p.cell, static_cast<int>(rows), static_cast<int>(cols));
+  return HeightGrid(x0, y0, p.cell, static_cast<int>(rows), static_cast<int>(cols));
+}
+
+// The points of each cell: those of cell k are members[start[k] .. start[k + 1]).
+struct CellMembers {
+  std::vector<std::int32_t> start, members;
+};
+
+// Buckets the points by cell (counting sort), so that each cell's statistic sees its own points;
+// sets r.pointCell.
+CellMembers bucketPoints(const PointCloud& cloud, const RasterParams& p, Raster& r) {
   const std::size_t cells = r.grid.z.size();
   const int nc = r.grid.cols, nr = r.grid.rows;
-
-  // Bucket the points by cell (counting sort), so that each cell's statistic sees its own points.
   r.pointCell.resize(cloud.size());
-  const double lx = x0 - cloud.origin.x(), ly = y0 - cloud.origin.y();
-  std::vector<std::int32_t> start(cells + 1, 0);
+  const double lx = r.grid.x0 - cloud.origin.x(), ly = r.grid.y0 - cloud.origin.y();
+  CellMembers m;
+  std::vector<std::int32_t>& start = m.start;
+  start.assign(cells + 1, 0);
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const int c = std::min(nc - 1, static_cast<int>((cloud.x[i] - lx) / p.cell));
     const int row = std::min(nr - 1, static_cast<int>((cloud.y[i] - ly) / p.cell));
@@ -72,99 +80,135 @@ Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
     ++start[static_cast<std::size_t>(r.pointCell[i]) + 1];
   }
   std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<std::int32_t> members(cloud.size());
-  {
-    std::vector<std::int32_t> next(start.begin(), start.end() - 1);
-    for (std::size_t i = 0; i < cloud.size(); ++i)
-      members[static_cast<std::size_t>(next[static_cast<std::size_t>(r.pointCell[i])]++)] =
-          static_cast<std::int32_t>(i);
-  }
-  r.state.assign(cells, CellState::Empty);
+  m.members.resize(cloud.size());
+  std::vector<std::int32_t> next(start.begin(), start.end() - 1);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    m.members[static_cast<std::size_t>(next[static_cast<std::size_t>(r.pointCell[i])]++)] =
+        static_cast<std::int32_t>(i);
+  return m;
+}
+
+// Each cell's height, the statistic of its own points' z.
+void measureCells(const PointCloud& cloud, const CellMembers& m, CellStatistic statistic, Raster& r) {
+  const int nc = r.grid.cols, nr = r.grid.rows;
+  r.state.assign(r.grid.z.size(), CellState::Empty);
   tbb::parallel_for(0, nr, [&](int row) {
     std::vector<float> z;
     for (int c = 0; c < nc; ++c) {
       const std::size_t k = static_cast<std::size_t>(row) * nc + c;
       z.clear();
-      for (auto m = start[k]; m < start[k + 1]; ++m)
+      for (auto i = m.start[k]; i < m.start[k + 1]; ++i)
         z.push_back(
-            static_cast<float>(cloud.z[static_cast<std::size_t>(members[static_cast<std::size_t>(m)])]));
+            static_cast<float>(cloud.z[static_cast<std::size_t>(m.members[static_cast<std::size_t>(i)])]));
       if (z.empty()) continue;
-      r.grid.z[k] = cellValue(z, p.statistic);
+      r.grid.z[k] = cellValue(z, statistic);
       r.state[k] = CellState::Measured;
     }
   });
+}
 
-  if (p.rejectSpikes) {
-    std::vector<float> base = r.grid.z;
-    const int w = p.spikeWindow;
-    // The window's least and greatest height, the cell itself included, by rows then columns: a
-    // cell within spikeMinDeviation of both cannot be a spike, nor of the neighbours' alone (they
-    // lie between), which is nearly every cell of real pavement.
-    std::vector<float> rowLo(cells), rowHi(cells);
-    tbb::parallel_for(0, nr, [&](int row) {
-      const float* z = &base[static_cast<std::size_t>(row) * nc];
-      for (int c = 0; c < nc; ++c) {
-        float lo = INFINITY, hi = -INFINITY;
-        for (int cc = std::max(0, c - w); cc <= std::min(nc - 1, c + w); ++cc)
-          if (!std::isnan(z[cc])) lo = std::min(lo, z[cc]), hi = std::max(hi, z[cc]);
-        rowLo[static_cast<std::size_t>(row) * nc + c] = lo;
-        rowHi[static_cast<std::size_t>(row) * nc + c] = hi;
-      }
-    });
-    tbb::parallel_for(0, nr, [&](int row) {
-      std::vector<float> nb, dev;
-      for (int c = 0; c < nc; ++c) {
-        const std::size_t k = static_cast<std::size_t>(row) * nc + c;
-        if (std::isnan(base[k])) continue;
-        float windowLo = INFINITY, windowHi = -INFINITY;
-        for (int rr = std::max(0, row - w); rr <= std::min(nr - 1, row + w); ++rr) {
-          windowLo = std::min(windowLo, rowLo[static_cast<std::size_t>(rr) * nc + c]);
-          windowHi = std::max(windowHi, rowHi[static_cast<std::size_t>(rr) * nc + c]);
-        }
-        if (!(base[k] > windowLo + p.spikeMinDeviation || base[k] < windowHi - p.spikeMinDeviation)) continue;
-        nb.clear();
-        float lo = INFINITY, hi = -INFINITY;
-        for (int dr = -w; dr <= w; ++dr)
-          for (int dc = -w; dc <= w; ++dc) {
-            if ((dr == 0 && dc == 0) || !r.grid.inside(row + dr, c + dc)) continue;
-            const float v = base[static_cast<std::size_t>(row + dr) * nc + c + dc];
-            if (std::isnan(v)) continue;
-            nb.push_back(v);
-            lo = std::min(lo, v);
-            hi = std::max(hi, v);
-          }
-        // The median lies within [lo, hi], so a cell within spikeMinDeviation of both ends cannot
-        // fail the test: skip the sorting for it (nearly every cell of real pavement).
-        if (!(base[k] > lo + p.spikeMinDeviation || base[k] < hi - p.spikeMinDeviation)) continue;
-        if (nb.size() < 4) continue;
-        const auto mid = nb.begin() + static_cast<std::ptrdiff_t>(nb.size() / 2);
-        std::nth_element(nb.begin(), mid, nb.end());
-        const float median = *mid;
-        dev.clear();
-        for (float v : nb) dev.push_back(std::abs(v - median));
-        const auto dmid = dev.begin() + static_cast<std::ptrdiff_t>(dev.size() / 2);
-        std::nth_element(dev.begin(), dmid, dev.end());
-        const double sigma = 1.4826 * *dmid;
-        if (std::abs(base[k] - median) > std::max(p.spikeMinDeviation, p.spikeSigma * sigma)) {
-          r.grid.z[k] = kNaN;
-          r.state[k] = CellState::Spike;
-        }
-      }
-    });
-    for (std::size_t i = 0; i < cloud.size(); ++i)
-      if (r.state[static_cast<std::size_t>(r.pointCell[i])] == CellState::Spike) r.pointCell[i] = -1;
+// A measured cell is a spike when it lies farther from its window's median than spikeSigma robust
+// standard deviations (1.4826 · MAD) and spikeMinDeviation. Heights are read from `base`, the grid
+// before any cell is rejected.
+class SpikeTest {
+public:
+  SpikeTest(const std::vector<float>& base, const HeightGrid& grid, const RasterParams& p)
+      : base_(base), grid_(grid), p_(p), nc_(grid.cols), nr_(grid.rows), w_(p.spikeWindow),
+        rowLo_(base.size()), rowHi_(base.size()) {
+    findRowExtremes();
   }
 
-  // Holes: linear interpolation along rows and along columns between measured cells; the mean of
-  // both where both reach a cell.
+  bool spike(int row, int c, std::vector<float>& nb, std::vector<float>& dev) const {
+    const std::size_t k = static_cast<std::size_t>(row) * nc_ + c;
+    if (std::isnan(base_[k])) return false;
+    float windowLo = INFINITY, windowHi = -INFINITY;
+    for (int rr = std::max(0, row - w_); rr <= std::min(nr_ - 1, row + w_); ++rr) {
+      windowLo = std::min(windowLo, rowLo_[static_cast<std::size_t>(rr) * nc_ + c]);
+      windowHi = std::max(windowHi, rowHi_[static_cast<std::size_t>(rr) * nc_ + c]);
+    }
+    if (!(base_[k] > windowLo + p_.spikeMinDeviation || base_[k] < windowHi - p_.spikeMinDeviation))
+      return false;
+    nb.clear();
+    float lo = INFINITY, hi = -INFINITY;
+    for (int dr = -w_; dr <= w_; ++dr)
+      for (int dc = -w_; dc <= w_; ++dc) {
+        if ((dr == 0 && dc == 0) || !grid_.inside(row + dr, c + dc)) continue;
+        const float v = base_[static_cast<std::size_t>(row + dr) * nc_ + c + dc];
+        if (std::isnan(v)) continue;
+        nb.push_back(v);
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+    // The median lies within [lo, hi], so a cell within spikeMinDeviation of both ends cannot
+    // fail the test: skip the sorting for it (nearly every cell of real pavement).
+    if (!(base_[k] > lo + p_.spikeMinDeviation || base_[k] < hi - p_.spikeMinDeviation)) return false;
+    if (nb.size() < 4) return false;
+    const auto mid = nb.begin() + static_cast<std::ptrdiff_t>(nb.size() / 2);
+    std::nth_element(nb.begin(), mid, nb.end());
+    const float median = *mid;
+    dev.clear();
+    for (float v : nb) dev.push_back(std::abs(v - median));
+    const auto dmid = dev.begin() + static_cast<std::ptrdiff_t>(dev.size() / 2);
+    std::nth_element(dev.begin(), dmid, dev.end());
+    const double sigma = 1.4826 * *dmid;
+    return std::abs(base_[k] - median) > std::max(p_.spikeMinDeviation, p_.spikeSigma * sigma);
+  }
+
+private:
+  // The window's least and greatest height, the cell itself included, by rows then columns: a
+  // cell within spikeMinDeviation of both cannot be a spike, nor of the neighbours' alone (they
+  // lie between), which is nearly every cell of real pavement.
+  void findRowExtremes() {
+    tbb::parallel_for(0, nr_, [&](int row) {
+      const float* z = &base_[static_cast<std::size_t>(row) * nc_];
+      for (int c = 0; c < nc_; ++c) {
+        float lo = INFINITY, hi = -INFINITY;
+        for (int cc = std::max(0, c - w_); cc <= std::min(nc_ - 1, c + w_); ++cc)
+          if (!std::isnan(z[cc])) lo = std::min(lo, z[cc]), hi = std::max(hi, z[cc]);
+        rowLo_[static_cast<std::size_t>(row) * nc_ + c] = lo;
+        rowHi_[static_cast<std::size_t>(row) * nc_ + c] = hi;
+      }
+    });
+  }
+
+  const std::vector<float>& base_;
+  const HeightGrid& grid_;
+  const RasterParams& p_;
+  const int nc_, nr_, w_;
+  std::vector<float> rowLo_, rowHi_;
+};
+
+// Spike cells become NaN, and their points lose their cell.
+void rejectSpikes(const RasterParams& p, Raster& r) {
+  const std::vector<float> base = r.grid.z;
+  const int nc = r.grid.cols, nr = r.grid.rows;
+  const SpikeTest test(base, r.grid, p);
+  tbb::parallel_for(0, nr, [&](int row) {
+    std::vector<float> nb, dev;
+    for (int c = 0; c < nc; ++c) {
+      if (!test.spike(row, c, nb, dev)) continue;
+      const std::size_t k = static_cast<std::size_t>(row) * nc + c;
+      r.grid.z[k] = kNaN;
+      r.state[k] = CellState::Spike;
+    }
+  });
+  for (std::size_t i = 0; i < r.pointCell.size(); ++i)
+    if (r.state[static_cast<std::size_t>(r.pointCell[i])] == CellState::Spike) r.pointCell[i] = -1;
+}
+
+// Holes: linear interpolation along rows and along columns between measured cells; the mean of
+// both where both reach a cell. Counts the cells of each state.
+void fillHoles(int maxFillGap, Raster& r) {
+  const std::size_t cells = r.grid.z.size();
+  const int nc = r.grid.cols, nr = r.grid.rows;
   std::vector<float> alongRows(cells, kNaN), alongCols(cells, kNaN);
   tbb::parallel_for(0, nr, [&](int row) {
     const std::size_t k = static_cast<std::size_t>(row) * nc;
-    fillLine(&r.grid.z[k], &alongRows[k], nc, 1, p.maxFillGap);
+    fillLine(&r.grid.z[k], &alongRows[k], nc, 1, maxFillGap);
   });
   tbb::parallel_for(0, nc, [&](int c) {
     fillLine(&r.grid.z[static_cast<std::size_t>(c)], &alongCols[static_cast<std::size_t>(c)], nr, nc,
-             p.maxFillGap);
+             maxFillGap);
   });
   for (std::size_t k = 0; k < cells; ++k) {
     if (r.state[k] == CellState::Measured) {
@@ -184,6 +228,17 @@ Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
       ++r.interpolatedCells;
     }
   }
+}
+
+} // namespace
+
+Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
+  Raster r;
+  r.grid = gridOver(cloud, p);
+  const CellMembers members = bucketPoints(cloud, p, r);
+  measureCells(cloud, members, p.statistic, r);
+  if (p.rejectSpikes) rejectSpikes(p, r);
+  fillHoles(p.maxFillGap, r);
   return r;
 }
 
