@@ -316,6 +316,78 @@ void validate(const SurfaceParams& p) {
   }
 }
 
+// What the distresses and features listed in one bin do at (x, y), summed in the bin's order: the walk
+// that evaluate and heightAt share. A crack is the deepest of its segments, handed on (with the ruts'
+// and potholes' own depths) to `own(cls, index, depth)`; a marking, the one of most paint.
+struct BinWalk {
+  double delta = 0; // m, the distresses' change of the height
+  double paint = 0; // the strongest marking's cover, 0..1
+  const Marking* marking = nullptr;
+  double casting = 0, castingReflectance = 0; // a manhole's relative height, where one was met
+};
+
+// The walk; true where it met a manhole's casting, which replaces the asphalt, its texture and any
+// distress (the walk stops there, `w.casting` set).
+template <class Own>
+bool walkBin(const SurfaceData& d, int b, double x, double y, BinWalk& w, const Own& own) {
+  const SurfaceParams& p = d.params;
+  int crack = -1;
+  double crackDepth = 0;
+  auto flushCrack = [&] {
+    if (crack < 0) return;
+    w.delta -= crackDepth;
+    own(PointClass::Crack, crack, crackDepth);
+    crack = -1;
+    crackDepth = 0;
+  };
+  for (std::uint32_t k = d.binStart[static_cast<std::size_t>(b)];
+       k < d.binStart[static_cast<std::size_t>(b) + 1]; ++k) {
+    const Primitive& q = d.primitives[d.binItems[k]];
+    switch (q.kind) {
+    case Kind::Rut: {
+      double depth = 0;
+      w.delta += rutDelta(d.rutTables[q.index], x, y, &depth);
+      own(PointClass::Rut, static_cast<int>(q.index), depth);
+      break;
+    }
+    case Kind::Pothole: {
+      const double depth = potholeDepth(p.potholes[q.index], x, y);
+      w.delta -= depth;
+      own(PointClass::Pothole, static_cast<int>(q.index), depth);
+      break;
+    }
+    case Kind::CrackSegment: {
+      const CrackSegment& s = d.segments[q.index];
+      if (s.crack != crack) {
+        flushCrack();
+        crack = s.crack;
+      }
+      crackDepth = std::max(crackDepth, segmentDepth(p, s, x, y));
+      break;
+    }
+    case Kind::Manhole:
+      if (manholeAt(p.manholes[q.index], d.manholeSinCos[q.index], x, y, &w.casting, &w.castingReflectance))
+        return true;
+      break;
+    case Kind::Marking: {
+      const double c = markingCover(p.markings[q.index], d.markingSinCos[q.index], x, y);
+      if (c > w.paint) {
+        w.paint = c;
+        w.marking = &p.markings[q.index];
+      }
+      break;
+    }
+    }
+  }
+  flushCrack();
+  return false;
+}
+
+// The texture under a marking's paint: smoothed by it, raised by its thickness.
+double paintedTexture(const BinWalk& w, double tex) {
+  return w.marking ? tex * (1 - w.paint * (1 - w.marking->smoothing)) + w.paint * w.marking->thickness : tex;
+}
+
 } // namespace
 
 Evaluation evaluate(const SurfaceData& d, double x, double y) {
@@ -331,85 +403,36 @@ Evaluation evaluate(const SurfaceData& d, double x, double y) {
     e.reflectance = reflectance;
     return e;
   }
-  double delta = 0, paint = 0;
-  const Marking* marking = nullptr;
-  int crack = -1;
-  double crackDepth = 0;
   bool inPothole = false;
-  auto consider = [&](double own, int id, PointClass cls) {
+  BinWalk w;
+  const bool casting = walkBin(d, b, x, y, w, [&](PointClass cls, int index, double own) {
+    const auto i = static_cast<std::size_t>(index);
+    const int id = cls == PointClass::Rut       ? p.ruts[i].id
+                   : cls == PointClass::Pothole ? p.potholes[i].id
+                                                : p.cracks[i].id;
+    if (cls == PointClass::Pothole) inPothole = inPothole || own > p.footprintDepth;
     if (own > e.bestDepth) {
       e.bestDepth = own;
       e.bestDistress = id;
       e.bestClass = cls;
     }
-  };
-  auto flushCrack = [&] {
-    if (crack < 0) return;
-    delta -= crackDepth;
-    consider(crackDepth, p.cracks[static_cast<std::size_t>(crack)].id, PointClass::Crack);
-    crack = -1;
-    crackDepth = 0;
-  };
-  for (std::uint32_t k = d.binStart[static_cast<std::size_t>(b)];
-       k < d.binStart[static_cast<std::size_t>(b) + 1]; ++k) {
-    const Primitive& q = d.primitives[d.binItems[k]];
-    switch (q.kind) {
-    case Kind::Rut: {
-      double own = 0;
-      const RutTable& t = d.rutTables[q.index];
-      delta += rutDelta(t, x, y, &own);
-      consider(own, p.ruts[q.index].id, PointClass::Rut);
-      break;
-    }
-    case Kind::Pothole: {
-      const double own = potholeDepth(p.potholes[q.index], x, y);
-      delta -= own;
-      inPothole = inPothole || own > p.footprintDepth;
-      consider(own, p.potholes[q.index].id, PointClass::Pothole);
-      break;
-    }
-    case Kind::CrackSegment: {
-      const CrackSegment& s = d.segments[q.index];
-      if (s.crack != crack) {
-        flushCrack();
-        crack = s.crack;
-      }
-      crackDepth = std::max(crackDepth, segmentDepth(p, s, x, y));
-      break;
-    }
-    case Kind::Manhole: {
-      double rel = 0, refl = 0;
-      if (manholeAt(p.manholes[q.index], d.manholeSinCos[q.index], x, y, &rel, &refl)) {
-        // A rigid casting: it replaces the asphalt, its texture and any distress.
-        e = Evaluation{};
-        e.z = e.intact = base + rel;
-        e.feature = Feature::Manhole;
-        e.reflectance = refl;
-        return e;
-      }
-      break;
-    }
-    case Kind::Marking: {
-      const double c = markingCover(p.markings[q.index], d.markingSinCos[q.index], x, y);
-      if (c > paint) {
-        paint = c;
-        marking = &p.markings[q.index];
-      }
-      break;
-    }
-    }
+  });
+  if (casting) {
+    e = Evaluation{};
+    e.z = e.intact = base + w.casting;
+    e.feature = Feature::Manhole;
+    e.reflectance = w.castingReflectance;
+    return e;
   }
-  flushCrack();
-  double texture = tex;
-  if (marking) {
-    texture = tex * (1 - paint * (1 - marking->smoothing)) + paint * marking->thickness;
-    reflectance += paint * (marking->reflectance - reflectance);
-    if (paint >= 0.5) e.feature = Feature::Marking;
+  const double texture = paintedTexture(w, tex);
+  if (w.marking) {
+    reflectance += w.paint * (w.marking->reflectance - reflectance);
+    if (w.paint >= 0.5) e.feature = Feature::Marking;
   }
   if (inPothole) reflectance *= 0.75; // exposed, darker base course
   if (e.bestClass == PointClass::Crack && e.bestDepth > p.footprintDepth) reflectance *= 0.5; // shadowed
   e.intact = base + texture;
-  e.z = e.intact + delta;
+  e.z = e.intact + w.delta;
   if (e.bestDepth < p.footprintDepth || e.bestDepth <= 0) {
     e.bestClass = PointClass::Intact;
     e.bestDistress = 0;
@@ -419,53 +442,13 @@ Evaluation evaluate(const SurfaceData& d, double x, double y) {
 }
 
 double heightAt(const SurfaceData& d, double x, double y) {
-  const SurfaceParams& p = d.params;
-  const double base = baseHeight(p, x, y);
+  const double base = baseHeight(d.params, x, y);
   const double tex = d.texture.bilinear(x, y);
   const int b = d.binOf(x, y);
   if (b < 0) return base + tex;
-  double delta = 0, paint = 0, crackDepth = 0;
-  const Marking* marking = nullptr;
-  int crack = -1;
-  for (std::uint32_t k = d.binStart[static_cast<std::size_t>(b)];
-       k < d.binStart[static_cast<std::size_t>(b) + 1]; ++k) {
-    const Primitive& q = d.primitives[d.binItems[k]];
-    switch (q.kind) {
-    case Kind::Rut: {
-      double own = 0;
-      delta += rutDelta(d.rutTables[q.index], x, y, &own);
-      break;
-    }
-    case Kind::Pothole: delta -= potholeDepth(p.potholes[q.index], x, y); break;
-    case Kind::CrackSegment: {
-      const CrackSegment& s = d.segments[q.index];
-      if (s.crack != crack) {
-        delta -= crackDepth;
-        crackDepth = 0;
-        crack = s.crack;
-      }
-      crackDepth = std::max(crackDepth, segmentDepth(p, s, x, y));
-      break;
-    }
-    case Kind::Manhole: {
-      double rel = 0, refl = 0;
-      if (manholeAt(p.manholes[q.index], d.manholeSinCos[q.index], x, y, &rel, &refl)) return base + rel;
-      break;
-    }
-    case Kind::Marking: {
-      const double c = markingCover(p.markings[q.index], d.markingSinCos[q.index], x, y);
-      if (c > paint) {
-        paint = c;
-        marking = &p.markings[q.index];
-      }
-      break;
-    }
-    }
-  }
-  delta -= crackDepth;
-  const double texture =
-      marking ? tex * (1 - paint * (1 - marking->smoothing)) + paint * marking->thickness : tex;
-  return base + texture + delta;
+  BinWalk w;
+  if (walkBin(d, b, x, y, w, [](PointClass, int, double) {})) return base + w.casting;
+  return base + paintedTexture(w, tex) + w.delta;
 }
 
 DistressRef findDistress(const SurfaceParams& p, int id) {
