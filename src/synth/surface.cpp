@@ -465,57 +465,58 @@ DistressRef findDistress(const SurfaceParams& p, int id) {
 
 using namespace detail;
 
-Surface makeSurface(const SurfaceParams& params) {
-  validate(params);
-  {
-    std::vector<int> ids;
-    for (const auto& r : params.ruts) ids.push_back(r.id);
-    for (const auto& h : params.potholes) ids.push_back(h.id);
-    for (const auto& c : params.cracks) ids.push_back(c.id);
-    std::sort(ids.begin(), ids.end());
-    for (std::size_t i = 0; i < ids.size(); ++i) {
-      check(ids[i] > 0, "distress ids must be positive");
-      check(i == 0 || ids[i] != ids[i - 1], "distress id " + std::to_string(ids[i]) + " is used twice");
-    }
-  }
-  auto d = std::make_shared<SurfaceData>();
-  d->params = params;
-  const SurfaceParams& p = d->params;
-  d->domain = Eigen::AlignedBox2d(Eigen::Vector2d(-p.margin, -p.margin),
-                                  Eigen::Vector2d(p.width + p.margin, p.length + p.margin));
-  d->texture = renderTexture(p.texture, d->domain, key(p.seed, 0x7e));
-  {
-    const auto [lo, hi] = std::minmax_element(d->texture.v.begin(), d->texture.v.end());
-    d->textureLo = *lo;
-    d->textureHi = *hi;
-    std::vector<double> rows(static_cast<std::size_t>(d->texture.ny));
-    tbb::parallel_for(0, d->texture.ny, [&](int j) {
-      double s = 0;
-      const float* v = &d->texture.v[static_cast<std::size_t>(j) * d->texture.nx];
-      for (int i = 0; i < d->texture.nx; ++i) s += static_cast<double>(v[i]) * v[i];
-      rows[static_cast<std::size_t>(j)] = s;
-    });
-    double s = 0;
-    for (double r : rows) s += r;
-    d->textureRms = std::sqrt(s / static_cast<double>(d->texture.v.size()));
-  }
+namespace {
 
-  const double y0 = d->domain.min().y(), y1 = d->domain.max().y();
+void checkIds(const SurfaceParams& p) {
+  std::vector<int> ids;
+  for (const auto& r : p.ruts) ids.push_back(r.id);
+  for (const auto& h : p.potholes) ids.push_back(h.id);
+  for (const auto& c : p.cracks) ids.push_back(c.id);
+  std::sort(ids.begin(), ids.end());
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    check(ids[i] > 0, "distress ids must be positive");
+    check(i == 0 || ids[i] != ids[i - 1], "distress id " + std::to_string(ids[i]) + " is used twice");
+  }
+}
+
+// The texture's range and RMS; the rows' sums of squares are added in row order, so the RMS is the
+// same on any thread count.
+void measureTexture(SurfaceData& d) {
+  const auto [lo, hi] = std::minmax_element(d.texture.v.begin(), d.texture.v.end());
+  d.textureLo = *lo;
+  d.textureHi = *hi;
+  std::vector<double> rows(static_cast<std::size_t>(d.texture.ny));
+  tbb::parallel_for(0, d.texture.ny, [&](int j) {
+    double s = 0;
+    const float* v = &d.texture.v[static_cast<std::size_t>(j) * d.texture.nx];
+    for (int i = 0; i < d.texture.nx; ++i) s += static_cast<double>(v[i]) * v[i];
+    rows[static_cast<std::size_t>(j)] = s;
+  });
+  double s = 0;
+  for (double r : rows) s += r;
+  d.textureRms = std::sqrt(s / static_cast<double>(d.texture.v.size()));
+}
+
+// The primitives, each with the box where it can change the surface and how far, in the order a bin
+// lists them: ruts, potholes, crack segments, manholes, markings.
+void addRutsAndPotholes(SurfaceData& d) {
+  const SurfaceParams& p = d.params;
+  const double y0 = d.domain.min().y(), y1 = d.domain.max().y();
   for (std::uint32_t i = 0; i < p.ruts.size(); ++i) {
     const Rut& r = p.ruts[i];
     RutTable t = makeRutTable(r, y0, y1);
     const Eigen::AlignedBox2d box(Eigen::Vector2d(t.minCentre - t.maxHalfWidth, std::max(r.start, y0)),
                                   Eigen::Vector2d(t.maxCentre + t.maxHalfWidth, std::min(r.end, y1)));
-    d->primitives.push_back({Kind::Rut, i, box, -t.maxDepth, t.maxHeave});
-    d->rutTables.push_back(std::move(t));
+    d.primitives.push_back({Kind::Rut, i, box, -t.maxDepth, t.maxHeave});
+    d.rutTables.push_back(std::move(t));
   }
-  for (std::uint32_t i = 0; i < p.potholes.size(); ++i) {
-    const Pothole& h = p.potholes[i];
-    double reach = 1;
-    for (double a : h.lobes) reach += std::abs(a);
-    const Eigen::Vector2d e = Eigen::Vector2d::Constant(h.diameter / 2 * reach);
-    d->primitives.push_back({Kind::Pothole, i, Eigen::AlignedBox2d(h.centre - e, h.centre + e), -h.depth, 0});
-  }
+  for (std::uint32_t i = 0; i < p.potholes.size(); ++i)
+    d.primitives.push_back({Kind::Pothole, i, reach(p.potholes[i]), -p.potholes[i].depth, 0});
+}
+
+// A crack's branches cut into their segments, each knowing its arc length along the branch (the taper).
+void addCrackSegments(SurfaceData& d) {
+  const SurfaceParams& p = d.params;
   for (std::size_t c = 0; c < p.cracks.size(); ++c) {
     const Crack& crack = p.cracks[c];
     for (const CrackBranch& br : crack.branches) {
@@ -537,103 +538,128 @@ Surface makeSurface(const SurfaceParams& params) {
         s0 += s.len;
         const Eigen::Vector2d e = Eigen::Vector2d::Constant(crack.width * br.widthScale / 2);
         Eigen::AlignedBox2d box(s.a.cwiseMin(s.b) - e, s.a.cwiseMax(s.b) + e);
-        d->primitives.push_back({Kind::CrackSegment, static_cast<std::uint32_t>(d->segments.size()), box,
-                                 -crack.depth * br.widthScale, 0});
-        d->segments.push_back(s);
+        d.primitives.push_back({Kind::CrackSegment, static_cast<std::uint32_t>(d.segments.size()), box,
+                                -crack.depth * br.widthScale, 0});
+        d.segments.push_back(s);
       }
     }
   }
+}
+
+void addManholesAndMarkings(SurfaceData& d) {
+  const SurfaceParams& p = d.params;
   for (const Manhole& m : p.manholes)
-    d->manholeSinCos.emplace_back(std::sin(m.patternAngle), std::cos(m.patternAngle));
-  for (const Marking& m : p.markings) d->markingSinCos.emplace_back(std::sin(m.angle), std::cos(m.angle));
+    d.manholeSinCos.emplace_back(std::sin(m.patternAngle), std::cos(m.patternAngle));
+  for (const Marking& m : p.markings) d.markingSinCos.emplace_back(std::sin(m.angle), std::cos(m.angle));
   for (std::uint32_t i = 0; i < p.manholes.size(); ++i) {
     const Manhole& m = p.manholes[i];
     const Eigen::Vector2d e = Eigen::Vector2d::Constant(manholeReach(m));
-    d->primitives.push_back({Kind::Manhole, i, Eigen::AlignedBox2d(m.centre - e, m.centre + e),
-                             std::min({-m.gapDepth, m.coverOffset, m.frameOffset, 0.0}),
-                             std::max({m.coverOffset + m.patternHeight, m.frameOffset, 0.0})});
+    d.primitives.push_back({Kind::Manhole, i, Eigen::AlignedBox2d(m.centre - e, m.centre + e),
+                            std::min({-m.gapDepth, m.coverOffset, m.frameOffset, 0.0}),
+                            std::max({m.coverOffset + m.patternHeight, m.frameOffset, 0.0})});
   }
   for (std::uint32_t i = 0; i < p.markings.size(); ++i)
-    d->primitives.push_back(
+    d.primitives.push_back(
         {Kind::Marking, i, markingBox(p.markings[i]), 0, std::max(0.0, p.markings[i].thickness)});
+}
 
-  // The bin index (CSR), primitives in their order within each bin.
-  d->bin = p.binSize;
-  d->invBin = 1 / p.binSize;
-  d->bx0 = d->domain.min().x();
-  d->by0 = d->domain.min().y();
-  d->nbx = std::max(1, static_cast<int>(std::ceil(d->domain.sizes().x() / d->bin)));
-  d->nby = std::max(1, static_cast<int>(std::ceil(d->domain.sizes().y() / d->bin)));
-  const std::size_t nbins = static_cast<std::size_t>(d->nbx) * static_cast<std::size_t>(d->nby);
+// The bins (inclusive ranges) a box touches.
+struct BinRange {
+  int bx0, bx1, by0, by1;
+};
+BinRange binsOf(const SurfaceData& d, const Eigen::AlignedBox2d& box) {
+  return {std::max(0, static_cast<int>(std::floor((box.min().x() - d.bx0) / d.bin))),
+          std::min(d.nbx - 1, static_cast<int>(std::floor((box.max().x() - d.bx0) / d.bin))),
+          std::max(0, static_cast<int>(std::floor((box.min().y() - d.by0) / d.bin))),
+          std::min(d.nby - 1, static_cast<int>(std::floor((box.max().y() - d.by0) / d.bin)))};
+}
+
+// The bin index (CSR): counted, then filled, primitives in their order within each bin.
+void indexBins(SurfaceData& d) {
+  const SurfaceParams& p = d.params;
+  d.bin = p.binSize;
+  d.invBin = 1 / p.binSize;
+  d.bx0 = d.domain.min().x();
+  d.by0 = d.domain.min().y();
+  d.nbx = std::max(1, static_cast<int>(std::ceil(d.domain.sizes().x() / d.bin)));
+  d.nby = std::max(1, static_cast<int>(std::ceil(d.domain.sizes().y() / d.bin)));
+  const std::size_t nbins = static_cast<std::size_t>(d.nbx) * static_cast<std::size_t>(d.nby);
   check(nbins < 200000000, "too many index bins; use a larger bin size");
-  auto binRange = [&](const Eigen::AlignedBox2d& box, int& bx0, int& bx1, int& by0, int& by1) {
-    bx0 = std::max(0, static_cast<int>(std::floor((box.min().x() - d->bx0) / d->bin)));
-    bx1 = std::min(d->nbx - 1, static_cast<int>(std::floor((box.max().x() - d->bx0) / d->bin)));
-    by0 = std::max(0, static_cast<int>(std::floor((box.min().y() - d->by0) / d->bin)));
-    by1 = std::min(d->nby - 1, static_cast<int>(std::floor((box.max().y() - d->by0) / d->bin)));
-  };
-  d->binStart.assign(nbins + 1, 0);
-  for (const Primitive& q : d->primitives) {
-    int bx0, bx1, by0, by1;
-    binRange(q.box, bx0, bx1, by0, by1);
-    for (int by = by0; by <= by1; ++by)
-      for (int bx = bx0; bx <= bx1; ++bx) ++d->binStart[static_cast<std::size_t>(by) * d->nbx + bx + 1];
+  d.binStart.assign(nbins + 1, 0);
+  for (const Primitive& q : d.primitives) {
+    const BinRange r = binsOf(d, q.box);
+    for (int by = r.by0; by <= r.by1; ++by)
+      for (int bx = r.bx0; bx <= r.bx1; ++bx) ++d.binStart[static_cast<std::size_t>(by) * d.nbx + bx + 1];
   }
-  for (std::size_t k = 0; k < nbins; ++k) d->binStart[k + 1] += d->binStart[k];
-  d->binItems.resize(d->binStart[nbins]);
-  {
-    std::vector<std::uint32_t> fill(d->binStart.begin(), d->binStart.end() - 1);
-    for (std::uint32_t qi = 0; qi < d->primitives.size(); ++qi) {
-      int bx0, bx1, by0, by1;
-      binRange(d->primitives[qi].box, bx0, bx1, by0, by1);
-      for (int by = by0; by <= by1; ++by)
-        for (int bx = bx0; bx <= bx1; ++bx)
-          d->binItems[fill[static_cast<std::size_t>(by) * d->nbx + bx]++] = qi;
-    }
+  for (std::size_t k = 0; k < nbins; ++k) d.binStart[k + 1] += d.binStart[k];
+  d.binItems.resize(d.binStart[nbins]);
+  std::vector<std::uint32_t> fill(d.binStart.begin(), d.binStart.end() - 1);
+  for (std::uint32_t qi = 0; qi < d.primitives.size(); ++qi) {
+    const BinRange r = binsOf(d, d.primitives[qi].box);
+    for (int by = r.by0; by <= r.by1; ++by)
+      for (int bx = r.bx0; bx <= r.bx1; ++bx)
+        d.binItems[fill[static_cast<std::size_t>(by) * d.nbx + bx]++] = qi;
   }
+}
 
-  // Conservative height bounds per bin, for the ray march. The sag and the swell are curved: a bin's
-  // corners bound them within κ·(dx² + dy²)/8 (bilinear interpolation's error), here twice that.
-  d->binLo.assign(nbins, 0);
-  d->binHi.assign(nbins, 0);
-  const double curved = swellCurvature(p.swell) + 8 * std::abs(p.sag) / (p.width * p.width);
-  const double bend = curved * d->bin * d->bin / 2;
-  const Raster& t = d->texture;
-  tbb::parallel_for(0, d->nby, [&](int by) {
-    for (int bx = 0; bx < d->nbx; ++bx) {
-      const double xa = d->bx0 + bx * d->bin, xb = xa + d->bin, ya = d->by0 + by * d->bin, yb = ya + d->bin;
-      double bLo = std::numeric_limits<double>::infinity(), bHi = -bLo;
-      // The base is linear in x on either side of the crown: its extremes are at the corners and the crown.
-      const bool crownInside = p.crown && xa < p.width / 2 && p.width / 2 < xb;
-      for (double x : {xa, xb, crownInside ? p.width / 2 : xa})
-        for (double y : {ya, yb}) {
-          const double z = baseHeight(p, x, y);
-          bLo = std::min(bLo, z);
-          bHi = std::max(bHi, z);
-        }
-      if (p.gradeChange != 0) { // the vertical curve's extreme inside the bin
-        const double ye = -p.grade / p.gradeChange;
-        if (ya < ye && ye < yb)
-          for (double x : {xa, xb}) {
-            bLo = std::min(bLo, baseHeight(p, x, ye));
-            bHi = std::max(bHi, baseHeight(p, x, ye));
-          }
+// The base surface's range over the cell [xa, xb] × [ya, yb]. The base is linear in x on either side
+// of the crown: its extremes are at the corners and the crown, and at the vertical curve's extreme.
+void baseRange(const SurfaceParams& p, double xa, double xb, double ya, double yb, double& lo, double& hi) {
+  lo = std::numeric_limits<double>::infinity();
+  hi = -lo;
+  const bool crownInside = p.crown && xa < p.width / 2 && p.width / 2 < xb;
+  for (double x : {xa, xb, crownInside ? p.width / 2 : xa})
+    for (double y : {ya, yb}) {
+      const double z = baseHeight(p, x, y);
+      lo = std::min(lo, z);
+      hi = std::max(hi, z);
+    }
+  if (p.gradeChange != 0) {
+    const double ye = -p.grade / p.gradeChange;
+    if (ya < ye && ye < yb)
+      for (double x : {xa, xb}) {
+        lo = std::min(lo, baseHeight(p, x, ye));
+        hi = std::max(hi, baseHeight(p, x, ye));
       }
-      const int i0 = std::clamp(static_cast<int>(std::floor((xa - t.x0) / t.cell)) - 1, 0, t.nx - 1);
-      const int i1 = std::clamp(static_cast<int>(std::ceil((xb - t.x0) / t.cell)) + 1, 0, t.nx - 1);
-      const int j0 = std::clamp(static_cast<int>(std::floor((ya - t.y0) / t.cell)) - 1, 0, t.ny - 1);
-      const int j1 = std::clamp(static_cast<int>(std::ceil((yb - t.y0) / t.cell)) + 1, 0, t.ny - 1);
-      float tLo = 0, tHi = 0;
-      for (int j = j0; j <= j1; ++j)
-        for (int i = i0; i <= i1; ++i) {
-          tLo = std::min(tLo, t.at(i, j));
-          tHi = std::max(tHi, t.at(i, j));
-        }
+  }
+}
+
+// The texture raster's range over the nodes around the cell [xa, xb] × [ya, yb] (and zero).
+void textureRange(const Raster& t, double xa, double xb, double ya, double yb, float& lo, float& hi) {
+  const int i0 = std::clamp(static_cast<int>(std::floor((xa - t.x0) / t.cell)) - 1, 0, t.nx - 1);
+  const int i1 = std::clamp(static_cast<int>(std::ceil((xb - t.x0) / t.cell)) + 1, 0, t.nx - 1);
+  const int j0 = std::clamp(static_cast<int>(std::floor((ya - t.y0) / t.cell)) - 1, 0, t.ny - 1);
+  const int j1 = std::clamp(static_cast<int>(std::ceil((yb - t.y0) / t.cell)) + 1, 0, t.ny - 1);
+  lo = 0;
+  hi = 0;
+  for (int j = j0; j <= j1; ++j)
+    for (int i = i0; i <= i1; ++i) {
+      lo = std::min(lo, t.at(i, j));
+      hi = std::max(hi, t.at(i, j));
+    }
+}
+
+// Conservative height bounds per bin, for the ray march. The sag and the swell are curved: a bin's
+// corners bound them within κ·(dx² + dy²)/8 (bilinear interpolation's error), here twice that.
+void boundBins(SurfaceData& d) {
+  const SurfaceParams& p = d.params;
+  const std::size_t nbins = static_cast<std::size_t>(d.nbx) * static_cast<std::size_t>(d.nby);
+  d.binLo.assign(nbins, 0);
+  d.binHi.assign(nbins, 0);
+  const double curved = swellCurvature(p.swell) + 8 * std::abs(p.sag) / (p.width * p.width);
+  const double bend = curved * d.bin * d.bin / 2;
+  tbb::parallel_for(0, d.nby, [&](int by) {
+    for (int bx = 0; bx < d.nbx; ++bx) {
+      const double xa = d.bx0 + bx * d.bin, xb = xa + d.bin, ya = d.by0 + by * d.bin, yb = ya + d.bin;
+      double bLo, bHi;
+      baseRange(p, xa, xb, ya, yb, bLo, bHi);
+      float tLo, tHi;
+      textureRange(d.texture, xa, xb, ya, yb, tLo, tHi);
       double lo = 0, hi = 0;
-      const std::size_t b = static_cast<std::size_t>(by) * d->nbx + bx;
+      const std::size_t b = static_cast<std::size_t>(by) * d.nbx + bx;
       const Eigen::AlignedBox2d cellBox(Eigen::Vector2d(xa, ya), Eigen::Vector2d(xb, yb));
-      for (std::uint32_t k = d->binStart[b]; k < d->binStart[b + 1]; ++k) {
-        const auto [l, h] = boundsIn(*d, d->primitives[d->binItems[k]], cellBox);
+      for (std::uint32_t k = d.binStart[b]; k < d.binStart[b + 1]; ++k) {
+        const auto [l, h] = boundsIn(d, d.primitives[d.binItems[k]], cellBox);
         lo += l;
         hi += h;
       }
@@ -641,12 +667,31 @@ Surface makeSurface(const SurfaceParams& params) {
         bLo -= bend;
         bHi += bend;
       }
-      d->binLo[b] = static_cast<float>(bLo + tLo + lo - 1e-5);
-      d->binHi[b] = static_cast<float>(bHi + tHi + hi + 1e-5);
+      d.binLo[b] = static_cast<float>(bLo + tLo + lo - 1e-5);
+      d.binHi[b] = static_cast<float>(bHi + tHi + hi + 1e-5);
     }
   });
-  d->zLo = *std::min_element(d->binLo.begin(), d->binLo.end());
-  d->zHi = *std::max_element(d->binHi.begin(), d->binHi.end());
+  d.zLo = *std::min_element(d.binLo.begin(), d.binLo.end());
+  d.zHi = *std::max_element(d.binHi.begin(), d.binHi.end());
+}
+
+} // namespace
+
+Surface makeSurface(const SurfaceParams& params) {
+  validate(params);
+  checkIds(params);
+  auto d = std::make_shared<SurfaceData>();
+  d->params = params;
+  const SurfaceParams& p = d->params;
+  d->domain = Eigen::AlignedBox2d(Eigen::Vector2d(-p.margin, -p.margin),
+                                  Eigen::Vector2d(p.width + p.margin, p.length + p.margin));
+  d->texture = renderTexture(p.texture, d->domain, key(p.seed, 0x7e));
+  measureTexture(*d);
+  addRutsAndPotholes(*d);
+  addCrackSegments(*d);
+  addManholesAndMarkings(*d);
+  indexBins(*d);
+  boundBins(*d);
   return Surface(std::move(d));
 }
 
