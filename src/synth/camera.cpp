@@ -49,23 +49,12 @@ double refine(const G& g, double ta, double ga, double tb, double gb, double tol
   return 0.5 * (ta + tb);
 }
 
-} // namespace
-
-std::optional<Eigen::Vector3d> castRay(const Surface& surface, const Eigen::Vector3d& origin,
-                                       const Eigen::Vector3d& direction, double step, bool* wall) {
-  const SurfaceData& d = surface.data();
-  if (wall) *wall = false;
-  const double norm = direction.norm();
-  if (!(norm > 0) || !(step > 0)) return std::nullopt;
-  const Eigen::Vector3d dir = direction / norm;
-  if (!(dir.z() < -1e-9)) return std::nullopt; // rays must point down at the road
+// The stretch [t0, t1] of a ray (unit direction, pointing down) between the surface's height bounds
+// and over its indexed domain (slabs in x and y); nullopt where there is none.
+std::optional<std::pair<double, double>> clipRay(const SurfaceData& d, const Eigen::Vector3d& origin,
+                                                 const Eigen::Vector3d& dir) {
   const double down = -dir.z();
-  auto g = [&](double t) {
-    return origin.z() + t * dir.z() - heightAt(d, origin.x() + t * dir.x(), origin.y() + t * dir.y());
-  };
-
   double t = std::max(0.0, (origin.z() - d.zHi) / down), tEnd = (origin.z() - d.zLo) / down;
-  // Clip to the indexed domain (slabs in x and y).
   const double lo[2] = {d.bx0, d.by0}, hi[2] = {d.bx0 + d.nbx * d.bin, d.by0 + d.nby * d.bin};
   for (int k = 0; k < 2; ++k) {
     if (std::abs(dir[k]) < 1e-15) {
@@ -78,73 +67,27 @@ std::optional<Eigen::Vector3d> castRay(const Surface& surface, const Eigen::Vect
     tEnd = std::min(tEnd, t1);
   }
   if (!(t < tEnd)) return std::nullopt;
+  return std::pair{t, tEnd};
+}
 
-  // 2D DDA through the bins; inside a bin only the part of the ray within its height bounds is marched.
-  const double hspeed = std::hypot(dir.x(), dir.y());
-  const double px = origin.x() + t * dir.x(), py = origin.y() + t * dir.y();
-  int bx = std::clamp(static_cast<int>(std::floor((px - d.bx0) / d.bin)), 0, d.nbx - 1);
-  int by = std::clamp(static_cast<int>(std::floor((py - d.by0) / d.bin)), 0, d.nby - 1);
-  const int sx = dir.x() > 0 ? 1 : -1, sy = dir.y() > 0 ? 1 : -1;
-  const double dtx = std::abs(dir.x()) > 1e-15 ? d.bin / std::abs(dir.x()) : kInf;
-  const double dty = std::abs(dir.y()) > 1e-15 ? d.bin / std::abs(dir.y()) : kInf;
-  double tMaxX = dtx < kInf ? (d.bx0 + (bx + (sx > 0)) * d.bin - origin.x()) / dir.x() : kInf;
-  double tMaxY = dty < kInf ? (d.by0 + (by + (sy > 0)) * d.bin - origin.y()) / dir.y() : kInf;
-  double ta = -1, ga = 0;
-  const double tol = 1e-6; // m along the ray: far below the range noise
-  while (t < tEnd) {
-    const double tNext = std::min({tMaxX, tMaxY, tEnd});
-    const std::size_t b = static_cast<std::size_t>(by) * d.nbx + bx;
-    const double tIn = std::max(t, (origin.z() - d.binHi[b]) / down);
-    const double tOut = std::min(tNext, (origin.z() - d.binLo[b]) / down);
-    if (tIn < tOut) {
-      if (ta != tIn) {
-        const double gIn = g(tIn);
-        if (gIn <= 0) { // only where a bound was not conservative, or the ray starts inside the surface
-          if (ta < 0) return origin + tIn * dir;
-          bool jump = false;
-          const double th = refine(g, ta, ga, tIn, gIn, tol, &jump);
-          if (wall) *wall = jump;
-          return origin + th * dir;
-        }
-        ta = tIn;
-        ga = gIn;
-      }
-      const int n = std::clamp(static_cast<int>(std::ceil((tOut - tIn) * hspeed / step)), 1, 4096);
-      for (int k = 1; k <= n; ++k) {
-        const double tk = k == n ? tOut : tIn + (tOut - tIn) * k / n;
-        const double gk = g(tk);
-        if (gk <= 0) {
-          bool jump = false;
-          const double th = refine(g, ta, ga, tk, gk, tol, &jump);
-          const Eigen::Vector3d hit = origin + th * dir;
-          if (wall) {
-            // Near-vertical faces: a jump, or (where a distress or casting is) a slope steeper than 75°
-            // (|∇z| > 3.7) at the hit. Texture alone is left alone: its stones are millimetres high.
-            *wall = jump;
-            const int hb = d.binOf(hit.x(), hit.y());
-            bool steep = false;
-            for (std::uint32_t k = hb < 0 ? 0 : d.binStart[static_cast<std::size_t>(hb)];
-                 hb >= 0 && k < d.binStart[static_cast<std::size_t>(hb) + 1]; ++k)
-              steep = steep || d.primitives[d.binItems[k]].kind == Kind::Pothole ||
-                      d.primitives[d.binItems[k]].kind == Kind::CrackSegment;
-            if (!jump && steep) { // the slope of the distress alone (surface − intact surface)
-              constexpr double h = 0.00025;
-              auto shape = [&](double x, double y) {
-                const Evaluation e = evaluate(d, x, y);
-                return e.z - e.intact;
-              };
-              const double z0 = shape(hit.x(), hit.y());
-              *wall =
-                  std::hypot(shape(hit.x() + h, hit.y()) - z0, shape(hit.x(), hit.y() + h) - z0) > 3.7 * h;
-            }
-          }
-          return hit;
-        }
-        ta = tk;
-        ga = gk;
-      }
-    }
-    if (tNext >= tEnd) break;
+// The bins a ray crosses, in order (a 2D DDA, Amanatides & Woo), from the bin of its point at t.
+struct BinTraversal {
+  int bx, by, sx, sy;
+  double dtx, dty, tMaxX, tMaxY; // m along the ray: per bin, and to the next bin edge in x and y
+
+  BinTraversal(const SurfaceData& d, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double t) {
+    const double px = origin.x() + t * dir.x(), py = origin.y() + t * dir.y();
+    bx = std::clamp(static_cast<int>(std::floor((px - d.bx0) / d.bin)), 0, d.nbx - 1);
+    by = std::clamp(static_cast<int>(std::floor((py - d.by0) / d.bin)), 0, d.nby - 1);
+    sx = dir.x() > 0 ? 1 : -1;
+    sy = dir.y() > 0 ? 1 : -1;
+    dtx = std::abs(dir.x()) > 1e-15 ? d.bin / std::abs(dir.x()) : kInf;
+    dty = std::abs(dir.y()) > 1e-15 ? d.bin / std::abs(dir.y()) : kInf;
+    tMaxX = dtx < kInf ? (d.bx0 + (bx + (sx > 0)) * d.bin - origin.x()) / dir.x() : kInf;
+    tMaxY = dty < kInf ? (d.by0 + (by + (sy > 0)) * d.bin - origin.y()) / dir.y() : kInf;
+  }
+  // Into the next bin, t where the ray enters it; false when that is outside the index.
+  bool next(const SurfaceData& d, double& t) {
     if (tMaxX < tMaxY) {
       bx += sx;
       t = tMaxX;
@@ -154,7 +97,104 @@ std::optional<Eigen::Vector3d> castRay(const Surface& surface, const Eigen::Vect
       t = tMaxY;
       tMaxY += dty;
     }
-    if (bx < 0 || by < 0 || bx >= d.nbx || by >= d.nby) break;
+    return bx >= 0 && by >= 0 && bx < d.nbx && by < d.nby;
+  }
+};
+
+// Near-vertical faces at a hit: a jump of the height, or (where a pothole or crack is) a slope of the
+// distress alone (surface − intact surface) steeper than 75° (|∇z| > 3.7). Texture alone is left alone:
+// its stones are millimetres high.
+bool isWall(const SurfaceData& d, const Eigen::Vector3d& hit, bool jump) {
+  if (jump) return true;
+  const int hb = d.binOf(hit.x(), hit.y());
+  bool steep = false;
+  for (std::uint32_t k = hb < 0 ? 0 : d.binStart[static_cast<std::size_t>(hb)];
+       hb >= 0 && k < d.binStart[static_cast<std::size_t>(hb) + 1]; ++k)
+    steep = steep || d.primitives[d.binItems[k]].kind == Kind::Pothole ||
+            d.primitives[d.binItems[k]].kind == Kind::CrackSegment;
+  if (!steep) return false;
+  constexpr double h = 0.00025;
+  auto shape = [&](double x, double y) {
+    const Evaluation e = evaluate(d, x, y);
+    return e.z - e.intact;
+  };
+  const double z0 = shape(hit.x(), hit.y());
+  return std::hypot(shape(hit.x() + h, hit.y()) - z0, shape(hit.x(), hit.y() + h) - z0) > 3.7 * h;
+}
+
+// The march along one ray: g(t) = the ray's height − the surface's, sampled `step` apart horizontally
+// where the ray is within a bin's height bounds; the last sample above the surface (ta, ga) and the
+// first below it bracket the crossing, which refine closes.
+struct RayMarch {
+  const SurfaceData& d;
+  const Eigen::Vector3d &origin, &dir;
+  double step;
+  bool* wall;
+  double hspeed = std::hypot(dir.x(), dir.y());
+  double ta = -1, ga = 0;
+  static constexpr double kTol = 1e-6; // m along the ray: far below the range noise
+
+  double g(double t) const {
+    return origin.z() + t * dir.z() - heightAt(d, origin.x() + t * dir.x(), origin.y() + t * dir.y());
+  }
+  // The hit within [tIn, tOut] of one bin, or nullopt (ta, ga then at tOut).
+  std::optional<Eigen::Vector3d> inBin(double tIn, double tOut) {
+    auto gOf = [this](double t) { return g(t); };
+    if (ta != tIn) {
+      const double gIn = g(tIn);
+      if (gIn <= 0) { // only where a bound was not conservative, or the ray starts inside the surface
+        if (ta < 0) return origin + tIn * dir;
+        bool jump = false;
+        const double th = refine(gOf, ta, ga, tIn, gIn, kTol, &jump);
+        if (wall) *wall = jump;
+        return origin + th * dir;
+      }
+      ta = tIn;
+      ga = gIn;
+    }
+    const int n = std::clamp(static_cast<int>(std::ceil((tOut - tIn) * hspeed / step)), 1, 4096);
+    for (int k = 1; k <= n; ++k) {
+      const double tk = k == n ? tOut : tIn + (tOut - tIn) * k / n;
+      const double gk = g(tk);
+      if (gk <= 0) {
+        bool jump = false;
+        const double th = refine(gOf, ta, ga, tk, gk, kTol, &jump);
+        const Eigen::Vector3d hit = origin + th * dir;
+        if (wall) *wall = isWall(d, hit, jump);
+        return hit;
+      }
+      ta = tk;
+      ga = gk;
+    }
+    return std::nullopt;
+  }
+};
+
+} // namespace
+
+std::optional<Eigen::Vector3d> castRay(const Surface& surface, const Eigen::Vector3d& origin,
+                                       const Eigen::Vector3d& direction, double step, bool* wall) {
+  const SurfaceData& d = surface.data();
+  if (wall) *wall = false;
+  const double norm = direction.norm();
+  if (!(norm > 0) || !(step > 0)) return std::nullopt;
+  const Eigen::Vector3d dir = direction / norm;
+  if (!(dir.z() < -1e-9)) return std::nullopt; // rays must point down at the road
+  const auto span = clipRay(d, origin, dir);
+  if (!span) return std::nullopt;
+  auto [t, tEnd] = *span;
+  // Inside a bin only the part of the ray within its height bounds is marched.
+  const double down = -dir.z();
+  BinTraversal bins(d, origin, dir, t);
+  RayMarch march{d, origin, dir, step, wall};
+  while (t < tEnd) {
+    const double tNext = std::min({bins.tMaxX, bins.tMaxY, tEnd});
+    const std::size_t b = static_cast<std::size_t>(bins.by) * d.nbx + bins.bx;
+    const double tIn = std::max(t, (origin.z() - d.binHi[b]) / down);
+    const double tOut = std::min(tNext, (origin.z() - d.binLo[b]) / down);
+    if (tIn < tOut)
+      if (auto hit = march.inBin(tIn, tOut)) return hit;
+    if (tNext >= tEnd || !bins.next(d, t)) break;
   }
   return std::nullopt;
 }
