@@ -234,8 +234,9 @@ std::vector<RigidTransform> sweepPoses(const Surface& surface, const CameraParam
   return poses;
 }
 
-Frame renderFrame(const Surface& surface, const RigidTransform& cameraToLane, const CameraParams& c,
-                  std::uint64_t seed) {
+namespace {
+
+void checkCamera(const CameraParams& c) {
   if (c.columns < 1 || c.rows < 1 || c.columns > 16384 || c.rows > 16384)
     throw Error("synth", {}, {}, "camera size must be 1–16384 pixels each way");
   if (!(c.fovX > 0 && c.fovX < 3 && c.fovY > 0 && c.fovY < 3))
@@ -243,61 +244,89 @@ Frame renderFrame(const Surface& surface, const RigidTransform& cameraToLane, co
   if (!(c.rangeNoise >= 0 && c.outlierMin >= 0 && c.outlierMax >= c.outlierMin && c.marchStep > 0))
     throw Error("synth", {}, {},
                 "camera noise and outlier sizes must be non-negative, the march step positive");
-  const int W = c.columns, H = c.rows;
-  const double fx = (W / 2.0) / std::tan(c.fovX / 2), fy = (H / 2.0) / std::tan(c.fovY / 2);
-  const Eigen::Matrix3d R = cameraToLane.linear();
-  const Eigen::Vector3d o = cameraToLane.translation();
+}
 
-  struct Pixel {
-    float x, y, z, intensity;
-    std::int32_t distress;
-    PointClass cls;
-    Feature feature;
-    std::uint8_t outlier, valid;
-  };
-  std::vector<Pixel> pix(static_cast<std::size_t>(W) * static_cast<std::size_t>(H));
-  tbb::parallel_for(0, H, [&](int r) {
-    for (int col = 0; col < W; ++col) {
-      const std::size_t k = static_cast<std::size_t>(r) * W + col;
-      Pixel& px = pix[k];
-      px.valid = 0;
-      // Every pixel draws the same numbers in the same order from its own key.
-      Rng rng(key(seed, k));
-      const double uDrop = rng.uniform(), uOut = rng.uniform(), uEdge = rng.uniform(), uMag = rng.uniform();
-      const double uSign = rng.uniform();
-      const auto [nRange, nIntensity] = rng.normal2();
-      if (uDrop < c.dropout) continue;
-      const Eigen::Vector3d ray((col + 0.5 - W / 2.0) / fx, (r + 0.5 - H / 2.0) / fy, 1.0);
-      bool wall = false;
-      const auto hit = castRay(surface, o, R * ray, c.marchStep, &wall);
-      if (!hit) continue;
-      if (wall && uEdge < c.edgeDropout) continue;
-      const Eigen::Vector3d pc = R.transpose() * (*hit - o);
-      if (!(pc.z() > 0)) continue;
-      double range = pc.z() + c.rangeNoise * nRange;
-      const bool spike = uOut < c.outliers;
-      if (spike) range += (uSign < 0.5 ? -1 : 1) * (c.outlierMin + uMag * (c.outlierMax - c.outlierMin));
-      const Eigen::Vector3d p = pc * (range / pc.z()); // along the pixel's ray
-      const SurfacePoint s = surface.sample(hit->x(), hit->y());
-      px.x = static_cast<float>(p.x());
-      px.y = static_cast<float>(p.y());
-      px.z = static_cast<float>(p.z());
-      px.intensity = static_cast<float>(std::clamp(s.reflectance + c.intensityNoise * nIntensity, 0.0, 1.0));
-      px.cls = s.cls;
-      px.distress = s.distress;
-      px.feature = s.feature;
-      px.outlier = spike ? 1 : 0;
-      px.valid = 1;
-    }
-  });
+struct Pixel {
+  float x, y, z, intensity;
+  std::int32_t distress;
+  PointClass cls;
+  Feature feature;
+  std::uint8_t outlier, valid;
+};
 
+// The pinhole camera of one frame over the surface.
+struct FrameCamera {
+  const Surface& surface;
+  const CameraParams& c;
+  Eigen::Matrix3d R; // camera → lane
+  Eigen::Vector3d o; // m, the camera's centre in the lane frame
+  double fx, fy;     // px, focal lengths
+  std::uint64_t seed;
+
+  // What the sensor records at one pixel: dropped, or the ray's hit with range noise, a spike, and the
+  // surface's labels. Every pixel draws the same numbers in the same order from its own key.
+  Pixel pixel(int col, int r) const {
+    const int W = c.columns, H = c.rows;
+    Pixel px{};
+    Rng rng(key(seed, static_cast<std::size_t>(r) * W + col));
+    const double uDrop = rng.uniform(), uOut = rng.uniform(), uEdge = rng.uniform(), uMag = rng.uniform();
+    const double uSign = rng.uniform();
+    const auto [nRange, nIntensity] = rng.normal2();
+    if (uDrop < c.dropout) return px;
+    const Eigen::Vector3d ray((col + 0.5 - W / 2.0) / fx, (r + 0.5 - H / 2.0) / fy, 1.0);
+    bool wall = false;
+    const auto hit = castRay(surface, o, R * ray, c.marchStep, &wall);
+    if (!hit) return px;
+    if (wall && uEdge < c.edgeDropout) return px;
+    const Eigen::Vector3d pc = R.transpose() * (*hit - o);
+    if (!(pc.z() > 0)) return px;
+    double range = pc.z() + c.rangeNoise * nRange;
+    const bool spike = uOut < c.outliers;
+    if (spike) range += (uSign < 0.5 ? -1 : 1) * (c.outlierMin + uMag * (c.outlierMax - c.outlierMin));
+    const Eigen::Vector3d p = pc * (range / pc.z()); // along the pixel's ray
+    const SurfacePoint s = surface.sample(hit->x(), hit->y());
+    px.x = static_cast<float>(p.x());
+    px.y = static_cast<float>(p.y());
+    px.z = static_cast<float>(p.z());
+    px.intensity = static_cast<float>(std::clamp(s.reflectance + c.intensityNoise * nIntensity, 0.0, 1.0));
+    px.cls = s.cls;
+    px.distress = s.distress;
+    px.feature = s.feature;
+    px.outlier = spike ? 1 : 0;
+    px.valid = 1;
+    return px;
+  }
+};
+
+// The valid pixels in the sensor's point order, which is disordered (§2.1): a seeded Fisher–Yates shuffle.
+std::vector<std::uint32_t> pointOrder(const std::vector<Pixel>& pix, std::uint64_t seed) {
   std::vector<std::uint32_t> order;
   order.reserve(pix.size());
   for (std::uint32_t k = 0; k < pix.size(); ++k)
     if (pix[k].valid) order.push_back(k);
-  // The sensor's point order is disordered (§2.1): a seeded Fisher–Yates shuffle.
   Rng shuffle(key(seed, 0x5aff1e));
   for (std::size_t i = order.size(); i > 1; --i) std::swap(order[i - 1], order[shuffle.below(i)]);
+  return order;
+}
+
+} // namespace
+
+Frame renderFrame(const Surface& surface, const RigidTransform& cameraToLane, const CameraParams& c,
+                  std::uint64_t seed) {
+  checkCamera(c);
+  const int W = c.columns, H = c.rows;
+  const FrameCamera camera{surface,
+                           c,
+                           cameraToLane.linear(),
+                           cameraToLane.translation(),
+                           (W / 2.0) / std::tan(c.fovX / 2),
+                           (H / 2.0) / std::tan(c.fovY / 2),
+                           seed};
+  std::vector<Pixel> pix(static_cast<std::size_t>(W) * static_cast<std::size_t>(H));
+  tbb::parallel_for(0, H, [&](int r) {
+    for (int col = 0; col < W; ++col) pix[static_cast<std::size_t>(r) * W + col] = camera.pixel(col, r);
+  });
+  const std::vector<std::uint32_t> order = pointOrder(pix, seed);
 
   Frame f;
   f.cameraToLane = cameraToLane;
