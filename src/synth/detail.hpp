@@ -225,6 +225,16 @@ auto placeShape(Draw&& draw, Place&& place, std::vector<Eigen::AlignedBox2d>& ta
   return std::nullopt;
 }
 
+// placeShape, and the placed shape into `into` under the next id (which `draw` gives it).
+template <class Shape, class Draw, class Place>
+void placeInto(std::vector<Shape>& into, int& id, Draw&& draw, Place&& place,
+               std::vector<Eigen::AlignedBox2d>& taken, int attempts) {
+  if (auto shape = placeShape(draw, place, taken, attempts)) {
+    into.push_back(std::move(*shape));
+    ++id;
+  }
+}
+
 // The nodes (i, j) of an nx × ny grid, each with its own Rng from (seed, j, i): `keep(i, j, rng, at)`
 // says whether the node gives a point (and where, m); keptPerRow counts them per row (in parallel) as
 // offsets, the last one the total; writeKept calls `write(k, at, rng)` for each kept node, k its offset

@@ -205,16 +205,10 @@ void placePotholesAndCracks(Rng& rng, const DistressRanges& r, int potholes, int
       return findPlace(rng, box, region, taken, g, tries);
     };
   };
-  for (int k = 0; k < potholes; ++k)
-    if (auto h = placeShape([&] { return drawPothole(rng, r, id); }, within(gap, 200), taken, 1)) {
-      p.potholes.push_back(*h);
-      ++id;
-    }
-  for (int k = 0; k < cracks; ++k)
-    if (auto c = placeShape([&] { return drawCrack(rng, r, id); }, within(gap, 100), taken, 5)) {
-      p.cracks.push_back(std::move(*c));
-      ++id;
-    }
+  auto pothole = [&] { return drawPothole(rng, r, id); };
+  auto crack = [&] { return drawCrack(rng, r, id); };
+  for (int k = 0; k < potholes; ++k) placeInto(p.potholes, id, pothole, within(gap, 200), taken, 1);
+  for (int k = 0; k < cracks; ++k) placeInto(p.cracks, id, crack, within(gap, 100), taken, 5);
 }
 
 } // namespace detail

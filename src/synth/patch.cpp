@@ -189,10 +189,7 @@ void placeDistresses(const PatchDraw& d, const Box& field, Rng& rng, SurfacePara
       h.wallWidth = std::min(h.wallWidth, h.diameter / 6);
       return h;
     };
-    if (auto h = placeShape(big, across(-0.1, 0.4), taken, 3)) {
-      sp.potholes.push_back(*h);
-      ++id;
-    }
+    placeInto(sp.potholes, id, big, across(-0.1, 0.4), taken, 3);
   }
   for (int k = 0; k < d.potholes; ++k) {
     const bool cut = rng.chance(0.35);
@@ -200,19 +197,15 @@ void placeDistresses(const PatchDraw& d, const Box& field, Rng& rng, SurfacePara
       auto s = cut ? std::nullopt : inside(b);
       return s ? s : across(-0.3, 0.5)(b);
     };
-    if (auto h = placeShape([&] { return drawPothole(rng, ranges, id); }, place, taken, 3)) {
-      sp.potholes.push_back(*h);
-      ++id;
-    }
+    auto pothole = [&] { return drawPothole(rng, ranges, id); };
+    placeInto(sp.potholes, id, pothole, place, taken, 3);
   }
   if (d.crack) {
     const Box around(field.min() - Eigen::Vector2d::Constant(0.1),
                      field.max() + Eigen::Vector2d::Constant(0.1));
     auto place = [&](const Box& b) { return findPlace(rng, b, around, taken, 0.02, 100); };
-    if (auto c = placeShape([&] { return drawCrack(rng, ranges, id); }, place, taken, 5)) {
-      sp.cracks.push_back(std::move(*c));
-      ++id;
-    }
+    auto crack = [&] { return drawCrack(rng, ranges, id); };
+    placeInto(sp.cracks, id, crack, place, taken, 5);
   }
 }
 

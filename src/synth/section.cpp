@@ -149,21 +149,15 @@ Section makeSection(const SectionParams& P) {
       return findPlace(rng, b, region, taken, 0.03, tries);
     };
   };
-  for (int k = 0; k < d.potholes; ++k)
-    if (auto h = placeShape([&] { return drawPothole(rng, d.ranges, id); }, where(200), taken, 3)) {
-      sp.potholes.push_back(*h);
-      ++id;
-    }
+  auto pothole = [&] { return drawPothole(rng, d.ranges, id); };
+  for (int k = 0; k < d.potholes; ++k) placeInto(sp.potholes, id, pothole, where(200), taken, 3);
   for (int k = 0; k < d.cracks; ++k) {
     // Meandering or straight, in pieces along one line, or branching.
     const auto kind = P.variety ? rng.below(3) : 0;
     DistressRanges ranges = d.ranges;
     ranges.branchChance = kind == 2 ? 1.0 : 0.3;
     auto draw = [&] { return kind == 1 ? drawPiecedCrack(rng, ranges, id) : drawCrack(rng, ranges, id); };
-    if (auto c = placeShape(draw, where(100), taken, 5)) {
-      sp.cracks.push_back(std::move(*c));
-      ++id;
-    }
+    placeInto(sp.cracks, id, draw, where(100), taken, 5);
   }
   if (d.manhole) {
     Manhole m = drawCover(rng);
