@@ -312,24 +312,10 @@ void writeOrganisedPly(const PointCloud& cloud, int columns, int rows, const std
   });
 }
 
-} // namespace
-
-Patch makePatch(const PatchParams& P) {
-  Patch out;
-  out.params = P;
-  out.draw = drawPatch(P);
-  const PatchDraw& d = out.draw;
-  const bool camera = isCamera(P.sensor);
-
-  // The field of view before the scene is laid out: the rectangle [0, fx] × [0, fy], or a camera's
-  // footprint on the base plane through the rectangle's centre.
-  Box field(Eigen::Vector2d::Zero(), Eigen::Vector2d(d.fieldX, d.fieldY));
-  const Eigen::Vector2d look = field.center();
-  if (camera) out.camera = makeCamera(d, Eigen::Vector3d(look.x(), look.y(), 0));
-  if (camera)
-    field = footprint(out.camera, -d.crossFall, d.grade, d.crossFall * look.x() - d.grade * look.y());
-
-  SurfaceParams sp;
+// The scene laid out: its slopes and texture, the distresses placed about the field of view, and all
+// shifted so that the surface rectangle from (0, 0) holds the field and every distress whole (their sand
+// volume). `field` moves with them; the shift is returned.
+Eigen::Vector2d layOutScene(const PatchParams& P, const PatchDraw& d, Box& field, SurfaceParams& sp) {
   sp.crossSlope = d.crossFall;
   sp.grade = d.grade;
   sp.sag = d.sag;
@@ -338,8 +324,6 @@ Patch makePatch(const PatchParams& P) {
   sp.seed = key(P.seed, 0x5eed);
   Rng rng(key(P.seed, 0xd157));
   placeDistresses(d, field, rng, sp);
-
-  // The surface rectangle from (0, 0) holds the field and every distress whole (their sand volume).
   Box rect = field;
   for (const Pothole& h : sp.potholes) rect.extend(reach(h));
   for (const Crack& c : sp.cracks) rect.extend(reach(c));
@@ -352,106 +336,126 @@ Patch makePatch(const PatchParams& P) {
   sp.width = rect.sizes().x();
   sp.length = rect.sizes().y();
   sp.swell = drawSwell(d.swell, Box(Eigen::Vector2d::Zero(), rect.sizes()), key(P.seed, 0x5e11));
-  out.surface = makeSurface(sp);
-  const Surface& surface = out.surface;
-  if (camera) {
-    const Eigen::Vector2d at = look + by;
-    out.camera = makeCamera(d, Eigen::Vector3d(at.x(), at.y(), surface.baseHeight(at.x(), at.y())));
-  }
-  std::vector<double> deepest(
-      static_cast<std::size_t>(sp.potholes.size() + sp.ruts.size() + sp.cracks.size()) + 1);
-  for (const Pothole& h : sp.potholes) deepest[static_cast<std::size_t>(h.id)] = h.depth;
+  return by;
+}
 
-  // The sample grid: columns × rows, row-major from the grid's first row.
-  const double s = d.spacing;
-  const int nx = camera ? out.camera.columns : static_cast<int>(std::lround(d.fieldX / s));
-  const int ny = camera ? out.camera.rows : static_cast<int>(std::lround(d.fieldY / s));
-  out.columns = nx;
-  out.rows = ny;
+// The sensor's sample grid over the laid-out scene: columns × rows, row-major from the grid's first row;
+// stereo samples the surface on it, phone-lidar jittered inside its outline, the cameras cast each
+// pixel's ray.
+struct SampleGrid {
+  const Patch& patch;
+  const Box field;
+  const double s = patch.draw.spacing; // m
+  const bool camera = isCamera(patch.params.sensor);
+  const int nx = camera ? patch.camera.columns : static_cast<int>(std::lround(patch.draw.fieldX / s));
+  const int ny = camera ? patch.camera.rows : static_cast<int>(std::lround(patch.draw.fieldY / s));
   const Eigen::Vector2d first = field.min() + Eigen::Vector2d::Constant(s / 2); // stereo, phone-lidar
   const Eigen::Vector2d centre = field.center(), halfField = field.sizes() / 2;
-  auto inOutline = [&](double x, double y) {
-    return std::pow(std::abs(x - centre.x()) / halfField.x(), d.outline) +
-               std::pow(std::abs(y - centre.y()) / halfField.y(), d.outline) <=
-           1;
-  };
-  const std::uint64_t seedSamples = key(P.seed, 0x5a3), seedAcross = key(P.seed, 0x5a4);
-  const RigidTransform sceneToCamera = out.camera.cameraToScene.inverse();
-  std::vector<Sample> grid(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
-  tbb::parallel_for(0, ny, [&](int j) {
-    for (int i = 0; i < nx; ++i) {
-      Sample& q = grid[static_cast<std::size_t>(j) * nx + i];
-      bool wall = false;
-      if (P.sensor == PatchSensor::Stereo) {
-        const double x = first.x() + i * s, y = first.y() + j * s;
-        const SurfacePoint p = surface.sample(x, y);
-        q.scene = {x, y, p.z};
-        setLabel(q, p);
-        q.ok = true;
-      } else if (P.sensor == PatchSensor::PhoneLidar) {
-        Rng r(key(seedSamples, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
-        const double x = first.x() + (i + 0.8 * (r.uniform() - 0.5)) * s;
-        const double y = first.y() + (j + 0.8 * (r.uniform() - 0.5)) * s;
-        q.ok = inOutline(x, y);
-        if (!q.ok) continue;
-        const SurfacePoint p = surface.sample(x, y);
-        q.scene = {x, y, p.z};
-        setLabel(q, p);
-      } else {
-        const PatchCamera& c = out.camera;
-        const auto hit =
-            castRay(surface, c.cameraToScene.translation(), pixelRay(c, i + 0.5, j + 0.5), 0.0005, &wall);
-        if (!hit) continue;
-        q.scene = *hit;
-        q.camera = sceneToCamera * *hit;
-        q.ok = q.camera.z() > 0;
-        setLabel(q, surface.sample(hit->x(), hit->y()));
-      }
-      q.rate = holeRate(d, surface, q, i, j, nx, ny, deepest, wall);
-    }
-  });
+  const RigidTransform sceneToCamera = patch.camera.cameraToScene.inverse();
+  const std::uint64_t seedSamples = key(patch.params.seed, 0x5a3);   // phone-lidar's jitter
+  std::vector<double> deepest = deepestById(patch.surface.params()); // m, by pothole id
 
-  // The sensor's window (stereo matching, depth filtering, mesh fusion) smooths the heights or ranges.
-  {
-    std::vector<double> v(grid.size());
-    std::vector<std::uint8_t> ok(grid.size());
-    for (std::size_t k = 0; k < grid.size(); ++k) {
-      v[k] = camera ? grid[k].camera.z() : grid[k].scene.z();
-      ok[k] = grid[k].ok;
-    }
-    smoothGrid(v, ok, nx, ny, d.smoothing);
-    for (std::size_t k = 0; k < grid.size(); ++k) {
-      if (!ok[k]) continue;
-      if (camera)
-        grid[k].camera *= v[k] / grid[k].camera.z();
-      else
-        grid[k].scene.z() = v[k];
-    }
+  static std::vector<double> deepestById(const SurfaceParams& sp) {
+    std::vector<double> deepest(
+        static_cast<std::size_t>(sp.potholes.size() + sp.ruts.size() + sp.cracks.size()) + 1);
+    for (const Pothole& h : sp.potholes) deepest[static_cast<std::size_t>(h.id)] = h.depth;
+    return deepest;
   }
+  // The phone's scan outline, a superellipse of exponent `outline` over the field.
+  bool inOutline(double x, double y) const {
+    return std::pow(std::abs(x - centre.x()) / halfField.x(), patch.draw.outline) +
+               std::pow(std::abs(y - centre.y()) / halfField.y(), patch.draw.outline) <=
+           1;
+  }
+  Sample at(int i, int j) const {
+    const Surface& surface = patch.surface;
+    Sample q;
+    bool wall = false;
+    if (patch.params.sensor == PatchSensor::Stereo) {
+      const double x = first.x() + i * s, y = first.y() + j * s;
+      const SurfacePoint p = surface.sample(x, y);
+      q.scene = {x, y, p.z};
+      setLabel(q, p);
+      q.ok = true;
+    } else if (patch.params.sensor == PatchSensor::PhoneLidar) {
+      Rng r(key(seedSamples, static_cast<std::uint64_t>(j), static_cast<std::uint64_t>(i)));
+      const double x = first.x() + (i + 0.8 * (r.uniform() - 0.5)) * s;
+      const double y = first.y() + (j + 0.8 * (r.uniform() - 0.5)) * s;
+      q.ok = inOutline(x, y);
+      if (!q.ok) return q;
+      const SurfacePoint p = surface.sample(x, y);
+      q.scene = {x, y, p.z};
+      setLabel(q, p);
+    } else {
+      const PatchCamera& c = patch.camera;
+      const auto hit =
+          castRay(surface, c.cameraToScene.translation(), pixelRay(c, i + 0.5, j + 0.5), 0.0005, &wall);
+      if (!hit) return q;
+      q.scene = *hit;
+      q.camera = sceneToCamera * *hit;
+      q.ok = q.camera.z() > 0;
+      setLabel(q, surface.sample(hit->x(), hit->y()));
+    }
+    q.rate = holeRate(patch.draw, surface, q, i, j, nx, ny, deepest, wall);
+    return q;
+  }
+  std::vector<Sample> samples() const {
+    std::vector<Sample> grid(static_cast<std::size_t>(nx) * static_cast<std::size_t>(ny));
+    tbb::parallel_for(0, ny, [&](int j) {
+      for (int i = 0; i < nx; ++i) grid[static_cast<std::size_t>(j) * nx + i] = at(i, j);
+    });
+    return grid;
+  }
+};
 
-  // Noise (correlated over the grid), holes, and the points as the sensor writes them.
+// The sensor's window (stereo matching, depth filtering, mesh fusion) smooths the heights or ranges.
+void smoothWindow(std::vector<Sample>& grid, const SampleGrid& g, double smoothing) {
+  std::vector<double> v(grid.size());
+  std::vector<std::uint8_t> ok(grid.size());
+  for (std::size_t k = 0; k < grid.size(); ++k) {
+    v[k] = g.camera ? grid[k].camera.z() : grid[k].scene.z();
+    ok[k] = grid[k].ok;
+  }
+  smoothGrid(v, ok, g.nx, g.ny, smoothing);
+  for (std::size_t k = 0; k < grid.size(); ++k) {
+    if (!ok[k]) continue;
+    if (g.camera)
+      grid[k].camera *= v[k] / grid[k].camera.z();
+    else
+      grid[k].scene.z() = v[k];
+  }
+}
+
+// A point as the sensor writes it, before its coordinates: scene (stereo, phone-lidar) or camera frame.
+struct Reading {
+  Eigen::Vector3d p;
+  PointClass cls;
+  std::int32_t distress;
+  std::uint8_t truthClass;
+};
+
+// Noise (correlated over the grid), holes, and the points in the sensor's order: stereo's rows from the
+// top (largest y) down, like the real height maps; a camera writes every pixel, an invalid one as
+// (0, 0, 0) or NaN (organised).
+std::vector<Reading> readings(const PatchParams& P, const PatchDraw& d, const std::vector<Sample>& grid,
+                              const SampleGrid& g) {
+  const int nx = g.nx, ny = g.ny;
   const std::vector<float> noise = correlatedNoise(nx, ny, d.noiseCorrelation, key(P.seed, 0x401e));
   std::vector<float> rate(grid.size());
   for (std::size_t k = 0; k < grid.size(); ++k) rate[k] = grid[k].rate;
   const std::vector<std::uint8_t> holes = holeMask(nx, ny, rate, d.holeSize, key(P.seed, 0x401));
-  struct Out {
-    Eigen::Vector3d p;
-    PointClass cls;
-    std::int32_t distress;
-    std::uint8_t truthClass;
-  };
-  std::vector<Out> points;
+  const std::uint64_t seedAcross = key(P.seed, 0x5a4);
+  std::vector<Reading> points;
   points.reserve(grid.size());
   const double nan = std::numeric_limits<double>::quiet_NaN();
   for (int j = 0; j < ny; ++j) {
-    // Stereo writes its rows from the top (largest y) down, like the real height maps.
     const int row = P.sensor == PatchSensor::Stereo ? ny - 1 - j : j;
     for (int i = 0; i < nx; ++i) {
       const std::size_t k = static_cast<std::size_t>(row) * nx + i;
       const Sample& q = grid[k];
       const bool valid = q.ok && !holes[k];
       const double n = d.noise * noise[k];
-      if (camera) {
+      if (g.camera) {
         if (!valid) {
           const double bad = P.sensor == PatchSensor::Organised ? nan : 0.0;
           points.push_back({Eigen::Vector3d::Constant(bad), PointClass::NotRoad, 0, 0});
@@ -472,34 +476,44 @@ Patch makePatch(const PatchParams& P) {
           {p, q.cls, q.distress, static_cast<std::uint8_t>(q.cls == PointClass::Pothole ? 2 : 0)});
     }
   }
+  return points;
+}
 
-  // Into the sensor's coordinates.
-  if (P.sensor == PatchSensor::Stereo) {
+// Scene → the sensor's coordinates: stereo's grid from its first sample and the median height, a
+// camera's frame, or the phone's y-up scan frame ((x, y, z) → (x, z, −y)) turned about the new up,
+// tilted and offset.
+RigidTransform sensorFrame(const Patch& out, const SampleGrid& g, const std::vector<Reading>& points) {
+  const PatchDraw& d = out.draw;
+  if (out.params.sensor == PatchSensor::Stereo) {
     std::vector<double> z;
-    for (const Out& o : points) z.push_back(o.p.z());
+    for (const Reading& o : points) z.push_back(o.p.z());
     double median = 0;
     if (!z.empty()) {
       std::nth_element(z.begin(), z.begin() + static_cast<std::ptrdiff_t>(z.size() / 2), z.end());
       median = z[z.size() / 2];
     }
-    out.sceneToCloud = Eigen::Translation3d(-first.x(), -first.y(), -median) * RigidTransform::Identity();
-  } else if (camera) {
-    out.sceneToCloud = out.camera.cameraToScene.inverse();
-  } else {
-    // Phone-lidar: z up → y up ((x, y, z) → (x, z, −y)), turned about the new up, tilted, offset.
-    Eigen::Matrix3d yUp;
-    yUp << 1, 0, 0, 0, 0, 1, 0, -1, 0;
-    const Eigen::Vector3d axis(std::cos(d.tiltAzimuth), 0, std::sin(d.tiltAzimuth));
-    const Eigen::Matrix3d R =
-        (Eigen::AngleAxisd(d.tilt, axis) * Eigen::AngleAxisd(d.yaw, Eigen::Vector3d::UnitY()))
-            .toRotationMatrix() *
-        yUp;
-    const Eigen::Vector3d c(centre.x(), centre.y(), surface.baseHeight(centre.x(), centre.y()));
-    out.sceneToCloud.linear() = R;
-    out.sceneToCloud.translation() = d.offset - R * c;
+    return Eigen::Translation3d(-g.first.x(), -g.first.y(), -median) * RigidTransform::Identity();
   }
-  out.up = out.sceneToCloud.linear() * Eigen::Vector3d::UnitZ();
+  if (g.camera) return out.camera.cameraToScene.inverse();
+  Eigen::Matrix3d yUp;
+  yUp << 1, 0, 0, 0, 0, 1, 0, -1, 0;
+  const Eigen::Vector3d axis(std::cos(d.tiltAzimuth), 0, std::sin(d.tiltAzimuth));
+  const Eigen::Matrix3d R =
+      (Eigen::AngleAxisd(d.tilt, axis) * Eigen::AngleAxisd(d.yaw, Eigen::Vector3d::UnitY()))
+          .toRotationMatrix() *
+      yUp;
+  const Eigen::Vector3d c(g.centre.x(), g.centre.y(), out.surface.baseHeight(g.centre.x(), g.centre.y()));
+  RigidTransform T = RigidTransform::Identity();
+  T.linear() = R;
+  T.translation() = d.offset - R * c;
+  return T;
+}
 
+// The points into the cloud in the sensor's order (phone-lidar unordered: a seeded Fisher–Yates
+// shuffle), float32 or on the phone's LAS lattice, with their labels.
+void fillCloud(Patch& out, const std::vector<Reading>& points) {
+  const PatchParams& P = out.params;
+  const bool camera = isCamera(P.sensor);
   PointCloud& cloud = out.cloud;
   const std::size_t n = points.size();
   cloud.coordinateType = P.sensor == PatchSensor::PhoneLidar ? ScalarType::Float64 : ScalarType::Float32;
@@ -508,14 +522,14 @@ Patch makePatch(const PatchParams& P) {
   out.distress.resize(n);
   std::vector<std::size_t> order(n);
   for (std::size_t i = 0; i < n; ++i) order[i] = i;
-  if (P.sensor == PatchSensor::PhoneLidar) { // unordered: a seeded Fisher–Yates shuffle
+  if (P.sensor == PatchSensor::PhoneLidar) {
     Rng shuffle(key(P.seed, 0x5aff1e));
     for (std::size_t i = n; i > 1; --i) std::swap(order[i - 1], order[shuffle.below(i)]);
   }
   Attribute* truthClass =
       P.sensor == PatchSensor::Stereo ? &cloud.addAttribute("truth_class", ScalarType::UInt8) : nullptr;
   for (std::size_t i = 0; i < n; ++i) {
-    const Out& o = points[order[i]];
+    const Reading& o = points[order[i]];
     const Eigen::Vector3d p = camera ? o.p : Eigen::Vector3d(out.sceneToCloud * o.p);
     for (int a = 0; a < 3; ++a) {
       double v = p[a];
@@ -526,35 +540,81 @@ Patch makePatch(const PatchParams& P) {
     out.distress[i] = o.distress;
     if (truthClass) truthClass->values[i] = o.truthClass;
   }
-  if (P.sensor == PatchSensor::PhoneLidar && d.lasPointFormat == 2) {
-    // Asphalt's colour under the phone's light, from the surface's reflectance.
-    for (const char* name : {"red", "green", "blue"}) cloud.addAttribute(name, ScalarType::UInt16);
-    Attribute* rgb[3] = {cloud.attribute("red"), cloud.attribute("green"), cloud.attribute("blue")};
-    const RigidTransform toScene = out.sceneToCloud.inverse();
-    const double tint[3] = {1.0, 0.96, 0.9};
-    tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
-      const Eigen::Vector3d q = toScene * cloud.local(i);
-      const double grey = surface.sample(q.x(), q.y()).reflectance;
-      for (int c = 0; c < 3; ++c)
-        rgb[c]->values[i] = std::round(65535 * std::clamp(1.6 * grey * tint[c], 0.0, 1.0));
-    });
-  }
+}
 
-  // The truth: each distress whole, and the part of it in view.
-  const std::vector<DistressTruth> whole = measureDistresses(surface, P.truth);
-  TruthParams inView = P.truth;
-  if (camera) {
-    inView.region = [&surface, cam = out.camera, sceneToCamera](double x, double y) {
+// Asphalt's colour under the phone's light, from the surface's reflectance.
+void colourScan(Patch& out) {
+  PointCloud& cloud = out.cloud;
+  for (const char* name : {"red", "green", "blue"}) cloud.addAttribute(name, ScalarType::UInt16);
+  Attribute* rgb[3] = {cloud.attribute("red"), cloud.attribute("green"), cloud.attribute("blue")};
+  const RigidTransform toScene = out.sceneToCloud.inverse();
+  const double tint[3] = {1.0, 0.96, 0.9};
+  tbb::parallel_for(std::size_t{0}, cloud.size(), [&](std::size_t i) {
+    const Eigen::Vector3d q = toScene * cloud.local(i);
+    const double grey = out.surface.sample(q.x(), q.y()).reflectance;
+    for (int c = 0; c < 3; ++c)
+      rgb[c]->values[i] = std::round(65535 * std::clamp(1.6 * grey * tint[c], 0.0, 1.0));
+  });
+}
+
+// The truth: each distress whole, and the part of it in view (in the image, the scan's outline or the
+// field).
+std::vector<PatchDistress> distressesInView(const Patch& out, const SampleGrid& g) {
+  const Surface& surface = out.surface;
+  const std::vector<DistressTruth> whole = measureDistresses(surface, out.params.truth);
+  TruthParams inView = out.params.truth;
+  if (g.camera) {
+    inView.region = [&surface, cam = out.camera, sceneToCamera = g.sceneToCamera](double x, double y) {
       return inImage(cam, sceneToCamera, Eigen::Vector3d(x, y, surface.height(x, y)));
     };
-  } else if (P.sensor == PatchSensor::PhoneLidar) {
-    inView.region = inOutline;
+  } else if (out.params.sensor == PatchSensor::PhoneLidar) {
+    inView.region = [&g](double x, double y) { return g.inOutline(x, y); };
   } else {
-    inView.region = [field](double x, double y) { return field.contains(Eigen::Vector2d(x, y)); };
+    inView.region = [field = g.field](double x, double y) { return field.contains(Eigen::Vector2d(x, y)); };
   }
   const std::vector<DistressTruth> seen = measureDistresses(surface, inView);
+  std::vector<PatchDistress> distresses;
   for (std::size_t k = 0; k < whole.size(); ++k)
-    out.distresses.push_back({whole[k], seen[k].area < whole[k].area, seen[k].area, seen[k].volume});
+    distresses.push_back({whole[k], seen[k].area < whole[k].area, seen[k].area, seen[k].volume});
+  return distresses;
+}
+
+} // namespace
+
+Patch makePatch(const PatchParams& P) {
+  Patch out;
+  out.params = P;
+  out.draw = drawPatch(P);
+  const PatchDraw& d = out.draw;
+  const bool camera = isCamera(P.sensor);
+
+  // The field of view before the scene is laid out: the rectangle [0, fx] × [0, fy], or a camera's
+  // footprint on the base plane through the rectangle's centre.
+  Box field(Eigen::Vector2d::Zero(), Eigen::Vector2d(d.fieldX, d.fieldY));
+  const Eigen::Vector2d look = field.center();
+  if (camera) {
+    out.camera = makeCamera(d, Eigen::Vector3d(look.x(), look.y(), 0));
+    field = footprint(out.camera, -d.crossFall, d.grade, d.crossFall * look.x() - d.grade * look.y());
+  }
+  SurfaceParams sp;
+  const Eigen::Vector2d by = layOutScene(P, d, field, sp);
+  out.surface = makeSurface(sp);
+  if (camera) {
+    const Eigen::Vector2d at = look + by;
+    out.camera = makeCamera(d, Eigen::Vector3d(at.x(), at.y(), out.surface.baseHeight(at.x(), at.y())));
+  }
+
+  const SampleGrid g{out, field};
+  out.columns = g.nx;
+  out.rows = g.ny;
+  std::vector<Sample> grid = g.samples();
+  smoothWindow(grid, g, d.smoothing);
+  const std::vector<Reading> points = readings(P, d, grid, g);
+  out.sceneToCloud = sensorFrame(out, g, points);
+  out.up = out.sceneToCloud.linear() * Eigen::Vector3d::UnitZ();
+  fillCloud(out, points);
+  if (P.sensor == PatchSensor::PhoneLidar && d.lasPointFormat == 2) colourScan(out);
+  out.distresses = distressesInView(out, g);
   return out;
 }
 
