@@ -140,6 +140,33 @@ struct Sample {
   bool ok = false; // a ray hit, or inside the scan's outline
 };
 
+// Where a patch's shapes go, clear of those before them by 2 cm: inside the field of view, or across
+// one of its edges.
+struct FieldPlaces {
+  const Box& field;
+  Rng& rng;
+  const std::vector<Box>& taken;
+
+  std::optional<Eigen::Vector2d> inside(const Box& b) const { return findPlace(rng, b, field, taken, 0.02); }
+  // Across a random edge of the field: the centre `inset` (a fraction of the shape's half size,
+  // negative outside) within that edge, anywhere along it.
+  std::optional<Eigen::Vector2d> across(const Box& b, double insetMin, double insetMax) const {
+    const int edge = static_cast<int>(rng.below(4));
+    const int axis = edge / 2;
+    const Eigen::Vector2d half = b.sizes() / 2;
+    Box centres = field;
+    const double lo = insetMin * half[axis], hi = insetMax * half[axis];
+    if (edge % 2 == 0) {
+      centres.min()[axis] = field.min()[axis] + lo;
+      centres.max()[axis] = field.min()[axis] + hi;
+    } else {
+      centres.min()[axis] = field.max()[axis] - hi;
+      centres.max()[axis] = field.max()[axis] - lo;
+    }
+    return findPlace(rng, b, Box(centres.min() - half, centres.max() + half), taken, 0.02);
+  }
+};
+
 // The distresses of a patch, placed relative to the field of view `field` (m): some inside, some cut by
 // its border, one big pothole of about half the frame where drawn; ids from 1.
 void placeDistresses(const PatchDraw& d, const Box& field, Rng& rng, SurfaceParams& sp) {
@@ -162,26 +189,7 @@ void placeDistresses(const PatchDraw& d, const Box& field, Rng& rng, SurfacePara
     taken.push_back(reach(r, field.min().y() - 1, field.max().y() + 1));
     sp.ruts.push_back(r);
   }
-  auto inside = [&](const Box& b) { return findPlace(rng, b, field, taken, 0.02); };
-  // Across a random edge of the field: the centre `inset` (a fraction of the shape's half size,
-  // negative outside) within that edge, anywhere along it.
-  auto across = [&](double insetMin, double insetMax) {
-    return [&, insetMin, insetMax](const Box& b) {
-      const int edge = static_cast<int>(rng.below(4));
-      const int axis = edge / 2;
-      const Eigen::Vector2d half = b.sizes() / 2;
-      Box centres = field;
-      const double lo = insetMin * half[axis], hi = insetMax * half[axis];
-      if (edge % 2 == 0) {
-        centres.min()[axis] = field.min()[axis] + lo;
-        centres.max()[axis] = field.min()[axis] + hi;
-      } else {
-        centres.min()[axis] = field.max()[axis] - hi;
-        centres.max()[axis] = field.max()[axis] - lo;
-      }
-      return findPlace(rng, b, Box(centres.min() - half, centres.max() + half), taken, 0.02);
-    };
-  };
+  const FieldPlaces places{field, rng, taken};
   if (d.bigPothole) {
     auto big = [&] {
       Pothole h = drawPothole(rng, ranges, id);
@@ -189,13 +197,14 @@ void placeDistresses(const PatchDraw& d, const Box& field, Rng& rng, SurfacePara
       h.wallWidth = std::min(h.wallWidth, h.diameter / 6);
       return h;
     };
-    placeInto(sp.potholes, id, big, across(-0.1, 0.4), taken, 3);
+    auto acrossEdge = [&](const Box& b) { return places.across(b, -0.1, 0.4); };
+    placeInto(sp.potholes, id, big, acrossEdge, taken, 3);
   }
   for (int k = 0; k < d.potholes; ++k) {
     const bool cut = rng.chance(0.35);
     auto place = [&](const Box& b) {
-      auto s = cut ? std::nullopt : inside(b);
-      return s ? s : across(-0.3, 0.5)(b);
+      auto s = cut ? std::nullopt : places.inside(b);
+      return s ? s : places.across(b, -0.3, 0.5);
     };
     auto pothole = [&] { return drawPothole(rng, ranges, id); };
     placeInto(sp.potholes, id, pothole, place, taken, 3);
@@ -618,13 +627,10 @@ Patch makePatch(const PatchParams& P) {
   return out;
 }
 
-std::string patchTruthJson(const Patch& patch) {
-  const PatchDraw& d = patch.draw;
-  const PatchSensor sensor = patch.params.sensor;
-  const SurfaceParams& sp = patch.surface.params();
-  const bool camera = isCamera(sensor);
-  std::size_t valid = 0;
-  for (PointClass c : patch.cls) valid += c != PointClass::NotRoad;
+namespace {
+
+// What drawPatch drew (and the options set over it).
+json drawnJson(const PatchDraw& d, PatchSensor sensor) {
   json drawn = {{"texture", texturePresetName(d.texture)},
                 {"field_x_m", d.fieldX},
                 {"field_y_m", d.fieldY},
@@ -645,30 +651,38 @@ std::string patchTruthJson(const Patch& patch) {
                 {"edge_band_samples", d.edgeBand},
                 {"random_holes", d.randomHoles},
                 {"hole_size_samples", d.holeSize}};
-  if (camera) {
-    drawn["height_m"] = d.height;
+  if (isCamera(sensor)) drawn["height_m"] = d.height;
+  if (isCamera(sensor) || sensor == PatchSensor::PhoneLidar) {
     drawn["tilt_rad"] = d.tilt;
     drawn["tilt_azimuth_rad"] = d.tiltAzimuth;
     drawn["yaw_rad"] = d.yaw;
   }
   if (sensor == PatchSensor::PhoneLidar) {
-    drawn["tilt_rad"] = d.tilt;
-    drawn["tilt_azimuth_rad"] = d.tiltAzimuth;
-    drawn["yaw_rad"] = d.yaw;
     drawn["outline_exponent"] = d.outline;
     drawn["offset_m"] = vec(d.offset);
     drawn["las_point_format"] = d.lasPointFormat;
   }
+  return drawn;
+}
+
+// The cloud's axes, and the file as the sensor writes it.
+json axesJson(const Patch& patch) {
+  const PatchSensor sensor = patch.params.sensor;
   const char* up = sensor == PatchSensor::Stereo ? "+z" : sensor == PatchSensor::PhoneLidar ? "+y" : "-z";
-  json axes = {
-      {"up", up},
-      {"up_vector", vec(patch.up)},
-      {"note", sensor == PatchSensor::Stereo
-                   ? "x = column·spacing, y = row·spacing (from the bottom row), z = height − the median"
-               : sensor == PatchSensor::PhoneLidar
-                   ? "y up (x, z horizontal), turned about y and tilted as drawn"
-                   : "camera frame: x along the columns, y along the rows, z the range along the optical "
-                     "axis toward the road"}};
+  return {{"up", up},
+          {"up_vector", vec(patch.up)},
+          {"note", sensor == PatchSensor::Stereo
+                       ? "x = column·spacing, y = row·spacing (from the bottom row), z = height − the median"
+                   : sensor == PatchSensor::PhoneLidar
+                       ? "y up (x, z horizontal), turned about y and tilted as drawn"
+                       : "camera frame: x along the columns, y along the rows, z the range along the optical "
+                         "axis toward the road"}};
+}
+
+json cloudJson(const Patch& patch) {
+  const PatchSensor sensor = patch.params.sensor;
+  std::size_t valid = 0;
+  for (PointClass c : patch.cls) valid += c != PointClass::NotRoad;
   const char* invalid = sensor == PatchSensor::DepthCamera ? "(0, 0, 0)"
                         : sensor == PatchSensor::Organised ? "NaN"
                                                            : "left out";
@@ -681,9 +695,14 @@ std::string patchTruthJson(const Patch& patch) {
                           : sensor == PatchSensor::PhoneLidar ? "unordered"
                                                               : "row-major, every pixel"}};
   if (sensor != PatchSensor::PhoneLidar) cloud["grid"] = {{"columns", patch.columns}, {"rows", patch.rows}};
+  return cloud;
+}
+
+// Each distress whole, how much of it is in view, and its centroid and deepest point in the cloud.
+json patchDistressesJson(const Patch& patch) {
   json distresses = json::array();
   for (const PatchDistress& t : patch.distresses) {
-    json j = distressJson(sp, t.truth, RigidTransform::Identity());
+    json j = distressJson(patch.surface.params(), t.truth, RigidTransform::Identity());
     j["truncated"] = t.truncated;
     j["area_in_view_m2"] = t.areaInView;
     j["volume_in_view_m3"] = t.volumeInView;
@@ -691,22 +710,31 @@ std::string patchTruthJson(const Patch& patch) {
     j["deepest_cloud"] = vec(Eigen::Vector3d(patch.sceneToCloud * t.truth.deepest));
     distresses.push_back(j);
   }
+  return distresses;
+}
+
+} // namespace
+
+std::string patchTruthJson(const Patch& patch) {
+  const PatchSensor sensor = patch.params.sensor;
+  const SurfaceParams& sp = patch.surface.params();
+  const json cloud = cloudJson(patch);
   json doc = {{"schema", "pavecloud.synth.patch/1"},
               {"seed", patch.params.seed},
               {"sensor", patchSensorName(sensor)},
               {"frame",
                "scene: z up, metres, x and y as a lane's from the surface rectangle's corner; distresses "
                "in the scene frame, scene_to_cloud maps it into the cloud's coordinates"},
-              {"axes", axes},
+              {"axes", axesJson(patch)},
               {"scene_to_cloud", matrix(patch.sceneToCloud)},
               {"files", {{"cloud", cloud["file"]}, {"truth", "truth.ply"}}},
               {"cloud", cloud},
-              {"drawn", drawn},
+              {"drawn", drawnJson(patch.draw, sensor)},
               {"surface", surfaceJson(sp)},
               {"class_counts", classCounts(patch.cls)},
-              {"distresses", distresses},
+              {"distresses", patchDistressesJson(patch)},
               {"features", featuresJson(sp, RigidTransform::Identity(), true)}};
-  if (camera) {
+  if (isCamera(sensor)) {
     const PatchCamera& c = patch.camera;
     doc["camera"] = {{"columns", c.columns}, {"rows", c.rows}, {"f_px", c.f},
                      {"cx_px", c.cx},        {"cy_px", c.cy},  {"camera_to_scene", matrix(c.cameraToScene)}};
