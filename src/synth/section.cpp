@@ -102,29 +102,40 @@ SectionDraw drawSection(const SectionParams& P) {
   return d;
 }
 
-Section makeSection(const SectionParams& P) {
+namespace {
+
+void checkSection(const SectionParams& P) {
   if (!(P.width >= 0.5 && P.length >= 0.5 && std::isfinite(P.width) && std::isfinite(P.length)))
     throw Error("synth", {}, {}, "section width and length must be at least 0.5 m");
   if (!(P.spacing >= 0.0002 && P.spacing <= 0.05))
     throw Error("synth", {}, {}, "section spacing must be 0.2–50 mm");
   if (P.width * P.length / (P.spacing * P.spacing) > 4e8)
     throw Error("synth", {}, {}, "too many points (over 400 million); use a larger spacing");
-  Section out;
-  out.params = P;
-  out.draw = drawSection(P);
-  const SectionDraw& d = out.draw;
-  const double W = P.width, L = P.length;
-  SurfaceParams sp;
-  sp.width = W;
-  sp.length = L;
-  sp.margin = 0.02;
-  sp.crossSlope = d.crossFall;
-  sp.crown = d.crown;
-  sp.sag = d.sag;
-  sp.texture = texturePreset(d.texture, P.textureCell);
-  sp.seed = key(P.seed, 0x5eed);
-  sp.swell = drawSwell(d.swell, Box(Eigen::Vector2d::Zero(), Eigen::Vector2d(W, L)), key(P.seed, 0x5e11));
+}
 
+// The cover between the wheel paths where there is room, else anywhere in the lane clear of the
+// potholes and cracks, over the ruts' edges (the casting interrupts a rut).
+void placeCover(Rng& rng, const std::array<double, 2>& paths, std::vector<Box>& taken, SurfaceParams& sp) {
+  Manhole m = drawCover(rng);
+  const double outer = manholeReach(m);
+  const Box box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
+  auto at = findPlace(rng, box, Box(Eigen::Vector2d(paths[0], 0), Eigen::Vector2d(paths[1], sp.length)),
+                      taken, 0.02);
+  const std::vector<Box> others(taken.begin() + static_cast<std::ptrdiff_t>(sp.ruts.size()), taken.end());
+  if (!at)
+    at =
+        findPlace(rng, box, Box(Eigen::Vector2d::Zero(), Eigen::Vector2d(sp.width, sp.length)), others, 0.02);
+  if (at) {
+    m.centre = *at;
+    taken.emplace_back(box.min() + *at, box.max() + *at);
+    sp.manholes.push_back(m);
+  }
+}
+
+// The lane's distresses and features: ruts in the wheel paths, the marking, potholes and cracks between
+// the wheel paths or (with variety, 40 %) beside them; then the cover.
+void placeSectionDistresses(const SectionParams& P, const SectionDraw& d, SurfaceParams& sp) {
+  const double W = sp.width, L = sp.length;
   Rng rng(key(P.seed, 0xd157));
   std::vector<Box> taken;
   int id = 1;
@@ -137,8 +148,6 @@ Section makeSection(const SectionParams& P) {
     sp.ruts.push_back(r);
   }
   if (d.marking) sp.markings.push_back(drawMarking(rng, W, L)); // the paint follows whatever it crosses
-
-  // Potholes and cracks between the wheel paths, or (with variety, 40 %) beside them; then the cover.
   const Box between(Eigen::Vector2d(paths[0] + 0.2, 0.03), Eigen::Vector2d(paths[1] - 0.2, L - 0.03));
   const Box left(Eigen::Vector2d(0.03, 0.03), Eigen::Vector2d(paths[0] - 0.2, L - 0.03));
   const Box right(Eigen::Vector2d(paths[1] + 0.2, 0.03), Eigen::Vector2d(W - 0.03, L - 0.03));
@@ -159,22 +168,29 @@ Section makeSection(const SectionParams& P) {
     auto draw = [&] { return kind == 1 ? drawPiecedCrack(rng, ranges, id) : drawCrack(rng, ranges, id); };
     placeInto(sp.cracks, id, draw, where(100), taken, 5);
   }
-  if (d.manhole) {
-    Manhole m = drawCover(rng);
-    const double outer = manholeReach(m);
-    const Box box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
-    // Between the wheel paths where there is room, else anywhere in the lane clear of the potholes and
-    // cracks, over the ruts' edges (the casting interrupts a rut).
-    auto at =
-        findPlace(rng, box, Box(Eigen::Vector2d(paths[0], 0), Eigen::Vector2d(paths[1], L)), taken, 0.02);
-    const std::vector<Box> others(taken.begin() + static_cast<std::ptrdiff_t>(sp.ruts.size()), taken.end());
-    if (!at) at = findPlace(rng, box, Box(Eigen::Vector2d::Zero(), Eigen::Vector2d(W, L)), others, 0.02);
-    if (at) {
-      m.centre = *at;
-      taken.emplace_back(box.min() + *at, box.max() + *at);
-      sp.manholes.push_back(m);
-    }
-  }
+  if (d.manhole) placeCover(rng, paths, taken, sp);
+}
+
+} // namespace
+
+Section makeSection(const SectionParams& P) {
+  checkSection(P);
+  Section out;
+  out.params = P;
+  out.draw = drawSection(P);
+  const SectionDraw& d = out.draw;
+  const double W = P.width, L = P.length;
+  SurfaceParams sp;
+  sp.width = W;
+  sp.length = L;
+  sp.margin = 0.02;
+  sp.crossSlope = d.crossFall;
+  sp.crown = d.crown;
+  sp.sag = d.sag;
+  sp.texture = texturePreset(d.texture, P.textureCell);
+  sp.seed = key(P.seed, 0x5eed);
+  sp.swell = drawSwell(d.swell, Box(Eigen::Vector2d::Zero(), Eigen::Vector2d(W, L)), key(P.seed, 0x5e11));
+  placeSectionDistresses(P, d, sp);
   out.surface = makeSurface(sp);
   const Surface& surface = out.surface;
 
