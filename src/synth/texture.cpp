@@ -11,77 +11,52 @@
 
 namespace pave::synth {
 
+namespace {
+
+// What sets the presets apart (the rest are TextureParams' defaults).
+struct Mix {
+  double fieldRms, peakWavelength;                      // m
+  double stoneMin, stoneMax, stoneCover, stoneExposure; // m, m, area fraction, protrusion / size
+  double voidCover, voidDepth, reflectance;
+};
+
+// In TexturePreset order.
+constexpr Mix kMixes[] = {
+    // smooth: a worn fine-graded surface, the first paper's low-texture scene
+    {0.0002, 0.005, 0.002, 0.006, 0.25, 0.08, 0.0, 0.3, 0.22},
+    // dense: dense-graded asphalt concrete, MPD ≈ 0.5–0.8 mm
+    {0.0005, 0.01, 0.002, 0.012, 0.5, 0.2, 0.02, 0.3, 0.2},
+    // open-graded: a porous friction course, MPD ≈ 1.5–2.5 mm
+    {0.0015, 0.02, 0.006, 0.02, 0.6, 0.3, 0.12, 0.4, 0.17},
+    // chip-seal: a surface dressing of one-size chips on a thin binder, sharp and proud; the drawn area
+    // 1.4 times the area (densely packed, chips touching and overlapping), 6–14 mm chips 1–3 mm proud
+    {0.0003, 0.004, 0.006, 0.014, 1.4, 0.19, 0.0, 0.3, 0.16},
+    // tined-concrete: transversely tined PCC, smooth mortar, grooves 3 mm wide and deep
+    {0.00012, 0.004, 0.001, 0.004, 0.15, 0.08, 0.01, 0.3, 0.35},
+    // worn: polished by traffic, flattened aggregate, little relief
+    {0.00008, 0.008, 0.003, 0.012, 0.45, 0.03, 0.0, 0.3, 0.25}};
+
+} // namespace
+
 TextureParams texturePreset(TexturePreset p, double cell) {
+  const Mix& m = kMixes[static_cast<std::size_t>(p)];
   TextureParams t;
   t.cell = cell;
-  switch (p) {
-  case TexturePreset::Smooth: // worn fine-graded surface: the first paper's low-texture scene
-    t.fieldRms = 0.0002;
-    t.peakWavelength = 0.005;
-    t.stoneMin = 0.002;
-    t.stoneMax = 0.006;
-    t.stoneCover = 0.25;
-    t.stoneExposure = 0.08;
-    t.voidCover = 0.0;
-    t.reflectance = 0.22;
-    break;
-  case TexturePreset::Dense: // dense-graded asphalt concrete, MPD ≈ 0.5–0.8 mm
-    t.fieldRms = 0.0005;
-    t.peakWavelength = 0.01;
-    t.stoneMin = 0.002;
-    t.stoneMax = 0.012;
-    t.stoneCover = 0.5;
-    t.stoneExposure = 0.2;
-    t.voidCover = 0.02;
-    t.reflectance = 0.2;
-    break;
-  case TexturePreset::OpenGraded: // porous/open-graded friction course, MPD ≈ 1.5–2.5 mm
-    t.fieldRms = 0.0015;
-    t.peakWavelength = 0.02;
-    t.stoneMin = 0.006;
-    t.stoneMax = 0.02;
-    t.stoneCover = 0.6;
-    t.stoneExposure = 0.3;
-    t.voidCover = 0.12;
-    t.voidDepth = 0.4;
-    t.reflectance = 0.17;
-    break;
-  case TexturePreset::ChipSeal: // surface dressing: one-size chips on a thin binder, sharp and proud
-    t.fieldRms = 0.0003;
-    t.peakWavelength = 0.004;
-    t.stoneShape = StoneShape::Chip;
-    t.stoneMin = 0.006;
-    t.stoneMax = 0.014;
-    t.stoneCover = 1.4;     // drawn area over the area: densely packed, chips touching and overlapping
-    t.stoneExposure = 0.19; // 6–14 mm chips standing 1–3 mm proud
-    t.voidCover = 0.0;
-    t.reflectance = 0.16;
-    break;
-  case TexturePreset::TinedConcrete: // transversely tined PCC: smooth mortar, grooves 3 mm wide and deep
-    t.fieldRms = 0.00012;
-    t.peakWavelength = 0.004;
-    t.stoneMin = 0.001;
-    t.stoneMax = 0.004;
-    t.stoneCover = 0.15;
-    t.stoneExposure = 0.08;
-    t.voidCover = 0.01;
-    t.voidDepth = 0.3;
+  t.fieldRms = m.fieldRms;
+  t.peakWavelength = m.peakWavelength;
+  t.stoneMin = m.stoneMin;
+  t.stoneMax = m.stoneMax;
+  t.stoneCover = m.stoneCover;
+  t.stoneExposure = m.stoneExposure;
+  t.voidCover = m.voidCover;
+  t.voidDepth = m.voidDepth;
+  t.reflectance = m.reflectance;
+  if (p == TexturePreset::ChipSeal) t.stoneShape = StoneShape::Chip;
+  if (p == TexturePreset::TinedConcrete) {
     t.grooveWidth = 0.003;
     t.grooveDepth = 0.003;
     t.grooveSpacingMin = 0.013;
     t.grooveSpacingMax = 0.026;
-    t.reflectance = 0.35;
-    break;
-  case TexturePreset::Worn: // polished by traffic: flattened aggregate, little relief
-    t.fieldRms = 0.00008;
-    t.peakWavelength = 0.008;
-    t.stoneMin = 0.003;
-    t.stoneMax = 0.012;
-    t.stoneCover = 0.45;
-    t.stoneExposure = 0.03;
-    t.voidCover = 0.0;
-    t.reflectance = 0.25;
-    break;
   }
   return t;
 }
