@@ -59,13 +59,24 @@ double contourInSquare(double f00, double f10, double f11, double f01, double ce
   return len * cell;
 }
 
+// τ: how deep a location must be to belong to a distress's footprint (above zero, so that the intact
+// surface never does).
+double footprintTau(const SurfaceParams& p) { return std::max(p.footprintDepth, 1e-9); }
+
+DistressTruth truthOf(int id, PointClass cls) {
+  DistressTruth t;
+  t.id = id;
+  t.cls = cls;
+  return t;
+}
+
 // Integrates a distress over the union of `boxes`, each lattice node counted once (by the first box
 // holding it). `own(x, y, k)` is the distress's own depth at a node of box k.
 template <class Own>
 Integral integrate(const SurfaceData& d, int id, const std::vector<Eigen::AlignedBox2d>& boxes, double cell,
                    const TruthParams& tp, const Own& own) {
   const SurfaceParams& p = d.params;
-  const double tau = std::max(p.footprintDepth, 1e-9);
+  const double tau = footprintTau(p);
   const Eigen::AlignedBox2d region(Eigen::Vector2d::Zero(), Eigen::Vector2d(p.width, p.length));
   std::vector<Rect> rects;
   for (const auto& b : boxes) {
@@ -179,14 +190,20 @@ double cellFor(double cell, const std::vector<Eigen::AlignedBox2d>& boxes, doubl
   return std::max(cell, std::sqrt(area / std::max(maxCells, 1.0)));
 }
 
+// The footprint's integrals (on a lattice of `cell`, coarser where it would pass tp.maxCells nodes) and
+// the measures that follow from them.
+template <class Own>
+void measureFootprint(DistressTruth& t, const SurfaceData& d, const std::vector<Eigen::AlignedBox2d>& boxes,
+                      double cell, const TruthParams& tp, const Own& own) {
+  finish(t, integrate(d, t.id, boxes, cellFor(cell, boxes, tp.maxCells), tp, own), d);
+}
+
 DistressTruth measureRut(const SurfaceData& d, std::size_t k, const TruthParams& tp) {
   const SurfaceParams& p = d.params;
   const Rut& rut = p.ruts[k];
   const RutTable& table = d.rutTables[k];
-  const double tau = std::max(p.footprintDepth, 1e-9);
-  DistressTruth t;
-  t.id = rut.id;
-  t.cls = PointClass::Rut;
+  const double tau = footprintTau(p);
+  DistressTruth t = truthOf(rut.id, PointClass::Rut);
   // The outline from the tables: |u| = (w/2)·√(1 − √(τ/D)) where D·(1 − (2u/w)²)² = τ.
   std::vector<Eigen::Vector2d> left, right;
   const double yA = std::max(0.0, rut.start), yB = std::min(p.length, rut.end);
@@ -217,13 +234,11 @@ DistressTruth measureRut(const SurfaceData& d, std::size_t k, const TruthParams&
   const std::vector<Eigen::AlignedBox2d> boxes{
       Eigen::AlignedBox2d(Eigen::Vector2d(table.minCentre - table.maxHalfWidth, y0),
                           Eigen::Vector2d(table.maxCentre + table.maxHalfWidth, y1))};
-  const double cell = cellFor(tp.cell, boxes, tp.maxCells);
-  const Integral in = integrate(d, rut.id, boxes, cell, tp, [&](double x, double y, std::size_t) {
+  measureFootprint(t, d, boxes, tp.cell, tp, [&](double x, double y, std::size_t) {
     double own = 0;
     rutDelta(table, x, y, &own);
     return own;
   });
-  finish(t, in, d);
   t.length = y1 - y0;
   t.width = t.length > 0 ? t.area / t.length : 0;
   t.diameter = feretMax(t.polygon);
@@ -233,10 +248,8 @@ DistressTruth measureRut(const SurfaceData& d, std::size_t k, const TruthParams&
 DistressTruth measurePothole(const SurfaceData& d, std::size_t k, const TruthParams& tp) {
   const SurfaceParams& p = d.params;
   const Pothole& h = p.potholes[k];
-  const double tau = std::max(p.footprintDepth, 1e-9);
-  DistressTruth t;
-  t.id = h.id;
-  t.cls = PointClass::Pothole;
+  const double tau = footprintTau(p);
+  DistressTruth t = truthOf(h.id, PointClass::Pothole);
   if (potholeDepth(h, h.centre.x(), h.centre.y()) < tau) return t;
   if (evaluate(d, h.centre.x(), h.centre.y()).bestDistress == h.id) {
     t.maxDepth = potholeDepth(h, h.centre.x(), h.centre.y());
@@ -253,11 +266,8 @@ DistressTruth measurePothole(const SurfaceData& d, std::size_t k, const TruthPar
     }
     t.polygon.push_back(h.centre + lo * u);
   }
-  const std::vector<Eigen::AlignedBox2d> boxes{reach(h)};
-  const double cell = cellFor(tp.cell, boxes, tp.maxCells);
-  const Integral in = integrate(d, h.id, boxes, cell, tp,
-                                [&](double x, double y, std::size_t) { return potholeDepth(h, x, y); });
-  finish(t, in, d);
+  measureFootprint(t, d, {reach(h)}, tp.cell, tp,
+                   [&](double x, double y, std::size_t) { return potholeDepth(h, x, y); });
   // The outline's length: exact also for vertical walls, where marching squares on a jump overestimates.
   t.perimeter = 0;
   for (std::size_t i = 0; i < t.polygon.size(); ++i)
@@ -271,10 +281,8 @@ DistressTruth measurePothole(const SurfaceData& d, std::size_t k, const TruthPar
 DistressTruth measureCrack(const SurfaceData& d, std::size_t k, const TruthParams& tp) {
   const SurfaceParams& p = d.params;
   const Crack& c = p.cracks[k];
-  const double tau = std::max(p.footprintDepth, 1e-9);
-  DistressTruth t;
-  t.id = c.id;
-  t.cls = PointClass::Crack;
+  const double tau = footprintTau(p);
+  DistressTruth t = truthOf(c.id, PointClass::Crack);
   std::vector<std::size_t> segs;
   std::vector<Eigen::AlignedBox2d> boxes;
   for (std::size_t s = 0; s < d.segments.size(); ++s)
@@ -628,22 +636,38 @@ void writeFrameSweep(const FrameSweep& sweep, const std::filesystem::path& dir) 
   writeText(dir / "truth.json", frameSweepTruthJson(sweep));
 }
 
-std::string roadTruthJson(const RoadSurvey& road, RoadFormat format) {
-  const RoadParams& P = road.params;
-  const SurfaceParams& sp = road.surface.params();
-  json distresses = json::array();
-  for (const auto& t : road.distresses) {
-    // road.distresses are already in CRS coordinates; the shape parameters stay in the road frame.
-    json j = distressJson(sp, t, RigidTransform::Identity());
-    distresses.push_back(j);
-  }
-  // Road frame (m) → CRS coordinates (in its unit).
-  const bool metres = road.metresPerUnit == 1;
+namespace {
+
+// Road frame (m) → CRS coordinates (in its unit).
+Eigen::Affine3d roadToCrs(const RoadSurvey& road) {
   Eigen::Affine3d toCrs(road.roadToWorld);
-  if (!metres) toCrs = Eigen::Scaling(1 / road.metresPerUnit) * toCrs;
+  if (road.metresPerUnit != 1) toCrs = Eigen::Scaling(1 / road.metresPerUnit) * toCrs;
+  return toCrs;
+}
+
+// The carriageway's corners in CRS coordinates.
+json carriagewayJson(const RoadParams& P, const Eigen::Affine3d& toCrs) {
   json corners = json::array();
   for (auto [x, y] : {std::pair{0.0, 0.0}, {P.width, 0.0}, {P.width, P.length}, {0.0, P.length}})
     corners.push_back(vec(Eigen::Vector2d((toCrs * Eigen::Vector3d(x, y, 0)).head<2>())));
+  return corners;
+}
+
+// road.distresses are already in CRS coordinates; the shape parameters stay in the road frame.
+json roadDistressesJson(const RoadSurvey& road) {
+  json distresses = json::array();
+  for (const auto& t : road.distresses)
+    distresses.push_back(distressJson(road.surface.params(), t, RigidTransform::Identity()));
+  return distresses;
+}
+
+} // namespace
+
+std::string roadTruthJson(const RoadSurvey& road, RoadFormat format) {
+  const RoadParams& P = road.params;
+  const SurfaceParams& sp = road.surface.params();
+  const bool metres = road.metresPerUnit == 1;
+  const Eigen::Affine3d toCrs = roadToCrs(road);
   const Attribute* cls = road.cloud.attribute("class");
   const std::string unit(lengthUnitName(P.units));
   json doc = {
@@ -673,12 +697,12 @@ std::string roadTruthJson(const RoadSurvey& road, RoadFormat format) {
         {"azimuth_rad", P.azimuth},
         {"footprint_depth_m", sp.footprintDepth},
         {"texture", textureJson(sp.texture)}}},
-      {"carriageway", corners},
+      {"carriageway", carriagewayJson(P, toCrs)},
       {"files",
        {{"cloud", format == RoadFormat::Las ? "road.las" : "road.ply"}, {"labels", "road_labels.ply"}}},
       {"points", road.cloud.size()},
       {"class_counts", cls ? classCounts(cls->values) : json::object()},
-      {"distresses", distresses},
+      {"distresses", roadDistressesJson(road)},
       {"features", featuresJson(sp, toCrs)}};
   if (!metres) {
     doc["units"] = {{"coordinates", unit},
