@@ -1,13 +1,16 @@
-// What the table-printing benchmarks (bench_stitch.cpp, bench_segment.cpp) share: the wall clock and
-// the environment variables that pick the seeds and scenarios of a run.
+// What the table-printing benchmarks (bench_stitch.cpp, bench_segment.cpp) share: the environment
+// variables that pick the seeds and scenarios of a run, and their main().
 //   PAVE_BENCH_SEEDS=N               seeds 1..N (default 10)
 //   PAVE_BENCH_SCENARIOS=smooth,...  only those scenarios (default: smooth, manhole, marking)
 #pragma once
 
+#include "pave/core.hpp"
 #include "pave/synth.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <exception>
 #include <string>
 #include <vector>
 
@@ -33,6 +36,18 @@ inline std::vector<pave::synth::Scenario> scenariosFromEnvironment() {
     start = end + 1;
   }
   return out;
+}
+
+// A table benchmark's main(): run() with the allocator keeping freed memory (the sections are large
+// and many), an error reported under the program's name with exit status 1.
+inline int mainOf(const char* program, int (*run)()) {
+  pave::retainFreedMemory();
+  try {
+    return run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", program, e.what());
+    return 1;
+  }
 }
 
 } // namespace bench

@@ -699,12 +699,4 @@ int run() {
 
 } // namespace
 
-int main() {
-  pave::retainFreedMemory();
-  try {
-    return run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "pavecloud-bench-segment: %s\n", e.what());
-    return 1;
-  }
-}
+int main() { return bench::mainOf("pavecloud-bench-segment", run); }

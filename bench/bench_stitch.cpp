@@ -384,12 +384,4 @@ int run() {
 
 } // namespace
 
-int main() {
-  pave::retainFreedMemory();
-  try {
-    return run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "pavecloud-bench-stitch: %s\n", e.what());
-    return 1;
-  }
-}
+int main() { return bench::mainOf("pavecloud-bench-stitch", run); }
