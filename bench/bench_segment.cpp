@@ -438,176 +438,214 @@ double maxAbs(const std::vector<double>& v) {
   return v.empty() ? NAN : m;
 }
 
-int run() {
-  const int seeds = seedsFromEnvironment(0);                         // 0: the speed section only
-  const bool verbose = std::getenv("PAVE_BENCH_VERBOSE") != nullptr; // every large cluster on stderr
-  // PAVE_BENCH_SECTIONS=truth: sections merged by the true poses instead of stitched.
-  const char* sections = std::getenv("PAVE_BENCH_SECTIONS");
-  const bool truePoses = sections && std::string(sections) == "truth";
-  const std::vector<synth::Scenario> scenarios = scenariosFromEnvironment();
-  const std::vector<std::string> methods = {"pavecloud ransac-dbscan", "RANSAC plane deviation",
-                                            "region growing", "region growing, PCL tutorial"};
+// The tally of a key, empty where no section added to it (a class no section's truth has).
+template <class Key> Tally tallyAt(const std::map<Key, Tally>& tallies, const Key& key) {
+  const auto it = tallies.find(key);
+  return it != tallies.end() ? it->second : Tally{};
+}
+
+// ---------------------------------------------------------------------------------------------
+// The run: what the environment picks, the sections scored, the speed section, the report
+
+struct Settings {
+  int seeds = 0;          // 0: the speed section only
+  bool verbose = false;   // every large cluster on stderr
+  bool truePoses = false; // sections merged by the true poses instead of stitched
+  std::vector<synth::Scenario> scenarios;
+  std::vector<std::string> methods = {"pavecloud ransac-dbscan", "RANSAC plane deviation", "region growing",
+                                      "region growing, PCL tutorial"};
   pave::DetectParams detect;
+  pave::PlaneDeviationParams plane;
+  pave::RegionGrowingParams growing, tutorial;
+};
+
+Settings settingsFromEnvironment() {
+  Settings s;
+  s.seeds = seedsFromEnvironment(0);
+  s.verbose = std::getenv("PAVE_BENCH_VERBOSE") != nullptr;
+  const char* sections = std::getenv("PAVE_BENCH_SECTIONS");
+  s.truePoses = sections && std::string(sections) == "truth";
+  s.scenarios = scenariosFromEnvironment();
   // PAVE_BENCH_SURFACE=plane|quadratic|…: pavecloud's reference model (default auto).
   if (const char* m = std::getenv("PAVE_BENCH_SURFACE"); m && *m) {
     for (const auto model : {pave::SurfaceModel::Auto, pave::SurfaceModel::Plane, pave::SurfaceModel::Crowned,
                              pave::SurfaceModel::CrownLine, pave::SurfaceModel::Quadratic})
-      if (pave::surfaceModelName(model) == m) detect.ruts.reference.model = model;
+      if (pave::surfaceModelName(model) == m) s.detect.ruts.reference.model = model;
   }
-  detect.profiles.origin = Eigen::Vector2d::Zero(); // stations measured from the section's origin
-  const pave::PlaneDeviationParams plane;
-  const pave::RegionGrowingParams growing;
+  s.detect.profiles.origin = Eigen::Vector2d::Zero(); // stations measured from the section's origin
   // PCL's region-growing tutorial: on the points, k = 30, 3°, smooth mode, curvature 1.0, regions of 50.
-  pave::RegionGrowingParams tutorial;
-  tutorial.voxel = 0;
-  tutorial.neighbours = 30;
-  tutorial.smoothness = 3.0 * std::numbers::pi / 180.0;
-  tutorial.smoothMode = true;
-  tutorial.curvature = 1.0;
-  tutorial.minRegion = 50;
+  s.tutorial.voxel = 0;
+  s.tutorial.neighbours = 30;
+  s.tutorial.smoothness = 3.0 * std::numbers::pi / 180.0;
+  s.tutorial.smoothMode = true;
+  s.tutorial.curvature = 1.0;
+  s.tutorial.minRegion = 50;
+  return s;
+}
 
+// Sums over the sections scored.
+struct Results {
   std::map<std::pair<std::size_t, std::size_t>, Tally> tally; // (scenario, method)
   std::map<std::pair<std::size_t, int>, Tally> classTally;    // (scenario, class) of pavecloud
   DepthErrors depth;
   std::vector<DbscanTiming> dbscans;
-  int partial = 0;
-  const pave::Stopwatch started;
-  for (std::size_t si = 0; si < scenarios.size(); ++si)
-    for (int seed = 1; seed <= seeds; ++seed) {
-      const pave::Stopwatch caseStarted;
-      const Case c = makeCase(scenarios[si], seed, truePoses);
-      const std::size_t n = c.section.cloud.size();
-      partial += c.frames != static_cast<int>(c.sweep.frames.size());
-      std::fprintf(stderr, "%s seed %d: sweep %.1f s, stitch %.1f s, %d of %zu frames, %zu points;",
-                   std::string(synth::scenarioName(scenarios[si])).c_str(), seed, c.sweepSeconds,
-                   c.stitchSeconds, c.frames, c.sweep.frames.size(), n);
+  int partial = 0; // sections holding fewer than all the sweep's frames
+};
 
-      const pave::Detection d = pave::detectDistresses(c.section.cloud, detect);
-      if (d.orientation != pave::Orientation::ZUp || !d.toLevelled.isApprox(Eigen::Affine3d::Identity()))
-        std::fprintf(stderr, " [the section was re-oriented: %s]", d.orientationNote.c_str());
-      const pave::SegmentationScores ours =
-          pave::segmentationScores(asInts(d.segmentation.pointClass), c.truthClass);
-      tally[{si, 0}].add(ours.positive, d.segmentation.timings.total, n);
-      for (const int cls : {2, 3}) {
-        const auto it = std::find_if(ours.classes.begin(), ours.classes.end(),
-                                     [&](const pave::ClassScore& s) { return s.cls == cls; });
-        if (it != ours.classes.end() && it->truth > 0) classTally[{si, cls}].add(*it, 0, n);
-      }
-      rutDepthErrors(c, d, depth, verbose);
-      straightedgeErrors(c, d, detect, depth, verbose);
-      dbscans.push_back(timeDbscan(c.section.cloud, d.segmentation, detect.ruts));
-      if (verbose) { // the reference surface against the intact road: median depth of intact points by x
-        const pave::ReferenceSurface& ref = d.segmentation.reference;
+// PAVE_BENCH_VERBOSE: the reference surface against the intact road, median depth of intact points by x.
+void printReference(const Case& c, const pave::ReferenceSurface& ref) {
+  std::fprintf(stderr, "\n  reference: inliers %.3f, rms %.3f mm, band %.2f mm; intact depth by x (mm):",
+               ref.inlierFraction, 1e3 * ref.residualRms, 1e3 * ref.inlierThreshold);
+  std::map<int, std::vector<float>> bins;
+  for (std::size_t j = 0; j < c.section.cloud.size(); j += 7)
+    if (c.truthClass[j] == 0)
+      bins[static_cast<int>(std::floor(c.section.cloud.x[j] / 0.25))].push_back(ref.depth[j]);
+  for (auto& [b, v] : bins) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    std::fprintf(stderr, " %.2f:%+.2f", 0.25 * b, 1e3 * v[v.size() / 2]);
+  }
+}
+
+// PAVE_BENCH_VERBOSE: what the rut filter saw of every large cluster, kept or rejected.
+void printClusters(const pave::RutSegmentation& seg) {
+  for (const auto* list : {&seg.distresses, &seg.rejected})
+    for (const pave::Distress& x : *list)
+      if (x.points >= 1000)
         std::fprintf(stderr,
-                     "\n  reference: inliers %.3f, rms %.3f mm, band %.2f mm; intact depth by x (mm):",
-                     ref.inlierFraction, 1e3 * ref.residualRms, 1e3 * ref.inlierThreshold);
-        std::map<int, std::vector<float>> bins;
-        for (std::size_t j = 0; j < n; j += 7)
-          if (c.truthClass[j] == 0)
-            bins[static_cast<int>(std::floor(c.section.cloud.x[j] / 0.25))].push_back(ref.depth[j]);
-        for (auto& [b, v] : bins) {
-          std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
-          std::fprintf(stderr, " %.2f:%+.2f", 0.25 * b, 1e3 * v[v.size() / 2]);
-        }
-      }
-      if (verbose)
-        for (const auto* list : {&d.segmentation.distresses, &d.segmentation.rejected})
-          for (const pave::Distress& x : *list)
-            if (x.points >= 1000)
-              std::fprintf(
-                  stderr,
-                  "\n  %-7s %7zu points at (%.2f, %.2f): along %.3f across %.3f depth %.1f mm fill %.2f "
-                  "gap %.3f span %.3f bowl %.2f diameter %.3f caliper %.3f holes %.4f",
-                  std::string(pave::distressClassName(x.cls)).c_str(), x.points, x.centroid.x(),
-                  x.centroid.y(), x.extentAlong, x.extentAcross, 1e3 * x.maxDepth,
-                  x.maxDepth > 0 ? x.meanDepth / x.maxDepth : 0.0, x.maxGap, x.sectionSpan, x.bowl,
-                  x.diameter, x.caliperWidth, x.holes);
-      std::map<pave::DistressClass, int> kinds;
-      for (const pave::Distress& x : d.segmentation.distresses) ++kinds[x.cls];
-      std::fprintf(stderr, " pavecloud F1 %.3f (%d rut, %d pothole, %d crack) %.2f s;", ours.positive.f1,
-                   kinds[pave::DistressClass::Rut], kinds[pave::DistressClass::Pothole],
-                   kinds[pave::DistressClass::Crack], d.segmentation.timings.total);
+                     "\n  %-7s %7zu points at (%.2f, %.2f): along %.3f across %.3f depth %.1f mm fill %.2f "
+                     "gap %.3f span %.3f bowl %.2f diameter %.3f caliper %.3f holes %.4f",
+                     std::string(pave::distressClassName(x.cls)).c_str(), x.points, x.centroid.x(),
+                     x.centroid.y(), x.extentAlong, x.extentAcross, 1e3 * x.maxDepth,
+                     x.maxDepth > 0 ? x.meanDepth / x.maxDepth : 0.0, x.maxGap, x.sectionSpan, x.bowl,
+                     x.diameter, x.caliperWidth, x.holes);
+}
 
-      const pave::PlaneDeviation pd = pave::planeDeviation(c.section.cloud, plane);
-      const pave::SegmentationScores ps = pave::segmentationScores(asInts(pd.pointClass), c.truthClass);
-      tally[{si, 1}].add(ps.positive, pd.seconds, n);
-      std::fprintf(stderr, " plane F1 %.3f %.2f s;", ps.positive.f1, pd.seconds);
-
-      const pave::RegionGrowing rg = pave::regionGrowing(c.section.cloud, growing);
-      const pave::SegmentationScores gs = pave::segmentationScores(asInts(rg.pointClass), c.truthClass);
-      tally[{si, 2}].add(gs.positive, rg.timings.total, n);
-      std::fprintf(stderr, " growing F1 %.3f (%d regions, road %.0f %%) %.2f s;", gs.positive.f1, rg.regions,
-                   rg.regions ? 100.0 * static_cast<double>(rg.regionSize[0]) / static_cast<double>(n) : 0.0,
-                   rg.timings.total);
-
-      const pave::RegionGrowing pcl = pave::regionGrowing(c.section.cloud, tutorial);
-      const pave::SegmentationScores ts = pave::segmentationScores(asInts(pcl.pointClass), c.truthClass);
-      tally[{si, 3}].add(ts.positive, pcl.timings.total, n);
-      std::fprintf(stderr, " PCL-tutorial growing F1 %.3f %.2f s; case %.0f s\n", ts.positive.f1,
-                   pcl.timings.total, caseStarted.seconds());
-    }
-
-  // Speed on a section of 2 M points or more: a 4.5 m lane swept by 10 frames, merged by the true
-  // poses (what stitching gives when every pair registers; the time does not depend on how).
-  std::size_t speedPoints = 0;
-  pave::RutTimings speed;
-  DbscanTiming speedDbscan;
-  {
-    synth::FrameSweepParams sp;
-    sp.seed = 1;
-    sp.lane.width = 4.5;
-    sp.sweep.frames = 10;
-    const pave::Section section = trueSection(synth::makeFrameSweep(sp));
-    speedPoints = section.cloud.size();
-    pave::RutSegmentation seg = pave::segmentRuts(section.cloud, detect.ruts); // warm (page faults, threads)
-    for (int run = 0; run < 3; ++run) { // the fastest of three: the machine is shared
-      seg = pave::segmentRuts(section.cloud, detect.ruts);
-      if (run == 0 || seg.timings.total < speed.total) speed = seg.timings;
-    }
-    speedDbscan = timeDbscan(section.cloud, seg, detect.ruts);
-    std::fprintf(stderr, "speed: %zu points, segmented in %.3f s\n", speedPoints, speed.total);
+// pavecloud's row, its other classes, its rut depths and its DBSCAN on one section.
+void scorePavecloud(const Settings& s, std::size_t si, const Case& c, Results& r) {
+  const std::size_t n = c.section.cloud.size();
+  const pave::Detection d = pave::detectDistresses(c.section.cloud, s.detect);
+  if (d.orientation != pave::Orientation::ZUp || !d.toLevelled.isApprox(Eigen::Affine3d::Identity()))
+    std::fprintf(stderr, " [the section was re-oriented: %s]", d.orientationNote.c_str());
+  const pave::SegmentationScores ours =
+      pave::segmentationScores(asInts(d.segmentation.pointClass), c.truthClass);
+  r.tally[{si, 0}].add(ours.positive, d.segmentation.timings.total, n);
+  for (const int cls : {2, 3}) {
+    const auto it = std::find_if(ours.classes.begin(), ours.classes.end(),
+                                 [&](const pave::ClassScore& x) { return x.cls == cls; });
+    if (it != ours.classes.end() && it->truth > 0) r.classTally[{si, cls}].add(*it, 0, n);
   }
-  const auto printSpeed = [&] {
-    std::printf("\nSpeed on a %.2f M point section (a 4.5 m lane, 10 frames, merged by the true poses): "
-                "segmentRuts %.3f s "
-                "(reference %.3f, "
-                "candidates %.3f, Eps/MinPts by silhouette %.3f, DBSCAN %.3f, measure and filter %.3f); its "
-                "%zu candidates: "
-                "pavecloud DBSCAN %.4f s",
-                1e-6 * static_cast<double>(speedPoints), speed.total, speed.reference, speed.candidates,
-                speed.choice, speed.dbscan, speed.measure, speedDbscan.candidates, speedDbscan.pave);
-    if (std::isfinite(speedDbscan.open3d))
-      std::printf(", Open3D ClusterDBSCAN %.4f s (%.1f×)", speedDbscan.open3d,
-                  speedDbscan.open3d / speedDbscan.pave);
-    std::printf("\n");
-  };
-  if (seeds == 0) { // PAVE_BENCH_SEEDS=0: the speed section alone
-    printSpeed();
-    return 0;
+  rutDepthErrors(c, d, r.depth, s.verbose);
+  straightedgeErrors(c, d, s.detect, r.depth, s.verbose);
+  r.dbscans.push_back(timeDbscan(c.section.cloud, d.segmentation, s.detect.ruts));
+  if (s.verbose) {
+    printReference(c, d.segmentation.reference);
+    printClusters(d.segmentation);
   }
+  std::map<pave::DistressClass, int> kinds;
+  for (const pave::Distress& x : d.segmentation.distresses) ++kinds[x.cls];
+  std::fprintf(stderr, " pavecloud F1 %.3f (%d rut, %d pothole, %d crack) %.2f s;", ours.positive.f1,
+               kinds[pave::DistressClass::Rut], kinds[pave::DistressClass::Pothole],
+               kinds[pave::DistressClass::Crack], d.segmentation.timings.total);
+}
 
-  // Table 3.
+// The baseline rows on one section.
+void scoreBaselines(const Settings& s, std::size_t si, const Case& c, Results& r) {
+  const std::size_t n = c.section.cloud.size();
+  const pave::PlaneDeviation pd = pave::planeDeviation(c.section.cloud, s.plane);
+  const pave::SegmentationScores ps = pave::segmentationScores(asInts(pd.pointClass), c.truthClass);
+  r.tally[{si, 1}].add(ps.positive, pd.seconds, n);
+  std::fprintf(stderr, " plane F1 %.3f %.2f s;", ps.positive.f1, pd.seconds);
+
+  const pave::RegionGrowing rg = pave::regionGrowing(c.section.cloud, s.growing);
+  const pave::SegmentationScores gs = pave::segmentationScores(asInts(rg.pointClass), c.truthClass);
+  r.tally[{si, 2}].add(gs.positive, rg.timings.total, n);
+  std::fprintf(stderr, " growing F1 %.3f (%d regions, road %.0f %%) %.2f s;", gs.positive.f1, rg.regions,
+               rg.regions ? 100.0 * static_cast<double>(rg.regionSize[0]) / static_cast<double>(n) : 0.0,
+               rg.timings.total);
+
+  const pave::RegionGrowing pcl = pave::regionGrowing(c.section.cloud, s.tutorial);
+  const pave::SegmentationScores ts = pave::segmentationScores(asInts(pcl.pointClass), c.truthClass);
+  r.tally[{si, 3}].add(ts.positive, pcl.timings.total, n);
+  std::fprintf(stderr, " PCL-tutorial growing F1 %.3f %.2f s;", ts.positive.f1, pcl.timings.total);
+}
+
+void scoreCase(const Settings& s, std::size_t si, int seed, Results& r) {
+  const pave::Stopwatch caseStarted;
+  const Case c = makeCase(s.scenarios[si], seed, s.truePoses);
+  r.partial += c.frames != static_cast<int>(c.sweep.frames.size());
+  std::fprintf(stderr, "%s seed %d: sweep %.1f s, stitch %.1f s, %d of %zu frames, %zu points;",
+               std::string(synth::scenarioName(s.scenarios[si])).c_str(), seed, c.sweepSeconds,
+               c.stitchSeconds, c.frames, c.sweep.frames.size(), c.section.cloud.size());
+  scorePavecloud(s, si, c, r);
+  scoreBaselines(s, si, c, r);
+  std::fprintf(stderr, " case %.0f s\n", caseStarted.seconds());
+}
+
+// Speed on a section of 2 M points or more: a 4.5 m lane swept by 10 frames, merged by the true
+// poses (what stitching gives when every pair registers; the time does not depend on how).
+struct Speed {
+  std::size_t points = 0;
+  pave::RutTimings timings; // the fastest of three segmentations
+  DbscanTiming dbscan;
+};
+
+Speed measureSpeed(const pave::RutParams& ruts) {
+  Speed out;
+  synth::FrameSweepParams sp;
+  sp.seed = 1;
+  sp.lane.width = 4.5;
+  sp.sweep.frames = 10;
+  const pave::Section section = trueSection(synth::makeFrameSweep(sp));
+  out.points = section.cloud.size();
+  pave::RutSegmentation seg = pave::segmentRuts(section.cloud, ruts); // warm (page faults, threads)
+  for (int run = 0; run < 3; ++run) { // the fastest of three: the machine is shared
+    seg = pave::segmentRuts(section.cloud, ruts);
+    if (run == 0 || seg.timings.total < out.timings.total) out.timings = seg.timings;
+  }
+  out.dbscan = timeDbscan(section.cloud, seg, ruts);
+  std::fprintf(stderr, "speed: %zu points, segmented in %.3f s\n", out.points, out.timings.total);
+  return out;
+}
+
+void printSpeed(const Speed& s) {
+  std::printf("\nSpeed on a %.2f M point section (a 4.5 m lane, 10 frames, merged by the true poses): "
+              "segmentRuts %.3f s "
+              "(reference %.3f, "
+              "candidates %.3f, Eps/MinPts by silhouette %.3f, DBSCAN %.3f, measure and filter %.3f); its "
+              "%zu candidates: "
+              "pavecloud DBSCAN %.4f s",
+              1e-6 * static_cast<double>(s.points), s.timings.total, s.timings.reference,
+              s.timings.candidates, s.timings.choice, s.timings.dbscan, s.timings.measure,
+              s.dbscan.candidates, s.dbscan.pave);
+  if (std::isfinite(s.dbscan.open3d))
+    std::printf(", Open3D ClusterDBSCAN %.4f s (%.1f×)", s.dbscan.open3d, s.dbscan.open3d / s.dbscan.pave);
+  std::printf("\n");
+}
+
+// Table 3; returns each method's mean rut F1.
+std::vector<double> printTable3(const Settings& s, const Results& r) {
   std::printf(
       "\nTable 3 (structured-light paper §3.3) on %s synthetic sections: 8 frames of 640 × 512 %s, seeds "
       "1..%d per scenario\n",
-      truePoses ? "true-pose" : "stitched",
-      truePoses ? "merged by their true poses (PAVE_BENCH_SECTIONS=truth)" : "stitched by pavecloud", seeds);
+      s.truePoses ? "true-pose" : "stitched",
+      s.truePoses ? "merged by their true poses (PAVE_BENCH_SECTIONS=truth)" : "stitched by pavecloud",
+      s.seeds);
   std::printf("per-point precision P, recall R, F1 of the rut class against the rest (means over the "
               "sections); time: segmentation wall time per section (s)\n\n");
   std::printf("| %-28s |", "method");
-  for (const auto s : scenarios) {
-    const std::string name(synth::scenarioName(s));
+  for (const auto scenario : s.scenarios) {
+    const std::string name(synth::scenarioName(scenario));
     std::printf(" %s P | %s R | %s F1 |", name.c_str(), name.c_str(), name.c_str());
   }
   std::printf(" mean P | mean R | mean F1 | time s |\n|%s|", std::string(30, '-').c_str());
-  for (std::size_t k = 0; k < 3 * scenarios.size() + 4; ++k) std::printf("------:|");
+  for (std::size_t k = 0; k < 3 * s.scenarios.size() + 4; ++k) std::printf("------:|");
   std::printf("\n");
-  std::vector<double> meanF1(methods.size());
-  for (std::size_t m = 0; m < methods.size(); ++m) {
+  std::vector<double> meanF1(s.methods.size());
+  for (std::size_t m = 0; m < s.methods.size(); ++m) {
     Tally all;
-    std::printf("| %-28s |", methods[m].c_str());
-    for (std::size_t si = 0; si < scenarios.size(); ++si) {
-      const Tally& t = tally[{si, m}];
+    std::printf("| %-28s |", s.methods[m].c_str());
+    for (std::size_t si = 0; si < s.scenarios.size(); ++si) {
+      const Tally t = tallyAt(r.tally, {si, m});
       std::printf(" %.3f | %.3f | %.3f |", t.mean(t.precision), t.mean(t.recall), t.mean(t.f1));
       all += t;
     }
@@ -615,22 +653,33 @@ int run() {
     std::printf(" %.3f | %.3f | %.3f | %.3f |\n", all.mean(all.precision), all.mean(all.recall), meanF1[m],
                 all.mean(all.seconds));
   }
+  return meanF1;
+}
+
+// The sections scored and their size; returns how many.
+int printSections(const Settings& s, const Results& r) {
   Tally allPoints;
-  for (std::size_t si = 0; si < scenarios.size(); ++si) allPoints += tally[{si, 0}];
+  for (std::size_t si = 0; si < s.scenarios.size(); ++si) allPoints += tallyAt(r.tally, {si, 0});
   std::printf("\n%d sections, %.2f M points each on average", allPoints.sections,
               1e-6 * static_cast<double>(allPoints.points) / std::max(1, allPoints.sections));
-  if (partial)
-    std::printf(" (%d sections hold fewer than all 8 frames: the largest section is scored)", partial);
+  if (r.partial)
+    std::printf(" (%d sections hold fewer than all 8 frames: the largest section is scored)", r.partial);
+  return allPoints.sections;
+}
+
+void printOtherClasses(const Settings& s, const Results& r) {
   std::printf(
       "\n\nOther classes of pavecloud (F1 of the class against the rest, sections where the truth has it)\n");
-  for (std::size_t si = 0; si < scenarios.size(); ++si)
+  for (std::size_t si = 0; si < s.scenarios.size(); ++si)
     for (const int cls : {2, 3}) {
-      const Tally& t = classTally[{si, cls}];
+      const Tally t = tallyAt(r.classTally, {si, cls});
       std::printf("  %-8s %-8s P %.3f  R %.3f  F1 %.3f  (%d sections)\n",
-                  std::string(synth::scenarioName(scenarios[si])).c_str(), cls == 2 ? "pothole" : "crack",
+                  std::string(synth::scenarioName(s.scenarios[si])).c_str(), cls == 2 ? "pothole" : "crack",
                   t.mean(t.precision), t.mean(t.recall), t.mean(t.f1), t.sections);
     }
+}
 
+void printDepthErrors(const DepthErrors& depth, double straightedge) {
   std::printf("\nRut depths of pavecloud against the truth (mm)\n");
   std::printf("  max depth, per true rut found as a rut (%zu of %d; %d not found as a rut): RMS %.3f, max "
               "|error| %.3f "
@@ -646,7 +695,7 @@ int run() {
   std::printf("  straightedge (%.1f m) per profile and wheel path whose true deepest point is on a rut "
               "(%zu): RMS %.3f, max |error| %.3f, within 1 mm: %zu "
               "(%.1f %%)\n",
-              detect.rutDepth.straightedge, depth.straightedge.size(), 1e3 * rms(depth.straightedge),
+              straightedge, depth.straightedge.size(), 1e3 * rms(depth.straightedge),
               1e3 * maxAbs(depth.straightedge), within,
               depth.straightedge.empty()
                   ? 0.0
@@ -656,29 +705,41 @@ int run() {
               "%.3f, max |error| %.3f; left out)\n",
               depth.straightedgeElsewhere.size(), 1e3 * rms(depth.straightedgeElsewhere),
               1e3 * maxAbs(depth.straightedgeElsewhere));
+}
 
+// DBSCAN over every section: total seconds of each implementation.
+struct DbscanTotals {
+  double pave = 0, open3d = 0; // s
+  std::size_t timed = 0;       // sections Open3D ran on
+};
+
+DbscanTotals printDbscans(const std::vector<DbscanTiming>& dbscans) {
   std::printf("\nDBSCAN on the same candidates (s per section)\n");
-  double tp = 0, to = 0;
-  std::size_t cand = 0, same = 0, agree = 0, timed = 0;
+  DbscanTotals out;
+  std::size_t cand = 0, same = 0, agree = 0;
   for (const DbscanTiming& t : dbscans) {
     cand += t.candidates;
     same += t.sameCandidates;
-    tp += t.pave;
-    if (std::isfinite(t.open3d)) to += t.open3d, ++timed, agree += t.open3dClusters == t.paveClusters;
+    out.pave += t.pave;
+    if (std::isfinite(t.open3d))
+      out.open3d += t.open3d, ++out.timed, agree += t.open3dClusters == t.paveClusters;
   }
   const double k = static_cast<double>(std::max<std::size_t>(1, dbscans.size()));
   std::printf("  candidates %.0f on average (%zu of %zu sections rebuilt exactly); pavecloud %.4f s",
-              static_cast<double>(cand) / k, same, dbscans.size(), tp / k);
-  if (timed)
+              static_cast<double>(cand) / k, same, dbscans.size(), out.pave / k);
+  if (out.timed)
     std::printf(", Open3D ClusterDBSCAN %.4f s (%.1f× slower; same cluster count in %zu of %zu)",
-                to / static_cast<double>(timed), to / std::max(tp, 1e-12), agree, timed);
+                out.open3d / static_cast<double>(out.timed), out.open3d / std::max(out.pave, 1e-12), agree,
+                out.timed);
   else
     std::printf(" (built without Open3D: install libopen3d-dev and reconfigure for ClusterDBSCAN)");
   std::printf("\n");
+  return out;
+}
 
-  printSpeed();
-
-  // Issue 5's acceptance, reported, not assumed.
+// Issue 5's acceptance, reported, not assumed.
+void printAcceptance(const std::vector<double>& meanF1, const DepthErrors& depth, const Speed& speed,
+                     const DbscanTotals& dbscan) {
   const double margin = meanF1[0] - std::max({meanF1[1], meanF1[2], meanF1[3]});
   std::printf(
       "\nacceptance (issue 5): mean rut F1 ≥ 0.93: %s (%.3f); ≥ 0.10 above every baseline row: %s (%+.3f); "
@@ -687,13 +748,33 @@ int run() {
       meanF1[0] >= 0.93 ? "yes" : "NO", meanF1[0], margin >= 0.10 ? "yes" : "NO", margin,
       rms(depth.maxDepth) <= 0.001 && depth.missed == 0 ? "yes" : "NO", 1e3 * rms(depth.maxDepth),
       maxAbs(depth.straightedge) <= 0.001 ? "yes" : "NO", 1e3 * maxAbs(depth.straightedge),
-      1e-6 * static_cast<double>(speedPoints), speed.total,
-      speedPoints >= 2000000 && speed.total < 0.5 ? "yes" : "NO",
-      timed && to >= 10 * tp ? "yes"
-      : timed                ? "NO"
-                             : "not measured");
+      1e-6 * static_cast<double>(speed.points), speed.timings.total,
+      speed.points >= 2000000 && speed.timings.total < 0.5 ? "yes" : "NO",
+      dbscan.timed && dbscan.open3d >= 10 * dbscan.pave ? "yes"
+      : dbscan.timed                                    ? "NO"
+                                                        : "not measured");
+}
+
+int run() {
+  const Settings s = settingsFromEnvironment();
+  Results r;
+  const pave::Stopwatch started;
+  for (std::size_t si = 0; si < s.scenarios.size(); ++si)
+    for (int seed = 1; seed <= s.seeds; ++seed) scoreCase(s, si, seed, r);
+  const Speed speed = measureSpeed(s.detect.ruts);
+  if (s.seeds == 0) { // PAVE_BENCH_SEEDS=0: the speed section alone
+    printSpeed(speed);
+    return 0;
+  }
+  const std::vector<double> meanF1 = printTable3(s, r);
+  const int sections = printSections(s, r);
+  printOtherClasses(s, r);
+  printDepthErrors(r.depth, s.detect.rutDepth.straightedge);
+  const DbscanTotals dbscan = printDbscans(r.dbscans);
+  printSpeed(speed);
+  printAcceptance(meanF1, r.depth, speed, dbscan);
   std::printf("(total %.0f s, %.0f s per section including the sweep and stitching)\n", started.seconds(),
-              started.seconds() / std::max(1, allPoints.sections));
+              started.seconds() / std::max(1, sections));
   return 0;
 }
 
