@@ -240,8 +240,8 @@ std::string percent(std::size_t part, std::size_t whole) {
 using bench::scenariosFromEnvironment;
 using bench::seedsFromEnvironment;
 
-int run() {
-  const int seeds = seedsFromEnvironment();
+// The rows: every method, or those PAVE_BENCH_METHODS names.
+std::vector<Method> methodsFromEnvironment() {
   std::vector<Method> methods;
   methods.push_back({"pavecloud (shipped)", [](const auto& f) { return runPave(f, {}); }});
   methods.push_back({"pavecloud features only", [](const auto& f) {
@@ -284,43 +284,54 @@ int run() {
                           [&](const std::string& w) { return m.name.find(w) != std::string::npos; });
     });
   }
-  const std::vector<synth::Scenario> scenarios = scenariosFromEnvironment();
-  std::map<std::pair<int, std::size_t>, Tally> tallies; // (scenario, method)
-  for (std::size_t si = 0; si < scenarios.size(); ++si) {
-    for (int seed = 1; seed <= seeds; ++seed) {
-      synth::FrameSweepParams sp;
-      sp.seed = static_cast<std::uint64_t>(seed);
-      sp.lane.scenario = scenarios[si];
-      const pave::Stopwatch t;
-      const synth::FrameSweep sweep = synth::makeFrameSweep(sp);
-      std::vector<pave::PointCloud> frames;
-      std::vector<pave::RigidTransform> truth;
-      for (const auto& f : sweep.frames) {
-        frames.push_back(f.cloud);
-        truth.push_back(f.cameraToLane);
-      }
-      std::fprintf(stderr, "%s seed %d: sweep made in %.1f s;",
-                   std::string(synth::scenarioName(scenarios[si])).c_str(), seed, t.seconds());
-      for (std::size_t m = 0; m < methods.size(); ++m) {
-        Run run;
-        try {
-          run = methods[m].run(frames);
-        } catch (const std::exception& ex) {
-          // A method that throws registers nothing: every frame its own section.
-          std::fprintf(stderr, " [%s failed: %s]", methods[m].name.c_str(), ex.what());
-          run.poses.poses = truth;
-          run.poses.sectionOf.resize(frames.size());
-          for (std::size_t i = 0; i < frames.size(); ++i) run.poses.sectionOf[i] = static_cast<int>(i);
-        }
-        const pave::RegistrationErrors e = pave::registrationErrors(frames, run.poses, truth);
-        add(tallies[{static_cast<int>(si), m}], e, run);
-        std::fprintf(stderr, " %s %zu/%zu ok %.2f s;", methods[m].name.c_str(), e.summary.succeeded,
-                     e.summary.pairs, run.seconds);
-      }
-      std::fprintf(stderr, "\n");
-    }
-  }
+  return methods;
+}
 
+using Tallies = std::map<std::pair<int, std::size_t>, Tally>; // (scenario, method)
+
+// One method on one sweep. A method that throws registers nothing: every frame its own section.
+Run runOrNothing(const Method& method, const std::vector<pave::PointCloud>& frames,
+                 const std::vector<pave::RigidTransform>& truth) {
+  Run run;
+  try {
+    run = method.run(frames);
+  } catch (const std::exception& ex) {
+    std::fprintf(stderr, " [%s failed: %s]", method.name.c_str(), ex.what());
+    run.poses.poses = truth;
+    run.poses.sectionOf.resize(frames.size());
+    for (std::size_t i = 0; i < frames.size(); ++i) run.poses.sectionOf[i] = static_cast<int>(i);
+  }
+  return run;
+}
+
+// Every method on the sweep of one scenario (the si-th) and seed.
+void scoreSweep(const std::vector<Method>& methods, synth::Scenario scenario, std::size_t si, int seed,
+                Tallies& tallies) {
+  synth::FrameSweepParams sp;
+  sp.seed = static_cast<std::uint64_t>(seed);
+  sp.lane.scenario = scenario;
+  const pave::Stopwatch t;
+  const synth::FrameSweep sweep = synth::makeFrameSweep(sp);
+  std::vector<pave::PointCloud> frames;
+  std::vector<pave::RigidTransform> truth;
+  for (const auto& f : sweep.frames) {
+    frames.push_back(f.cloud);
+    truth.push_back(f.cameraToLane);
+  }
+  std::fprintf(stderr, "%s seed %d: sweep made in %.1f s;",
+               std::string(synth::scenarioName(scenario)).c_str(), seed, t.seconds());
+  for (std::size_t m = 0; m < methods.size(); ++m) {
+    const Run run = runOrNothing(methods[m], frames, truth);
+    const pave::RegistrationErrors e = pave::registrationErrors(frames, run.poses, truth);
+    add(tallies[{static_cast<int>(si), m}], e, run);
+    std::fprintf(stderr, " %s %zu/%zu ok %.2f s;", methods[m].name.c_str(), e.summary.succeeded,
+                 e.summary.pairs, run.seconds);
+  }
+  std::fprintf(stderr, "\n");
+}
+
+void printTable2(int seeds, const std::vector<synth::Scenario>& scenarios, const std::vector<Method>& methods,
+                 const Tallies& tallies) {
   std::printf(
       "\nTable 2 (structured-light paper §3.2) on synthetic sweeps: 8 frames of 640 × 512, ~40 %% overlap, "
       "seeds 1..%d per scenario\n",
@@ -334,7 +345,7 @@ int run() {
               "s/section");
   for (std::size_t si = 0; si < scenarios.size(); ++si) {
     for (std::size_t m = 0; m < methods.size(); ++m) {
-      const Tally& t = tallies[{static_cast<int>(si), m}];
+      const Tally& t = tallies.at({static_cast<int>(si), m});
       std::printf("%-9s %-26s %6zu %10s %9s %s %s %s %s %s %s %10.3f\n",
                   std::string(synth::scenarioName(scenarios[si])).c_str(), methods[m].name.c_str(), t.pairs,
                   percent(t.registered, t.pairs).c_str(), percent(t.succeeded, t.pairs).c_str(),
@@ -344,11 +355,14 @@ int run() {
                   t.sweeps ? t.seconds / static_cast<double>(t.sweeps) : 0.0);
     }
   }
+}
 
+void printStageTimes(const std::vector<synth::Scenario>& scenarios, const std::vector<Method>& methods,
+                     const Tallies& tallies) {
   std::printf("\nStage times, mean per section (s)\n");
   for (std::size_t m = 0; m < methods.size(); ++m) {
     for (std::size_t si = 0; si < scenarios.size(); ++si) {
-      const Tally& t = tallies[{static_cast<int>(si), m}];
+      const Tally& t = tallies.at({static_cast<int>(si), m});
       std::printf("%-9s %-26s", std::string(synth::scenarioName(scenarios[si])).c_str(),
                   methods[m].name.c_str());
       for (const std::string& name : t.stageOrder)
@@ -356,12 +370,14 @@ int run() {
       std::printf("  | total %.3f\n", t.seconds / static_cast<double>(t.sweeps));
     }
   }
+}
 
-  // Issue 4's acceptance for the shipped method, reported, not assumed.
+// Issue 4's acceptance for the shipped method (the first row), reported, not assumed.
+void printAcceptance(std::size_t scenarios, const Tallies& tallies) {
   std::size_t pairs = 0, succeeded = 0, registered = 0, sweeps = 0;
   double pp = 0, seconds = 0;
-  for (std::size_t si = 0; si < scenarios.size(); ++si) {
-    const Tally& t = tallies[{static_cast<int>(si), 0}];
+  for (std::size_t si = 0; si < scenarios; ++si) {
+    const Tally& t = tallies.at({static_cast<int>(si), 0});
     pairs += t.pairs;
     succeeded += t.succeeded;
     registered += t.registered;
@@ -376,6 +392,18 @@ int run() {
       "mean P-P ≤ 0.3 mm: %s (%.3f mm); section < 1.5 s: %s (%.3f s)\n",
       succeeded == pairs ? "yes" : "NO", succeeded, pairs, meanPp <= 0.0003 ? "yes" : "NO", 1e3 * meanPp,
       meanSeconds < 1.5 ? "yes" : "NO", meanSeconds);
+}
+
+int run() {
+  const int seeds = seedsFromEnvironment();
+  const std::vector<Method> methods = methodsFromEnvironment();
+  const std::vector<synth::Scenario> scenarios = scenariosFromEnvironment();
+  Tallies tallies;
+  for (std::size_t si = 0; si < scenarios.size(); ++si)
+    for (int seed = 1; seed <= seeds; ++seed) scoreSweep(methods, scenarios[si], si, seed, tallies);
+  printTable2(seeds, scenarios, methods, tallies);
+  printStageTimes(scenarios, methods, tallies);
+  printAcceptance(scenarios.size(), tallies);
 #ifndef PAVE_HAVE_OPEN3D
   std::printf("(built without Open3D: install libopen3d-dev and reconfigure for the Open3D baselines)\n");
 #endif
