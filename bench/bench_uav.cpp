@@ -222,96 +222,104 @@ long peakMemoryMb() {
   return u.ru_maxrss / 1024; // kB on Linux
 }
 
-} // namespace
-
-int main() {
-  pave::retainFreedMemory();
-  const int seeds = bench::seedsFromEnvironment();
-  const bool large = envFlag("PAVE_BENCH_LARGE", true), verbose = envFlag("PAVE_BENCH_VERBOSE", false);
+struct Settings {
+  int seeds = 10;    // the 10 mm rows: seeds 1..seeds
+  bool large = true; // the 60 m road at 5 mm and its resamplings
+  bool verbose = false;
   pave::VerticalityParams vp;
+};
+
+Settings settingsFromEnvironment() {
+  Settings s;
+  s.seeds = bench::seedsFromEnvironment();
+  s.large = envFlag("PAVE_BENCH_LARGE", true);
+  s.verbose = envFlag("PAVE_BENCH_VERBOSE", false);
   if (const char* r = std::getenv("PAVE_BENCH_RULE"); r && std::string(r) == "cdf")
-    vp.rule = pave::CandidateRule::VerticalityCdf;
-  std::printf(
-      "pavecloud UAV method (detect --method verticality, candidates: %s) on synth::makeRoad clouds\n\n",
-      std::string(pave::candidateRuleName(vp.rule)).c_str());
-  header();
-  Scores all10, f1min;
-  f1min.roadF1 = 1;
-  Scores dbscanRow;
-  for (int seed = 1; seed <= seeds; ++seed) {
+    s.vp.rule = pave::CandidateRule::VerticalityCdf;
+  return s;
+}
+
+// One row of the table: detectByVerticality on a cloud, scored against its truth.
+Scores scoreRow(const char* name, const pave::PointCloud& cloud,
+                const std::vector<synth::DistressTruth>& truth, const Settings& s) {
+  const Scores out = run(cloud, truth, s.vp, s.verbose);
+  printRow(name, out);
+  return out;
+}
+
+// The road of seed 1 (the one every row after the seeds' is made from), `length` m long at `spacing`.
+synth::RoadSurvey seedOneRoad(double length, double spacing = synth::RoadParams{}.spacing) {
+  synth::RoadParams rp;
+  rp.seed = 1;
+  rp.length = length;
+  rp.spacing = spacing;
+  return synth::makeRoad(rp);
+}
+
+// The 10 mm rows, seeds 1..N, and their pool.
+struct SeedRows {
+  Scores pooled; // road F1: the least of the seeds'
+  Scores dbscan; // DBSCAN on the candidates of seed 1
+};
+
+SeedRows seedRows(const Settings& s) {
+  SeedRows out;
+  double f1min = 1;
+  for (int seed = 1; seed <= s.seeds; ++seed) {
     synth::RoadParams rp;
     rp.seed = static_cast<std::uint64_t>(seed);
     const synth::RoadSurvey road = synth::makeRoad(rp);
-    const Scores s = run(road.cloud, road.distresses, vp, verbose);
     char name[32];
     std::snprintf(name, sizeof name, "10 mm seed %d", seed);
-    printRow(name, s);
-    pool(all10, s);
-    f1min.roadF1 = std::min(f1min.roadF1, s.roadF1);
-    if (seed == 1) {
-      const pave::UavDetection r = pave::detectByVerticality(road.cloud, vp);
-      timeDbscan(road.cloud, r, dbscanRow);
-    }
+    const Scores row = scoreRow(name, road.cloud, road.distresses, s);
+    pool(out.pooled, row);
+    f1min = std::min(f1min, row.roadF1);
+    if (seed == 1) timeDbscan(road.cloud, pave::detectByVerticality(road.cloud, s.vp), out.dbscan);
   }
-  all10.roadF1 = f1min.roadF1;
-  printRow("10 mm, all (F1: min)", all10);
+  out.pooled.roadF1 = f1min;
+  printRow("10 mm, all (F1: min)", out.pooled);
+  return out;
+}
 
-  // 1.67 M points (the paper's 20 mm cloud after road extraction, 26 s on its laptop).
-  Scores speed;
-  {
-    synth::RoadParams rp;
-    rp.seed = 1;
-    rp.length = 13.0;
-    const synth::RoadSurvey road = synth::makeRoad(rp);
-    speed = run(road.cloud, road.distresses, vp, verbose);
-    printRow("1.67 M class", speed);
+// The 60 m road at 5 mm (≥ 20 M points), DBSCAN on its candidates, and the road resampled to 10, 15
+// and 20 mm (the paper's density study, §3.1, Tables 5–6); returns the 5 mm row.
+Scores largeRows(const Settings& s) {
+  const synth::RoadSurvey road = seedOneRoad(60.0, 0.005);
+  const Scores big = scoreRow("5 mm, 60 m", road.cloud, road.distresses, s);
+  Scores dbscan;
+  timeDbscan(road.cloud, pave::detectByVerticality(road.cloud, s.vp), dbscan);
+  std::printf("  DBSCAN on its %zu candidates: pavecloud %.3f s", dbscan.candidates, dbscan.dbscanPave);
+  if (std::isfinite(dbscan.dbscanOpen3d)) std::printf(", Open3D ClusterDBSCAN %.3f s", dbscan.dbscanOpen3d);
+  std::printf("\n");
+  for (double spacing : {0.01, 0.015, 0.02}) {
+    const pave::PointCloud c = subset(road.cloud, pave::resampleIndices(road.cloud, spacing));
+    char name[40];
+    std::snprintf(name, sizeof name, "  resampled %.0f mm", 1e3 * spacing);
+    scoreRow(name, c, road.distresses, s);
   }
-  Scores big;
-  std::vector<std::pair<double, Scores>> density;
-  if (large) {
-    synth::RoadParams rp;
-    rp.seed = 1;
-    rp.length = 60.0;
-    rp.spacing = 0.005;
-    const synth::RoadSurvey road = synth::makeRoad(rp);
-    big = run(road.cloud, road.distresses, vp, verbose);
-    printRow("5 mm, 60 m", big);
-    Scores dbscanBig;
-    {
-      const pave::UavDetection r = pave::detectByVerticality(road.cloud, vp);
-      timeDbscan(road.cloud, r, dbscanBig);
-    }
-    std::printf("  DBSCAN on its %zu candidates: pavecloud %.3f s", dbscanBig.candidates,
-                dbscanBig.dbscanPave);
-    if (std::isfinite(dbscanBig.dbscanOpen3d))
-      std::printf(", Open3D ClusterDBSCAN %.3f s", dbscanBig.dbscanOpen3d);
-    std::printf("\n");
-    for (double spacing : {0.01, 0.015, 0.02}) {
-      const pave::PointCloud c = subset(road.cloud, pave::resampleIndices(road.cloud, spacing));
-      const Scores s = run(c, road.distresses, vp, verbose);
-      char name[40];
-      std::snprintf(name, sizeof name, "  resampled %.0f mm", 1e3 * spacing);
-      printRow(name, s);
-      density.emplace_back(spacing, s);
-    }
-  }
-  std::printf("\nDBSCAN on the %zu candidates of 10 mm seed 1: pavecloud %.4f s", dbscanRow.candidates,
-              dbscanRow.dbscanPave);
-  if (std::isfinite(dbscanRow.dbscanOpen3d))
-    std::printf(", Open3D 0.16 ClusterDBSCAN %.4f s (%.0f×)", dbscanRow.dbscanOpen3d,
-                dbscanRow.dbscanOpen3d / dbscanRow.dbscanPave);
+  return big;
+}
+
+void printDbscan(const Scores& dbscan) {
+  std::printf("\nDBSCAN on the %zu candidates of 10 mm seed 1: pavecloud %.4f s", dbscan.candidates,
+              dbscan.dbscanPave);
+  if (std::isfinite(dbscan.dbscanOpen3d))
+    std::printf(", Open3D 0.16 ClusterDBSCAN %.4f s (%.0f×)", dbscan.dbscanOpen3d,
+                dbscan.dbscanOpen3d / dbscan.dbscanPave);
   else
     std::printf(" (built without Open3D)");
-  const long mb = peakMemoryMb();
-  std::printf("\npeak memory (ru_maxrss) %ld MB\n\nAcceptance (issue 6):\n", mb);
-  Scores acc = all10;
-  if (large) pool(acc, big);
+}
+
+// Issue 6's acceptance on the 10 mm rows and the large road (null where PAVE_BENCH_LARGE=0 left it out).
+void printAcceptance(const Scores& seeds, const Scores& speed, const Scores* big, long mb) {
+  Scores acc = seeds;
+  if (big) pool(acc, *big);
   const auto item = [](const char* what, bool ok, const std::string& figure) {
     std::printf("  %-44s %-28s %s\n", what, figure.c_str(), ok ? "met" : "NOT MET");
   };
   char f[96];
-  std::snprintf(f, sizeof f, "min %.4f", std::min(f1min.roadF1, large ? big.roadF1 : 1.0));
-  item("road extraction F1 >= 0.98", std::min(f1min.roadF1, large ? big.roadF1 : 1.0) >= 0.98, f);
+  std::snprintf(f, sizeof f, "min %.4f", std::min(seeds.roadF1, big ? big->roadF1 : 1.0));
+  item("road extraction F1 >= 0.98", std::min(seeds.roadF1, big ? big->roadF1 : 1.0) >= 0.98, f);
   std::snprintf(f, sizeof f, "%d of %d", acc.requiredFound, acc.required);
   item("every distress > 10 mm deep, > 0.1 m wide found", acc.requiredFound == acc.required, f);
   const double classShare = acc.matched ? double(acc.classRight) / acc.matched : NAN;
@@ -325,11 +333,34 @@ int main() {
   item("RMSE perimeter <= 5 cm", rms(acc.perimeterErr) <= 0.05, f);
   std::snprintf(f, sizeof f, "%.2f s (%zu points)", speed.seconds, speed.points);
   item("1.67 M points < 3 s", speed.seconds < 3, f);
-  if (large) {
-    std::snprintf(f, sizeof f, "%.2f s (%zu points)", big.seconds, big.points);
-    item("24 M points < 40 s", big.seconds < 40 && big.points >= 20'000'000, f);
+  if (big) {
+    std::snprintf(f, sizeof f, "%.2f s (%zu points)", big->seconds, big->points);
+    item("24 M points < 40 s", big->seconds < 40 && big->points >= 20'000'000, f);
   }
   std::snprintf(f, sizeof f, "%ld MB", mb);
   item("peak memory < 4 GB", mb < 4096, f);
+}
+
+} // namespace
+
+int main() {
+  pave::retainFreedMemory();
+  const Settings s = settingsFromEnvironment();
+  std::printf(
+      "pavecloud UAV method (detect --method verticality, candidates: %s) on synth::makeRoad clouds\n\n",
+      std::string(pave::candidateRuleName(s.vp.rule)).c_str());
+  header();
+  const SeedRows seeds = seedRows(s);
+  Scores speed;
+  {
+    // 1.67 M points (the paper's 20 mm cloud after road extraction, 26 s on its laptop).
+    const synth::RoadSurvey road = seedOneRoad(13.0);
+    speed = scoreRow("1.67 M class", road.cloud, road.distresses, s);
+  }
+  const Scores big = s.large ? largeRows(s) : Scores{};
+  printDbscan(seeds.dbscan);
+  const long mb = peakMemoryMb();
+  std::printf("\npeak memory (ru_maxrss) %ld MB\n\nAcceptance (issue 6):\n", mb);
+  printAcceptance(seeds.pooled, speed, s.large ? &big : nullptr, mb);
   return 0;
 }
