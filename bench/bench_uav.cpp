@@ -85,19 +85,24 @@ double rms(const std::vector<double>& v) {
   return std::sqrt(s / static_cast<double>(v.size()));
 }
 
-Scores score(const pave::PointCloud& cloud, const std::vector<synth::DistressTruth>& truth,
-             const pave::UavDetection& r) {
-  Scores s;
-  s.points = cloud.size();
+// Road extraction per point: road (class >= 0) against not road.
+double roadF1(const pave::PointCloud& cloud, const pave::RutSegmentation& seg) {
   const auto* cls = cloud.attribute("class");
-  const auto* dis = cloud.attribute("distress");
-  const pave::RutSegmentation& seg = r.detection.segmentation;
   std::size_t tp = 0, fp = 0, fn = 0;
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     const bool t = cls->values[i] >= 0, p = seg.pointClass[i] != pave::DistressClass::NotRoad;
     tp += t && p, fp += !t && p, fn += t && !p;
   }
-  s.roadF1 = 2.0 * double(tp) / double(2 * tp + fp + fn);
+  return 2.0 * double(tp) / double(2 * tp + fp + fn);
+}
+
+Scores score(const pave::PointCloud& cloud, const std::vector<synth::DistressTruth>& truth,
+             const pave::UavDetection& r) {
+  Scores s;
+  s.points = cloud.size();
+  const auto* dis = cloud.attribute("distress");
+  const pave::RutSegmentation& seg = r.detection.segmentation;
+  s.roadF1 = roadF1(cloud, seg);
   // Each detected distress is the true one most of its points belong to; a detected crack, the true
   // one a fifth of its points belong to (a crack 10–20 mm wide fills a fraction of the raster cells
   // its candidates come from, whose other points are the road beside it).
