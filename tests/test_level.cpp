@@ -1,5 +1,7 @@
 #include "pave/level.hpp"
 
+#include "pave/geometry.hpp"
+
 #include <gtest/gtest.h>
 
 #include <numbers>
@@ -66,6 +68,83 @@ TEST(Level, RejectsDegenerateInput) {
   for (int i = 0; i < 10; ++i) line.push_back(i, 0, 1);
   EXPECT_THROW(pave::levelPlane(line), pave::Error);
   EXPECT_THROW(pave::levelPlane(pave::PointCloud{}), pave::Error);
+}
+
+// The RANSAC plane (pave::ransacPlane, geometry): points exactly on a known plane among outliers
+// kept off it by more than the threshold. The best triple is three inliers, so its plane is the true
+// one to rounding, and it counts the plane's points and nothing else.
+TEST(RansacPlane, FindsTheTruePlaneAmongFortyPercentOutliers) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1), off(0.02, 0.2);
+  const Eigen::Vector3d n = Eigen::Vector3d(0.3, -0.8, 0.5).normalized(), p0(0.2, 0.1, -0.3);
+  const Eigen::Vector3d e1 = n.unitOrthogonal(), e2 = n.cross(e1);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 3000; ++i) {
+    const double s = u(rng), t = u(rng);
+    const Eigen::Vector3d q = p0 + s * e1 + t * e2;
+    const double side = u(rng) < 0 ? -1.0 : 1.0, away = off(rng);
+    pts.push_back(i % 5 < 3 ? q : q + side * away * n);
+  }
+  const pave::RansacPlane r = pave::ransacPlane(pts, {.iterations = 200, .threshold = 0.005, .seed = 3});
+  EXPECT_EQ(r.inliers, 1800u);
+  EXPECT_NEAR(std::abs(r.normal.dot(n)), 1.0, 1e-9);
+  EXPECT_NEAR(n.dot(r.point - p0), 0.0, 1e-12);
+  std::size_t within = 0;
+  for (const auto& q : pts) within += r.distanceTo(q) <= 0.005;
+  EXPECT_EQ(within, 1800u);
+  // Its coefficients are the plane's as a height function (eq. (1)): slopes −n_x / n_z, −n_y / n_z.
+  EXPECT_NEAR(r.coefficients[1], -n.x() / n.z(), 1e-9);
+  EXPECT_NEAR(r.coefficients[2], -n.y() / n.z(), 1e-9);
+}
+
+// A wall with more points than the road: in any orientation RANSAC takes the wall; with vertical
+// distances and planes within 60° of level (the levelling's start) it takes the road, whose
+// coefficients it recovers.
+TEST(RansacPlane, VerticalDistanceWithinSixtyDegreesFindsTheRoadBesideALargerWall) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1, 1), up(0.2, 2.0), off(0.02, 0.2);
+  const auto road = [](double x, double y) { return 0.05 + 0.02 * x - 0.01 * y; };
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 1500; ++i) {
+    const double x = -0.3 + 0.7 * u(rng), y = u(rng); // x in [−1, 0.4], beside the wall
+    pts.emplace_back(x, y, road(x, y));
+  }
+  for (int i = 0; i < 2500; ++i) {
+    const double y = u(rng), z = up(rng);
+    pts.emplace_back(0.5, y, z); // the wall x = 0.5, above the road
+  }
+  for (int i = 0; i < 500; ++i) {
+    const double x = -0.3 + 0.7 * u(rng), y = u(rng), dz = off(rng);
+    pts.emplace_back(x, y, road(x, y) + dz);
+  }
+  const pave::RansacPlane wall = pave::ransacPlane(pts, {.iterations = 500, .threshold = 0.003, .seed = 5});
+  EXPECT_EQ(wall.inliers, 2500u);
+  EXPECT_NEAR(std::abs(wall.normal.x()), 1.0, 1e-9);
+  const pave::RansacPlane r = pave::ransacPlane(pts, {.iterations = 500,
+                                                      .threshold = 0.003,
+                                                      .distance = pave::PlaneDistance::Vertical,
+                                                      .minNormalZ = 0.5,
+                                                      .seed = 5});
+  EXPECT_EQ(r.inliers, 1500u);
+  EXPECT_NEAR(r.coefficients[0], 0.05, 1e-9);
+  EXPECT_NEAR(r.coefficients[1], 0.02, 1e-9);
+  EXPECT_NEAR(r.coefficients[2], -0.01, 1e-9);
+  EXPECT_NEAR(std::abs(r.normal.dot(Eigen::Vector3d(-0.02, 0.01, 1.0).normalized())), 1.0, 1e-9);
+  EXPECT_NEAR(r.distanceTo({0.0, 0.0, 0.06}), 0.01, 1e-12);
+}
+
+TEST(RansacPlane, NoPlaneFromTooFewPointsOrNoIterations) {
+  const std::vector<Eigen::Vector3d> two{{0, 0, 0}, {1, 0, 0}};
+  EXPECT_EQ(pave::ransacPlane(two).inliers, 0u);
+  const std::vector<Eigen::Vector3d> three{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  EXPECT_EQ(pave::ransacPlane(three, {.iterations = 0}).inliers, 0u);
+}
+
+// The fit–reject–refit band: max(rejectSigma · 1.4826 · median |r|, the floor).
+TEST(RansacPlane, RejectionBandIsTheScaledMedianAboveItsFloor) {
+  std::vector<double> r{0.009, 0.001, 0.005, 0.003, 0.007, 0.002, 0.008, 0.004, 0.006};
+  EXPECT_DOUBLE_EQ(pave::rejectionBand(r, 2.0, 0.001), 2.0 * 1.4826 * 0.005);
+  EXPECT_DOUBLE_EQ(pave::rejectionBand(r, 2.0, 0.02), 0.02);
 }
 
 } // namespace

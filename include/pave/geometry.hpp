@@ -1,6 +1,7 @@
 // Plane geometry every layer needs: polygons and their measures (area, perimeter, Feret diameter,
 // least width, smoothing and simplification of rings), convex and concave (alpha-shape) hulls, and
-// the bisquare-robust plane (UAV paper §3.3, refs. [68, 69]).
+// the bisquare-robust plane (UAV paper §3.3, refs. [68, 69]), and the RANSAC plane (Fischler &
+// Bolles 1981) with the fit–reject–refit band of its consensus.
 //
 // Units: metres, m². Frame: whatever the caller's points are in (local coordinates, z up).
 // Thread-safety: pure functions, safe to call concurrently.
@@ -9,6 +10,7 @@
 #include <Eigen/Core>
 
 #include <cstddef>
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -79,5 +81,48 @@ struct RobustPlane {
 // (paper §3.3, refs. [68, 69]). Spans of equal length; optional weights (counts) per point.
 RobustPlane fitBisquarePlane(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                              const BisquareParams& params = {}, std::span<const double> weights = {});
+
+// ---------------------------------------------------------------------------------------------
+// The RANSAC plane
+
+// How far a point is from a hypothesis.
+enum class PlaneDistance : std::uint8_t {
+  Orthogonal, // |n · (q − p)|: a plane in any orientation (a road, or a wall)
+  Vertical,   // |z − (b0 + b1 x + b2 y)|: a height function of x and y (a z-up road, eq. (1))
+};
+
+struct RansacPlaneParams {
+  int iterations = 300;     // random triples tried (none: no plane found)
+  double threshold = 0.003; // m, distance of an inlier
+  PlaneDistance distance = PlaneDistance::Orthogonal;
+  // A triple whose unit normal has |n_z| below this is not tried: 0.5 keeps planes within 60° of
+  // level, which a vertical distance orders like the true one; 0 tries every orientation.
+  double minNormalZ = 0;
+  std::size_t scoreStride = 1; // every this-th point is counted (1: all)
+  std::uint64_t seed = 1;      // the triples: std::mt19937_64, three uniform indices per iteration
+};
+
+// The plane through the triple with the most counted points within the threshold (the first such
+// triple on a tie).
+struct RansacPlane {
+  // m, on the plane: the best triple's first point (none found: the first input point)
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ(); // unit, along the best triple's (b − a) × (c − a)
+  // eq. (1): b0, b1, b2 of z = b0 + b1 x + b2 y (0 for a vertical plane, or none found)
+  Eigen::Vector3d coefficients = Eigen::Vector3d::Zero();
+  PlaneDistance distance = PlaneDistance::Orthogonal; // the params' distance, which distanceTo measures
+  std::size_t inliers = 0; // counted points within the threshold; 0: no triple was a plane
+
+  double distanceTo(const Eigen::Vector3d& q) const; // m, as the hypotheses were scored
+};
+
+// RANSAC on the points' own coordinates (local, m); a default result for fewer than 3 points.
+// Deterministic for a seed; not thread-parallel.
+RansacPlane ransacPlane(std::span<const Eigen::Vector3d> points, const RansacPlaneParams& params = {});
+
+// The inlier band of one fit–reject–refit round after a RANSAC start (as pave::levelPlane):
+// max(rejectSigma · σ, minDistance), σ = 1.4826 · the median of the absolute residuals of the
+// current inliers (the MAD about a fitted surface). Reorders `absResiduals`, which must not be empty.
+double rejectionBand(std::vector<double>& absResiduals, double rejectSigma, double minDistance);
 
 } // namespace pave

@@ -19,7 +19,8 @@
 namespace pave {
 
 struct LevelParams {
-  // A RANSAC start: ruts cover a large part of a frame, so a least-squares start is pulled into
+  // A RANSAC start (pave::ransacPlane, vertical distances, planes within 60° of level, scored on
+  // about 4000 points): ruts cover a large part of a frame, so a least-squares start is pulled into
   // them; the plane with the most points within `ransacThreshold` is not.
   int ransacIterations = 200;     // random triples tried
   double ransacThreshold = 0.003; // m, inlier distance for the start (above texture depth)
@@ -51,7 +52,7 @@ Levelling levelPlane(const PointCloud& cloud, const LevelParams& params = {});
 PointCloud levelled(const PointCloud& cloud, const Levelling& levelling);
 
 // The largest plane of a cloud in any orientation (a road, or a wall when there is no road), by
-// RANSAC in point–normal form on a regular subsample, refitted by PCA on its inliers.
+// RANSAC in point–normal form (pave::ransacPlane) on a regular subsample, refitted by PCA on its inliers.
 struct DominantPlaneParams {
   int iterations = 300;             // random triples tried
   std::size_t maxSamples = 50000;   // points used (a regular subsample beyond)

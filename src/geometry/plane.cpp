@@ -1,4 +1,5 @@
-// The bisquare (IRLS) robust plane (UAV paper §3.3, refs. [68, 69]).
+// Robust planes: the bisquare (IRLS) plane (UAV paper §3.3, refs. [68, 69]), and the RANSAC plane
+// (Fischler & Bolles 1981) with the band of its fit–reject–refit.
 #include "pave/geometry.hpp"
 
 #include "pave/core.hpp"
@@ -8,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <random>
 
 namespace pave {
 
@@ -20,7 +22,69 @@ double median(std::vector<double>& v) {
   return *mid;
 }
 
+// Eq. (1) of the plane through a with normal n (n_z ≠ 0).
+Eigen::Vector3d heightCoefficients(const Eigen::Vector3d& a, const Eigen::Vector3d& n) {
+  return {a.z() + (n.x() * a.x() + n.y() * a.y()) / n.z(), -n.x() / n.z(), -n.y() / n.z()};
+}
+
+// The plane of one triple, as `distance` scores it; false when the triple is not tried.
+bool planeOfTriple(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c,
+                   const RansacPlaneParams& p, RansacPlane& h) {
+  Eigen::Vector3d n = (b - a).cross(c - a);
+  if (p.distance == PlaneDistance::Vertical) {
+    if (std::abs(n.z()) < 1e-12 || std::abs(n.z()) < p.minNormalZ * n.norm())
+      return false; // not a height function
+    h.coefficients = heightCoefficients(a, n);
+  } else {
+    if (n.norm() <= 1e-12) return false;
+    n.normalize();
+    if (std::abs(n.z()) < p.minNormalZ) return false;
+  }
+  h.normal = n; // unit once the best is chosen
+  h.point = a;
+  return true;
+}
+
 } // namespace
+
+double RansacPlane::distanceTo(const Eigen::Vector3d& q) const {
+  if (distance == PlaneDistance::Vertical)
+    return std::abs(q.z() - (coefficients[0] + coefficients[1] * q.x() + coefficients[2] * q.y()));
+  return std::abs(normal.dot(q - point));
+}
+
+RansacPlane ransacPlane(std::span<const Eigen::Vector3d> pts, const RansacPlaneParams& p) {
+  RansacPlane best;
+  best.distance = p.distance;
+  if (!pts.empty()) best.point = pts[0];
+  if (pts.size() < 3 || p.iterations <= 0) return best;
+  const std::size_t stride = std::max<std::size_t>(1, p.scoreStride);
+  std::mt19937_64 rng(p.seed);
+  std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
+  RansacPlane h = best;
+  for (int it = 0; it < p.iterations; ++it) {
+    const Eigen::Vector3d &a = pts[pick(rng)], &b = pts[pick(rng)], &c = pts[pick(rng)];
+    if (!planeOfTriple(a, b, c, p, h)) continue;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < pts.size(); i += stride) count += h.distanceTo(pts[i]) <= p.threshold;
+    if (count > best.inliers) {
+      best = h;
+      best.inliers = count;
+    }
+  }
+  if (best.inliers == 0) return best;
+  if (p.distance == PlaneDistance::Vertical) {
+    best.normal.normalize(); // the triple's cross product, scored by its coefficients
+  } else if (best.normal.z() != 0) {
+    best.coefficients = heightCoefficients(best.point, best.normal);
+  }
+  return best;
+}
+
+double rejectionBand(std::vector<double>& absResiduals, double rejectSigma, double minDistance) {
+  const double sigma = 1.4826 * median(absResiduals);
+  return std::max(rejectSigma * sigma, minDistance);
+}
 
 RobustPlane fitBisquarePlane(std::span<const double> x, std::span<const double> y, std::span<const double> z,
                              const BisquareParams& p, std::span<const double> weights) {

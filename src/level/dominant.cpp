@@ -1,11 +1,12 @@
 // The dominant plane of any cloud, in any orientation (RANSAC in point–normal form).
 #include "pave/level.hpp"
 
+#include "pave/geometry.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 namespace pave {
 
@@ -18,30 +19,19 @@ DominantPlane dominantPlane(const PointCloud& cloud, const DominantPlaneParams& 
   for (const auto& q : pts) box.extend(q);
   const double threshold =
       std::clamp(p.relativeThreshold * box.diagonal().norm(), p.minThreshold, p.maxThreshold);
-  std::mt19937_64 rng(p.seed);
-  std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
-  std::size_t bestCount = 0;
-  Eigen::Vector3d bestN = Eigen::Vector3d::UnitZ(), bestA = pts[0];
-  for (int it = 0; it < p.iterations; ++it) {
-    const Eigen::Vector3d &a = pts[pick(rng)], &b = pts[pick(rng)], &c = pts[pick(rng)];
-    Eigen::Vector3d n = (b - a).cross(c - a);
-    if (n.norm() <= 1e-12) continue;
-    n.normalize();
-    std::size_t count = 0;
-    for (const auto& q : pts) count += std::abs(n.dot(q - a)) <= threshold;
-    if (count > bestCount) bestCount = count, bestN = n, bestA = a;
-  }
+  const RansacPlane best =
+      ransacPlane(pts, {.iterations = p.iterations, .threshold = threshold, .seed = p.seed});
   // Least squares (PCA) on the consensus.
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
   std::size_t n = 0;
   for (const auto& q : pts)
-    if (std::abs(bestN.dot(q - bestA)) <= threshold) mean += q, ++n;
+    if (best.distanceTo(q) <= threshold) mean += q, ++n;
   DominantPlane out;
   if (n < 3) return out;
   mean /= static_cast<double>(n);
   Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
   for (const auto& q : pts)
-    if (std::abs(bestN.dot(q - bestA)) <= threshold) C += (q - mean) * (q - mean).transpose();
+    if (best.distanceTo(q) <= threshold) C += (q - mean) * (q - mean).transpose();
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(C);
   Eigen::Vector3d normal = eig.eigenvectors().col(0);
   if (normal.z() < 0) normal = -normal;

@@ -1,11 +1,12 @@
 #include "pave/level.hpp"
 
+#include "pave/geometry.hpp"
+
 #include <Eigen/Dense>
 
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <random>
 #include <vector>
 
 namespace pave {
@@ -38,36 +39,16 @@ bool fitPlane(const std::vector<Eigen::Vector3d>& pts, const std::vector<char>& 
   return true;
 }
 
-// The plane z = b0 + b1 x + b2 y through a random triple with the most points near it.
-bool ransacStart(const std::vector<Eigen::Vector3d>& pts, const LevelParams& params, Eigen::Vector3d& best) {
-  if (pts.size() < 3 || params.ransacIterations <= 0) return false;
-  const std::size_t sampleStep = std::max<std::size_t>(1, pts.size() / 4000);
-  std::mt19937_64 rng(params.seed);
-  std::uniform_int_distribution<std::size_t> pick(0, pts.size() - 1);
-  std::size_t bestCount = 0;
-  for (int it = 0; it < params.ransacIterations; ++it) {
-    const Eigen::Vector3d &a = pts[pick(rng)], &b = pts[pick(rng)], &c = pts[pick(rng)];
-    const Eigen::Vector3d n = (b - a).cross(c - a);
-    if (std::abs(n.z()) < 1e-12 || std::abs(n.z()) < 0.5 * n.norm()) continue; // not a height function
-    const Eigen::Vector3d coeff(a.z() + (n.x() * a.x() + n.y() * a.y()) / n.z(), -n.x() / n.z(),
-                                -n.y() / n.z());
-    // Vertical distance; the plane is within 60° of level, so it orders planes like the true one.
-    std::size_t count = 0;
-    for (std::size_t i = 0; i < pts.size(); i += sampleStep)
-      count += std::abs(pts[i].z() - (coeff[0] + coeff[1] * pts[i].x() + coeff[2] * pts[i].y())) <=
-               params.ransacThreshold;
-    if (count > bestCount) {
-      bestCount = count;
-      best = coeff;
-    }
-  }
-  return bestCount >= 3;
-}
-
-double medianOf(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
+// The RANSAC start: the plane z = b0 + b1 x + b2 y through a random triple with the most points near
+// it, by vertical distance (within 60° of level it orders planes like the true one), scored on about
+// 4000 of the points.
+RansacPlane ransacStart(const std::vector<Eigen::Vector3d>& pts, const LevelParams& params) {
+  return ransacPlane(pts, {.iterations = params.ransacIterations,
+                           .threshold = params.ransacThreshold,
+                           .distance = PlaneDistance::Vertical,
+                           .minNormalZ = 0.5,
+                           .scoreStride = std::max<std::size_t>(1, pts.size() / 4000),
+                           .seed = params.seed});
 }
 
 } // namespace
@@ -82,13 +63,10 @@ Levelling levelPlane(const PointCloud& cloud, const LevelParams& params) {
   for (std::size_t i = 0; i < cloud.size(); i += step) pts.push_back(cloud.local(i));
 
   std::vector<char> use(pts.size(), 1);
+  if (const RansacPlane start = ransacStart(pts, params); start.inliers >= 3)
+    for (std::size_t i = 0; i < pts.size(); ++i) use[i] = start.distanceTo(pts[i]) <= params.ransacThreshold;
   Eigen::Vector3d b;
-  if (ransacStart(pts, params, b))
-    for (std::size_t i = 0; i < pts.size(); ++i)
-      use[i] =
-          std::abs(pts[i].z() - (b[0] + b[1] * pts[i].x() + b[2] * pts[i].y())) <= params.ransacThreshold;
   std::vector<double> residual(pts.size()), absResidual;
-  double sigma = 0;
   for (int it = 0; it < std::max(1, params.iterations); ++it) {
     if (!fitPlane(pts, use, b))
       throw Error("level", {}, {}, "the points do not span a plane that is a height function of x and y");
@@ -98,8 +76,7 @@ Levelling levelPlane(const PointCloud& cloud, const LevelParams& params) {
       residual[i] = pts[i].z() - (b[0] + b[1] * pts[i].x() + b[2] * pts[i].y());
       if (use[i]) absResidual.push_back(std::abs(residual[i]));
     }
-    sigma = 1.4826 * medianOf(absResidual);
-    const double limit = std::max(params.rejectSigma * sigma, params.minRejectDistance);
+    const double limit = rejectionBand(absResidual, params.rejectSigma, params.minRejectDistance);
     for (std::size_t i = 0; i < pts.size(); ++i) use[i] = std::abs(residual[i]) <= limit;
   }
 

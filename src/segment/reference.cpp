@@ -3,6 +3,8 @@
 // (fit–reject–refit, as the levelling of §2.1), then the depth of every point below it.
 #include "pave/reference.hpp"
 
+#include "pave/geometry.hpp"
+
 #include <Eigen/Dense>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -287,12 +289,6 @@ Centred centred(const PointsView& p, const std::vector<std::size_t>& idx, const 
   return out;
 }
 
-double medianOf(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
 // The median residual (z − model = −depth) of the points in square cells of `cell` (0: two mean
 // point spacings over the bounding box, at least 1 mm) over their bounding box in the frame turned
 // to the road (a = across·(x, y), b = along·(x, y), along = (−across.y, across.x)): a cell's median,
@@ -487,9 +483,8 @@ Consensus consensus(SurfaceModel m, const ReferenceParams& params, const Centred
               std::abs(fit.z[i] - evaluate<M>(best.c.data(), fit.X[i], fit.Y[i], fit.U[i], best.u0)));
     });
     if (absResidual.empty()) break;
-    const double sigma = 1.4826 * medianOf(absResidual);
-    limit =
-        std::min(params.distanceThreshold, std::max(params.rejectSigma * sigma, params.minRejectDistance));
+    limit = std::min(params.distanceThreshold,
+                     rejectionBand(absResidual, params.rejectSigma, params.minRejectDistance));
     use = inliersOf(m, fit, best, limit);
   }
   std::size_t used = 0;
