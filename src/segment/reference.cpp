@@ -399,104 +399,147 @@ struct Consensus {
   double rms = 0;                // m, of the residuals of those points
 };
 
-Consensus consensus(SurfaceModel m, const ReferenceParams& params, const Centred& score, const Centred& fit,
-                    const Eigen::Vector2d& centre, const Eigen::Vector2d& across) {
+// What Algorithm 1 draws its hypotheses from, for one model on the score sample.
+struct Draws {
+  SurfaceModel model = SurfaceModel::Plane;
+  int sampleSize = 0;      // Sample_Size: points a hypothesis is fitted to
+  bool freeCrown = false;  // the crown line's U drawn with each hypothesis
+  double uLo = 0, uHi = 0; // the score sample's range of U
+  double fixedU0 = 0;      // the crown line's U when it is given (centred)
+};
+
+Draws drawsOf(SurfaceModel m, const ReferenceParams& params, const Centred& score,
+              const Eigen::Vector2d& centre, const Eigen::Vector2d& across) {
   const int k = surfaceModelTerms(m);
   const auto [uLoIt, uHiIt] = std::minmax_element(score.U.begin(), score.U.end());
-  const double uLo = *uLoIt, uHi = *uHiIt;
-  const bool freeCrown = m == SurfaceModel::CrownLine && !params.crownAt;
-  const double fixedU0 = params.crownAt ? *params.crownAt - across.dot(centre) : 0.0;
-  const int sampleSize = params.sampleSize == 0 ? k : std::max(k, params.sampleSize);
+  return {.model = m,
+          .sampleSize = params.sampleSize == 0 ? k : std::max(k, params.sampleSize),
+          .freeCrown = m == SurfaceModel::CrownLine && !params.crownAt,
+          .uLo = *uLoIt,
+          .uHi = *uHiIt,
+          .fixedU0 = params.crownAt ? *params.crownAt - across.dot(centre) : 0.0};
+}
 
-  Model best;
-  best.u0 = fixedU0;
-  std::size_t bestCount = 0;
+// Algorithm 1's best hypothesis so far (Best_Model and its inlier count).
+struct Best {
+  Model model;
+  std::size_t count = 0;
   int tried = 0;
   bool found = false;
   // Hypotheses with too much above them compete only among themselves, and lose to any other.
-  bool bestUnder = true;
-  const auto maxAbove = static_cast<std::size_t>(params.maxAboveFraction * static_cast<double>(score.size()));
-  std::vector<Model> models(kBatch);
-  std::vector<std::size_t> counts(kBatch), aboveCounts(kBatch);
-  std::vector<std::uint8_t> valid(kBatch);
-  while (tried < params.maxIterations) {
-    const int batch = std::min(kBatch, params.maxIterations - tried);
-    tbb::parallel_for(0, batch, [&](int j) {
-      Stream rng(key(params.seed, 0x100000000ULL + static_cast<std::uint64_t>(tried + j)));
-      Model h;
-      h.u0 = fixedU0;
-      valid[j] = hypothesis(m, score, sampleSize, freeCrown, uLo, uHi, rng, h);
-      const auto [count, above] = valid[j] ? countInliers(m, score, h, params.distanceThreshold)
-                                           : std::pair<std::size_t, std::size_t>{};
-      counts[j] = count, aboveCounts[j] = above;
-      models[j] = h;
-    });
-    for (int j = 0; j < batch; ++j) {
-      if (!valid[j]) continue;
-      const bool under = aboveCounts[j] > maxAbove;
-      if (!found || (bestUnder && !under) || (under == bestUnder && counts[j] > bestCount)) {
-        found = true;
-        bestUnder = under;
-        bestCount = counts[j];
-        best = models[j];
-      }
-    }
-    tried += batch;
-    if (!found) continue;
-    const double w = bestUnder ? 0.0 : static_cast<double>(bestCount) / static_cast<double>(score.size());
-    if (w >= params.stopInlierFraction) break;
-    // Fischler & Bolles' count: enough hypotheses that one of them, with the given confidence, was
-    // drawn from inliers only (and, for a fitted crown line, with its crown within 10 cm).
-    if (params.confidence > 0 && params.confidence < 1) {
-      const double crown = freeCrown ? std::min(1.0, 0.2 / std::max(uHi - uLo, 1e-9)) : 1.0;
-      const double good = std::pow(w, sampleSize) * crown;
-      if (good >= 1 ||
-          (good > 0 && static_cast<double>(tried) >= std::log(1 - params.confidence) / std::log1p(-good)))
-        break;
+  bool under = true;
+};
+
+// One batch's hypotheses, each drawn from its own stream (so that none depends on the thread count).
+struct Batch {
+  std::vector<Model> models = std::vector<Model>(kBatch);
+  std::vector<std::size_t> counts = std::vector<std::size_t>(kBatch),
+                           above = std::vector<std::size_t>(kBatch);
+  std::vector<std::uint8_t> valid = std::vector<std::uint8_t>(kBatch);
+};
+
+// The next `size` hypotheses scored in parallel, then compared with the best in order.
+void scoreBatch(const Draws& d, const ReferenceParams& params, const Centred& score, int size,
+                std::size_t maxAbove, Batch& batch, Best& best) {
+  tbb::parallel_for(0, size, [&](int j) {
+    Stream rng(key(params.seed, 0x100000000ULL + static_cast<std::uint64_t>(best.tried + j)));
+    Model h;
+    h.u0 = d.fixedU0;
+    batch.valid[j] = hypothesis(d.model, score, d.sampleSize, d.freeCrown, d.uLo, d.uHi, rng, h);
+    const auto [count, above] = batch.valid[j] ? countInliers(d.model, score, h, params.distanceThreshold)
+                                               : std::pair<std::size_t, std::size_t>{};
+    batch.counts[j] = count, batch.above[j] = above;
+    batch.models[j] = h;
+  });
+  for (int j = 0; j < size; ++j) {
+    if (!batch.valid[j]) continue;
+    const bool under = batch.above[j] > maxAbove;
+    if (!best.found || (best.under && !under) || (under == best.under && batch.counts[j] > best.count)) {
+      best.found = true;
+      best.under = under;
+      best.count = batch.counts[j];
+      best.model = batch.models[j];
     }
   }
-  if (!found)
-    fail("no " + std::string(surfaceModelName(m)) +
+  best.tried += size;
+}
+
+// Algorithm 1's stop: the best inlier ratio reaches Stop_Threshold, or Fischler & Bolles' count:
+// enough hypotheses that one of them, with the given confidence, was drawn from inliers only (and,
+// for a fitted crown line, with its crown within 10 cm).
+bool enoughHypotheses(const Draws& d, const ReferenceParams& params, const Best& best, std::size_t scored) {
+  const double w = best.under ? 0.0 : static_cast<double>(best.count) / static_cast<double>(scored);
+  if (w >= params.stopInlierFraction) return true;
+  if (!(params.confidence > 0 && params.confidence < 1)) return false;
+  const double crown = d.freeCrown ? std::min(1.0, 0.2 / std::max(d.uHi - d.uLo, 1e-9)) : 1.0;
+  const double good = std::pow(w, d.sampleSize) * crown;
+  return good >= 1 ||
+         (good > 0 && static_cast<double>(best.tried) >= std::log(1 - params.confidence) / std::log1p(-good));
+}
+
+// Algorithm 1: hypotheses in batches of kBatch until Max_Iterations or the stop.
+Best algorithm1(const Draws& d, const ReferenceParams& params, const Centred& score) {
+  Best best;
+  best.model.u0 = d.fixedU0;
+  const auto maxAbove = static_cast<std::size_t>(params.maxAboveFraction * static_cast<double>(score.size()));
+  Batch batch;
+  while (best.tried < params.maxIterations) {
+    scoreBatch(d, params, score, std::min(kBatch, params.maxIterations - best.tried), maxAbove, batch, best);
+    if (best.found && enoughHypotheses(d, params, best, score.size())) break;
+  }
+  if (!best.found)
+    fail("no " + std::string(surfaceModelName(d.model)) +
          " hypothesis is a height function of x and y (are the points collinear, or not levelled?)");
+  return best;
+}
 
-  // The crown line of the consensus, on the score sample: where it is wrong, a strip beside the true
-  // line is lost from the inliers, so the position is refined on them, twice.
-  if (freeCrown)
-    for (const double reach : {0.25, 0.02})
-      searchCrown(score, inliersOf(m, score, best, params.distanceThreshold), best, reach, reach / 25, uLo,
-                  uHi);
-
-  // Fit–reject–refit on the fit sample.
-  double limit = params.distanceThreshold;
-  std::vector<std::uint8_t> use = inliersOf(m, fit, best, limit);
+// Fit–reject–refit on the fit sample, as the levelling of §2.1 (the band capped at
+// distanceThreshold): `model` refit, `limit` its band and `use` the points within it.
+void fitRejectRefit(SurfaceModel m, const ReferenceParams& params, const Centred& fit, Model& model,
+                    double& limit, std::vector<std::uint8_t>& use) {
+  limit = params.distanceThreshold;
+  use = inliersOf(m, fit, model, limit);
   std::vector<double> absResidual;
   for (int it = 0; it < params.refitIterations; ++it) {
-    Model refit = best;
+    Model refit = model;
     if (!leastSquares(m, fit, use, refit)) break; // keep the last good model
-    best = refit;
+    model = refit;
     if (it + 1 == params.refitIterations) break;
     absResidual.clear();
     dispatch(m, [&]<SurfaceModel M>() {
       for (std::size_t i = 0; i < fit.size(); ++i)
         if (use[i])
           absResidual.push_back(
-              std::abs(fit.z[i] - evaluate<M>(best.c.data(), fit.X[i], fit.Y[i], fit.U[i], best.u0)));
+              std::abs(fit.z[i] - evaluate<M>(model.c.data(), fit.X[i], fit.Y[i], fit.U[i], model.u0)));
     });
     if (absResidual.empty()) break;
     limit = std::min(params.distanceThreshold,
                      rejectionBand(absResidual, params.rejectSigma, params.minRejectDistance));
-    use = inliersOf(m, fit, best, limit);
+    use = inliersOf(m, fit, model, limit);
   }
+}
+
+Consensus consensus(SurfaceModel m, const ReferenceParams& params, const Centred& score, const Centred& fit,
+                    const Eigen::Vector2d& centre, const Eigen::Vector2d& across) {
+  const Draws d = drawsOf(m, params, score, centre, across);
+  Best found = algorithm1(d, params, score);
+  Model& best = found.model;
+  // The crown line of the consensus, on the score sample: where it is wrong, a strip beside the true
+  // line is lost from the inliers, so the position is refined on them, twice.
+  if (d.freeCrown)
+    for (const double reach : {0.25, 0.02})
+      searchCrown(score, inliersOf(m, score, best, params.distanceThreshold), best, reach, reach / 25, d.uLo,
+                  d.uHi);
+  Consensus out;
+  out.model = m;
+  out.tried = found.tried;
+  out.under = found.under;
+  fitRejectRefit(m, params, fit, best, out.limit, out.use);
+  out.best = best;
   std::size_t used = 0;
-  for (const auto u : use) used += u;
-  const double rms = used ? std::sqrt(sumSquares(m, fit, use, best) / static_cast<double>(used)) : 0.0;
-  return {.model = m,
-          .best = best,
-          .limit = limit,
-          .tried = tried,
-          .under = bestUnder,
-          .use = std::move(use),
-          .rms = rms};
+  for (const auto u : out.use) used += u;
+  out.rms = used ? std::sqrt(sumSquares(m, fit, out.use, best) / static_cast<double>(used)) : 0.0;
+  return out;
 }
 
 // The largest curvature (1/m) of a quadratic model: of its Hessian [2d e; e 2f], the largest |eigenvalue|.
@@ -515,83 +558,99 @@ double quadraticCurvature(const Model& q) {
 constexpr double kMaxRoadCurvature = 0.05; // 1/m
 constexpr double kAutoGain = 0.02;
 
+// The score sample (Algorithm 1) and the fit sample (the refit), centred on the score sample's mean.
+struct Samples {
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  Centred score, fit;
+};
+
+Samples samplesOf(const PointsView& points, const ReferenceParams& params, const Eigen::Vector2d& across) {
+  const std::size_t n = points.size();
+  const std::vector<std::size_t> scoreIdx = sampleOf(n, params.scoreSample, params.seed, 1);
+  Samples out;
+  for (const std::size_t i : scoreIdx) out.centre += Eigen::Vector2d(points.x[i], points.y[i]);
+  out.centre /= static_cast<double>(scoreIdx.size());
+  out.score = centred(points, scoreIdx, out.centre, across);
+  const std::vector<std::size_t> fitIdx =
+      params.fitSample == params.scoreSample ? scoreIdx : sampleOf(n, params.fitSample, params.seed, 2);
+  out.fit = centred(points, fitIdx, out.centre, across);
+  return out;
+}
+
+// The consensus of the model asked for, or of the one Auto chooses.
+Consensus chosenConsensus(const ReferenceParams& params, const Samples& s, std::size_t n,
+                          const Eigen::Vector2d& across) {
+  if (params.model != SurfaceModel::Auto)
+    return consensus(params.model, params, s.score, s.fit, s.centre, across);
+  Consensus plane = consensus(SurfaceModel::Plane, params, s.score, s.fit, s.centre, across);
+  if (n < 6) return plane;
+  Consensus q = consensus(SurfaceModel::Quadratic, params, s.score, s.fit, s.centre, across);
+  const auto inliers = [&](const Consensus& c) {
+    return static_cast<double>(countInliers(c.model, s.fit, c.best, params.distanceThreshold).first);
+  };
+  if (!q.under && quadraticCurvature(q.best) <= kMaxRoadCurvature && q.rms < plane.rms &&
+      inliers(q) > inliers(plane) + kAutoGain * static_cast<double>(s.fit.size()))
+    return q;
+  return plane;
+}
+
+// The depth of every point below `surfaceAt` (the model, or the intact surface), and the counts of
+// the inliers, the candidates below and the points above.
+template <class SurfaceAt>
+void measureDepths(ReferenceSurface& out, const PointsView& points, double candidateDepth,
+                   SurfaceAt&& surfaceAt) {
+  const std::size_t n = points.size();
+  out.depth.resize(n);
+  struct Counts {
+    std::size_t inliers = 0, below = 0, above = 0;
+  };
+  const double band = out.inlierThreshold;
+  const Counts counted = tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, n, 16384), Counts{},
+      [&](const tbb::blocked_range<std::size_t>& r, Counts c) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const double d = surfaceAt(points.x[i], points.y[i]) - points.z[i];
+          out.depth[i] = static_cast<float>(d);
+          c.inliers += std::abs(d) <= band;
+          c.below += d > candidateDepth;
+          c.above += d < -band;
+        }
+        return c;
+      },
+      [](Counts a, const Counts& b) {
+        a.inliers += b.inliers, a.below += b.below, a.above += b.above;
+        return a;
+      });
+  out.inliers = counted.inliers;
+  out.below = counted.below;
+  out.above = counted.above;
+  out.inlierFraction = static_cast<double>(counted.inliers) / static_cast<double>(n);
+}
+
 } // namespace
 
 ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferenceParams& params) {
   check(points, params);
-  const std::size_t n = points.size();
   const Eigen::Vector2d across = params.across.normalized();
-
-  // Algorithm 1 on the score sample, the refit on the fit sample.
-  const std::vector<std::size_t> scoreIdx = sampleOf(n, params.scoreSample, params.seed, 1);
-  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
-  for (const std::size_t i : scoreIdx) centre += Eigen::Vector2d(points.x[i], points.y[i]);
-  centre /= static_cast<double>(scoreIdx.size());
-  const Centred score = centred(points, scoreIdx, centre, across);
-  const std::vector<std::size_t> fitIdx =
-      params.fitSample == params.scoreSample ? scoreIdx : sampleOf(n, params.fitSample, params.seed, 2);
-  const Centred fit = centred(points, fitIdx, centre, across);
-  Consensus chosen;
-  if (params.model != SurfaceModel::Auto) {
-    chosen = consensus(params.model, params, score, fit, centre, across);
-  } else {
-    chosen = consensus(SurfaceModel::Plane, params, score, fit, centre, across);
-    if (n >= 6) {
-      Consensus q = consensus(SurfaceModel::Quadratic, params, score, fit, centre, across);
-      const auto inliers = [&](const Consensus& c) {
-        return static_cast<double>(countInliers(c.model, fit, c.best, params.distanceThreshold).first);
-      };
-      if (!q.under && quadraticCurvature(q.best) <= kMaxRoadCurvature && q.rms < chosen.rms &&
-          inliers(q) > inliers(chosen) + kAutoGain * static_cast<double>(fit.size()))
-        chosen = std::move(q);
-    }
-  }
+  const Samples samples = samplesOf(points, params, across);
+  const Eigen::Vector2d& centre = samples.centre;
+  const Consensus chosen = chosenConsensus(params, samples, points.size(), across);
   const SurfaceModel m = chosen.model;
-  const int k = surfaceModelTerms(m);
   const Model& best = chosen.best;
-  const double limit = chosen.limit;
-  const int tried = chosen.tried;
 
   ReferenceSurface out;
   out.model = m;
-  out.coefficients = Eigen::Map<const Eigen::VectorXd>(best.c.data(), k);
+  out.coefficients = Eigen::Map<const Eigen::VectorXd>(best.c.data(), surfaceModelTerms(m));
   out.centre = centre;
   out.across = across;
   out.crownAt = m == SurfaceModel::CrownLine ? best.u0 + across.dot(centre) : 0.0;
-  out.inlierThreshold = limit;
-  out.iterations = tried;
+  out.inlierThreshold = chosen.limit;
+  out.iterations = chosen.tried;
   out.residualRms = chosen.rms;
 
   // The depth of every point below the model, then below the intact surface where it is refined.
-  const auto depths = [&](auto&& surfaceAt) {
-    out.depth.resize(n);
-    struct Counts {
-      std::size_t inliers = 0, below = 0, above = 0;
-    };
-    const double candidateDepth = params.candidateDepth, band = out.inlierThreshold;
-    const Counts counted = tbb::parallel_reduce(
-        tbb::blocked_range<std::size_t>(0, n, 16384), Counts{},
-        [&](const tbb::blocked_range<std::size_t>& r, Counts c) {
-          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const double d = surfaceAt(points.x[i], points.y[i]) - points.z[i];
-            out.depth[i] = static_cast<float>(d);
-            c.inliers += std::abs(d) <= band;
-            c.below += d > candidateDepth;
-            c.above += d < -band;
-          }
-          return c;
-        },
-        [](Counts a, const Counts& b) {
-          a.inliers += b.inliers, a.below += b.below, a.above += b.above;
-          return a;
-        });
-    out.inliers = counted.inliers;
-    out.below = counted.below;
-    out.above = counted.above;
-    out.inlierFraction = static_cast<double>(counted.inliers) / static_cast<double>(n);
-  };
   dispatch(m, [&]<SurfaceModel M>() {
-    depths([&](double x, double y) {
+    measureDepths(out, points, params.candidateDepth, [&](double x, double y) {
       const double X = x - centre.x(), Y = y - centre.y();
       return evaluate<M>(best.c.data(), X, Y, across.x() * X + across.y() * Y, best.u0);
     });
@@ -603,7 +662,7 @@ ReferenceSurface fitReferenceSurface(const PointsView& points, const ReferencePa
     out.intact.across = across;
     if (!out.intact.empty()) {
       out.cellBand = ip.tuning * out.intact.sigma;
-      depths([&](double x, double y) { return out.height(x, y); });
+      measureDepths(out, points, params.candidateDepth, [&](double x, double y) { return out.height(x, y); });
     }
   }
   return out;
