@@ -42,25 +42,31 @@ double IntactSurface::height(double x, double y) const {
   return (1 - v) * ((1 - u) * z[k] + u * z[k + 1]) + v * ((1 - u) * z[k + cols] + u * z[k + cols + 1]);
 }
 
-IntactSurface fitIntactSurface(const HeightGrid& cells, const IntactSurfaceParams& p) {
+namespace {
+
+void check(const IntactSurfaceParams& p) {
   if (p.smoothing.empty()) fail("intact surface: give at least one smoothing length");
   for (const double h : p.smoothing)
     if (!(h > 0) || !std::isfinite(h)) fail("intact surface: smoothing lengths must be positive");
   if (!(p.tuning > 0) || !(p.minSigma > 0)) fail("intact surface: tuning and minSigma must be positive");
   if (!(p.node >= 0)) fail("intact surface: node spacing must be non-negative");
-  IntactSurface out;
-  if (cells.empty()) return out;
-  const double L = p.node > 0 ? p.node : p.smoothing.back() / 3;
+}
+
+// The lattice over the raster: spacing L, at least 2 × 2 nodes (bilinear).
+void placeLattice(IntactSurface& out, const HeightGrid& cells, double L) {
   out.node = L;
   out.cell = cells.cell;
   out.x0 = cells.x0;
   out.y0 = cells.y0;
-  // Nodes cover the raster, at least 2 × 2 (bilinear).
   out.cols = std::max(2, static_cast<int>(std::ceil(cells.cols * cells.cell / L)) + 1);
   out.rows = std::max(2, static_cast<int>(std::ceil(cells.rows * cells.cell / L)) + 1);
-  const auto nodes = static_cast<std::size_t>(out.cols) * out.rows;
-  if (nodes > 20'000'000) fail("intact surface: the lattice would exceed 20 M nodes: tile the cloud");
+  if (static_cast<std::size_t>(out.cols) * out.rows > 20'000'000)
+    fail("intact surface: the lattice would exceed 20 M nodes: tile the cloud");
+}
 
+// The cells with a height, each on its four nodes.
+std::vector<Sample> samplesOf(const HeightGrid& cells, const IntactSurface& lattice) {
+  const double L = lattice.node;
   std::vector<Sample> data;
   data.reserve(cells.z.size());
   for (int r = 0; r < cells.rows; ++r)
@@ -68,52 +74,49 @@ IntactSurface fitIntactSurface(const HeightGrid& cells, const IntactSurfaceParam
       const float z = cells.at(r, c);
       if (std::isnan(z)) continue;
       const Eigen::Vector2d q = cells.cellCentre(r, c);
-      const double fx = (q.x() - out.x0) / L, fy = (q.y() - out.y0) / L;
-      const int i = std::min(static_cast<int>(fx), out.cols - 2),
-                j = std::min(static_cast<int>(fy), out.rows - 2);
+      const double fx = (q.x() - lattice.x0) / L, fy = (q.y() - lattice.y0) / L;
+      const int i = std::min(static_cast<int>(fx), lattice.cols - 2),
+                j = std::min(static_cast<int>(fy), lattice.rows - 2);
       const double u = fx - i, v = fy - j;
-      const int k = j * out.cols + i;
-      data.push_back({{k, k + 1, k + out.cols, k + out.cols + 1},
+      const int k = j * lattice.cols + i;
+      data.push_back({{k, k + 1, k + lattice.cols, k + lattice.cols + 1},
                       {(1 - u) * (1 - v), u * (1 - v), (1 - u) * v, u * v},
                       static_cast<double>(z)});
     }
-  if (data.size() < 3) return {};
+  return data;
+}
 
-  // The cells' residuals against the start (the correction 0), and the scale of the bisquare: the
-  // noise and texture of the surface itself, from the differences of cells `lag` apart along rows
-  // and columns (Δ = √2 σ for noise that decorrelates within the lag; a distress's edges, a swell's
-  // slope and a model that fits badly are a minority of the pairs, which the MAD ignores).
-  std::vector<double> residual(data.size());
-  for (std::size_t s = 0; s < data.size(); ++s) residual[s] = data[s].z;
-  double sigma = p.minSigma;
-  {
-    const int lag = std::max(1, static_cast<int>(std::lround(p.noiseLag / cells.cell)));
-    std::vector<double> diff;
-    const std::size_t step = std::max<std::size_t>(1, cells.z.size() / 500000);
-    for (std::size_t k = 0; k < cells.z.size(); k += step) {
-      const int r = static_cast<int>(k / cells.cols), c = static_cast<int>(k % cells.cols);
-      const float z = cells.z[k];
-      if (std::isnan(z)) continue;
-      if (c + lag < cells.cols && !std::isnan(cells.at(r, c + lag))) diff.push_back(cells.at(r, c + lag) - z);
-      if (r + lag < cells.rows && !std::isnan(cells.at(r + lag, c))) diff.push_back(cells.at(r + lag, c) - z);
-    }
-    if (!diff.empty()) {
-      const double median = medianOf(diff);
-      for (double& v : diff) v = std::abs(v - median);
-      sigma = std::max(p.minSigma, 1.4826 * medianOf(diff) / std::sqrt(2.0));
-    }
+// The scale of the bisquare: the noise and texture of the surface itself, from the differences of
+// cells `lag` apart along rows and columns (Δ = √2 σ for noise that decorrelates within the lag; a
+// distress's edges, a swell's slope and a model that fits badly are a minority of the pairs, which
+// the MAD ignores).
+double cellNoise(const HeightGrid& cells, const IntactSurfaceParams& p) {
+  const int lag = std::max(1, static_cast<int>(std::lround(p.noiseLag / cells.cell)));
+  std::vector<double> diff;
+  const std::size_t step = std::max<std::size_t>(1, cells.z.size() / 500000);
+  for (std::size_t k = 0; k < cells.z.size(); k += step) {
+    const int r = static_cast<int>(k / cells.cols), c = static_cast<int>(k % cells.cols);
+    const float z = cells.z[k];
+    if (std::isnan(z)) continue;
+    if (c + lag < cells.cols && !std::isnan(cells.at(r, c + lag))) diff.push_back(cells.at(r, c + lag) - z);
+    if (r + lag < cells.rows && !std::isnan(cells.at(r + lag, c))) diff.push_back(cells.at(r + lag, c) - z);
   }
-  out.noise = sigma;
+  if (diff.empty()) return p.minSigma;
+  const double median = medianOf(diff);
+  for (double& v : diff) v = std::abs(v - median);
+  return std::max(p.minSigma, 1.4826 * medianOf(diff) / std::sqrt(2.0));
+}
 
-  // The penalty's pattern (second differences along x and y, the twist), once; data add the 3 × 3
-  // neighbourhood each node's cells touch, within the penalty's 5 × 5.
+// The thin-plate penalty's pattern on a W × H lattice: second differences along x and y, and the
+// twist (counted twice).
+Eigen::SparseMatrix<double> thinPlatePenalty(int W, int H) {
+  const auto nodes = static_cast<std::size_t>(W) * H;
   std::vector<Eigen::Triplet<double>> penalty;
   penalty.reserve(nodes * 25);
   const auto addOuter = [&](std::initializer_list<std::pair<int, double>> row, double scale) {
     for (const auto& [a, ca] : row)
       for (const auto& [b, cb] : row) penalty.emplace_back(a, b, scale * ca * cb);
   };
-  const int W = out.cols, H = out.rows;
   for (int j = 0; j < H; ++j)
     for (int i = 0; i < W; ++i) {
       const int k = j * W + i;
@@ -123,50 +126,86 @@ IntactSurface fitIntactSurface(const HeightGrid& cells, const IntactSurfaceParam
     }
   Eigen::SparseMatrix<double> P(static_cast<Eigen::Index>(nodes), static_cast<Eigen::Index>(nodes));
   P.setFromTriplets(penalty.begin(), penalty.end());
-  penalty.clear();
-  penalty.shrink_to_fit();
+  return P;
+}
 
+// The data's normal equations, bisquare-weighted by the residuals against the surface so far, per
+// node and each of its 3 × 3 neighbours: the same pattern every round (zero where no cell weighs),
+// as the solver's analysis of the first round assumes. Returns the cells that weigh.
+std::size_t weightedNormalEquations(const std::vector<Sample>& data, const std::vector<double>& residual,
+                                    double limit, int W, int H, Eigen::SparseMatrix<double>& A,
+                                    Eigen::VectorXd& b) {
+  const auto nodes = static_cast<std::size_t>(W) * H;
+  std::vector<double> D(nodes * 9, 0.0);
+  b = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nodes));
+  std::size_t used = 0;
+  static constexpr int kDx[4] = {0, 1, 0, 1}, kDy[4] = {0, 0, 1, 1};
+  for (std::size_t s = 0; s < data.size(); ++s) {
+    const double u = residual[s] / limit;
+    const double w = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
+    if (w == 0) continue;
+    ++used;
+    const Sample& d = data[s];
+    for (int a = 0; a < 4; ++a) {
+      b[d.node[a]] += w * d.a[a] * d.z;
+      for (int q = 0; q < 4; ++q)
+        D[static_cast<std::size_t>(d.node[a]) * 9 + (kDy[q] - kDy[a] + 1) * 3 + (kDx[q] - kDx[a] + 1)] +=
+            w * d.a[a] * d.a[q];
+    }
+  }
+  if (used < 3) return used;
+  std::vector<Eigen::Triplet<double>> t;
+  t.reserve(nodes * 9);
+  for (int j = 0; j < H; ++j)
+    for (int i = 0; i < W; ++i)
+      for (int dj = -1; dj <= 1; ++dj)
+        for (int di = -1; di <= 1; ++di) {
+          if (i + di < 0 || j + dj < 0 || i + di >= W || j + dj >= H) continue;
+          const int k = j * W + i;
+          t.emplace_back(k, k + dj * W + di, D[static_cast<std::size_t>(k) * 9 + (dj + 1) * 3 + (di + 1)]);
+        }
+  A = Eigen::SparseMatrix<double>(static_cast<Eigen::Index>(nodes), static_cast<Eigen::Index>(nodes));
+  A.setFromTriplets(t.begin(), t.end());
+  return used;
+}
+
+// The cells' residuals against the surface of node heights c.
+void residualsOf(const std::vector<Sample>& data, const Eigen::VectorXd& c, std::vector<double>& residual) {
+  for (std::size_t s = 0; s < data.size(); ++s) {
+    const Sample& d = data[s];
+    double S = 0;
+    for (int a = 0; a < 4; ++a) S += d.a[a] * c[d.node[a]];
+    residual[s] = d.z - S;
+  }
+}
+
+} // namespace
+
+IntactSurface fitIntactSurface(const HeightGrid& cells, const IntactSurfaceParams& p) {
+  check(p);
+  IntactSurface out;
+  if (cells.empty()) return out;
+  const double L = p.node > 0 ? p.node : p.smoothing.back() / 3;
+  placeLattice(out, cells, L);
+  const std::vector<Sample> data = samplesOf(cells, out);
+  if (data.size() < 3) return {};
+
+  // The cells' residuals against the start (the correction 0).
+  std::vector<double> residual(data.size());
+  for (std::size_t s = 0; s < data.size(); ++s) residual[s] = data[s].z;
+  const double sigma = cellNoise(cells, p);
+  out.noise = sigma;
+
+  const int W = out.cols, H = out.rows;
+  const Eigen::SparseMatrix<double> P = thinPlatePenalty(W, H);
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
   bool analysed = false;
-  Eigen::VectorXd c(static_cast<Eigen::Index>(nodes));
-  std::vector<double> weight(data.size()), band;
+  Eigen::VectorXd c(static_cast<Eigen::Index>(W) * H);
   const double cellArea = cells.cell * cells.cell;
   for (const double h : p.smoothing) {
-    // Bisquare weights of the residuals against the surface so far.
-    const double limit = p.tuning * sigma;
-    // The data's normal equations per node and each of its 3 × 3 neighbours: the same pattern every
-    // round (zero where no cell weighs), as the solver's analysis of the first round assumes.
-    std::vector<double> D(nodes * 9, 0.0);
-    Eigen::VectorXd b = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(nodes));
-    std::size_t used = 0;
-    static constexpr int kDx[4] = {0, 1, 0, 1}, kDy[4] = {0, 0, 1, 1};
-    for (std::size_t s = 0; s < data.size(); ++s) {
-      const double u = residual[s] / limit;
-      const double w = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
-      weight[s] = w;
-      if (w == 0) continue;
-      ++used;
-      const Sample& d = data[s];
-      for (int a = 0; a < 4; ++a) {
-        b[d.node[a]] += w * d.a[a] * d.z;
-        for (int q = 0; q < 4; ++q)
-          D[static_cast<std::size_t>(d.node[a]) * 9 + (kDy[q] - kDy[a] + 1) * 3 + (kDx[q] - kDx[a] + 1)] +=
-              w * d.a[a] * d.a[q];
-      }
-    }
-    if (used < 3) return {};
-    std::vector<Eigen::Triplet<double>> t;
-    t.reserve(nodes * 9);
-    for (int j = 0; j < H; ++j)
-      for (int i = 0; i < W; ++i)
-        for (int dj = -1; dj <= 1; ++dj)
-          for (int di = -1; di <= 1; ++di) {
-            if (i + di < 0 || j + dj < 0 || i + di >= W || j + dj >= H) continue;
-            const int k = j * W + i;
-            t.emplace_back(k, k + dj * W + di, D[static_cast<std::size_t>(k) * 9 + (dj + 1) * 3 + (di + 1)]);
-          }
-    Eigen::SparseMatrix<double> A(static_cast<Eigen::Index>(nodes), static_cast<Eigen::Index>(nodes));
-    A.setFromTriplets(t.begin(), t.end());
+    Eigen::SparseMatrix<double> A;
+    Eigen::VectorXd b;
+    if (weightedNormalEquations(data, residual, p.tuning * sigma, W, H, A, b) < 3) return {};
     // Σ w (z − S)² cell² + h⁴ Σ (Δ² c)² / L², divided by cell².
     A += (std::pow(h, 4) / (cellArea * L * L)) * P;
     if (!analysed) solver.analyzePattern(A), analysed = true;
@@ -175,17 +214,11 @@ IntactSurface fitIntactSurface(const HeightGrid& cells, const IntactSurfaceParam
     c = solver.solve(b);
     if (!c.allFinite()) return {};
     ++out.rounds;
-    // Residuals against the new surface.
-    for (std::size_t s = 0; s < data.size(); ++s) {
-      const Sample& d = data[s];
-      double S = 0;
-      for (int a = 0; a < 4; ++a) S += d.a[a] * c[d.node[a]];
-      residual[s] = d.z - S;
-    }
+    residualsOf(data, c, residual);
   }
   out.z.assign(c.data(), c.data() + c.size());
   std::size_t inliers = 0;
-  band.clear();
+  std::vector<double> band;
   for (const double r : residual)
     if (std::abs(r) < p.tuning * sigma) ++inliers, band.push_back(std::abs(r));
   out.sigma = band.empty() ? sigma : std::max(p.minSigma, 1.4826 * medianOf(band));
