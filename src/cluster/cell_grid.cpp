@@ -90,17 +90,35 @@ void radixSort(std::vector<Entry>& entries, int izBits, int columnBits) {
   }
 }
 
-} // namespace
-
-CellGrid::CellGrid(const PointsView& points, double cell) : cell_(cell), inverseCell_(1 / cell) {
+void check(const PointsView& points, double cell) {
   const std::size_t n = points.size();
-  const bool planar = points.z.empty();
-  if (points.y.size() != n || (!planar && points.z.size() != n))
+  if (points.y.size() != n || (!points.z.empty() && points.z.size() != n))
     throw Error("cluster", {}, {}, "x, y and z hold different numbers of points");
   if (n >= std::numeric_limits<std::uint32_t>::max())
     throw Error("cluster", {}, {}, std::to_string(n) + " points are more than 32-bit indices can hold");
   if (!(cell > 0) || !std::isfinite(cell)) throw Error("cluster", {}, {}, "cell size must be positive");
+}
 
+// Every point's entry, in input order: its column ix · ny + iy, and iz.
+std::vector<Entry> entriesOf(const PointsView& points, const CellGrid& grid, std::int64_t ny) {
+  const bool planar = points.z.empty();
+  std::vector<Entry> entries(points.size());
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, points.size(), 8192), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const auto [ix, iy, iz] = grid.cellOf(points.x[i], points.y[i], planar ? 0.0 : points.z[i]);
+          entries[i] = {static_cast<std::uint64_t>(ix * ny + iy), static_cast<std::uint32_t>(iz),
+                        static_cast<std::uint32_t>(i)};
+        }
+      });
+  return entries;
+}
+
+} // namespace
+
+void CellGrid::placeCells(const PointsView& points) {
+  const std::size_t n = points.size();
+  const bool planar = points.z.empty();
   Box box = boxOf(points);
   if (box.firstBad != std::numeric_limits<std::size_t>::max())
     throw Error("cluster", {}, "point " + std::to_string(box.firstBad), "coordinate is not finite");
@@ -117,16 +135,14 @@ CellGrid::CellGrid(const PointsView& points, double cell) : cell_(cell), inverse
   }
   x0_ = box.lo[0], y0_ = box.lo[1], z0_ = box.lo[2];
   nx_ = cells[0], ny_ = cells[1], nz_ = cells[2];
+}
 
-  std::vector<Entry> entries(n);
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
-        for (std::size_t i = r.begin(); i != r.end(); ++i) {
-          const auto [ix, iy, iz] = cellOf(points.x[i], points.y[i], planar ? 0.0 : points.z[i]);
-          entries[i] = {static_cast<std::uint64_t>(ix * ny_ + iy), static_cast<std::uint32_t>(iz),
-                        static_cast<std::uint32_t>(i)};
-        }
-      });
+CellGrid::CellGrid(const PointsView& points, double cell) : cell_(cell), inverseCell_(1 / cell) {
+  check(points, cell);
+  placeCells(points);
+  const std::size_t n = points.size();
+  const bool planar = points.z.empty();
+  std::vector<Entry> entries = entriesOf(points, *this, ny_);
   radixSort(entries, std::bit_width(static_cast<std::uint64_t>(nz_ - 1)),
             std::bit_width(static_cast<std::uint64_t>(nx_ * ny_ - 1)));
 

@@ -77,6 +77,25 @@ public:
   std::array<std::int64_t, 3> cellOf(double x, double y, double z) const;
 
 private:
+  static constexpr int kRows = 2 * CellNeighbourhood::kMaxReach + 1;
+  using Cursors = std::array<std::size_t, kRows>;
+  // The neighbour columns of a column: row ix + dx holds the columns [first[j], last[j]),
+  // j = dx + reach, whose cells lie between izLo[j] and izHi[j]; rows[0 … rowCount) are the rows
+  // with a column, the middle row first: its points are the nearest, so that a count of neighbours
+  // can stop early.
+  struct ColumnWindow {
+    std::array<std::size_t, kRows> first{}, last{};
+    std::array<std::int64_t, kRows> izLo{}, izHi{};
+    std::array<int, kRows> rows{};
+    int rowCount = 0;
+  };
+
+  // The grid's corner and extent over the points' box. Throws as the constructor.
+  void placeCells(const PointsView& points);
+  // The window of column c; cursor[j] only moves forward, from one column of a run to the next.
+  ColumnWindow windowOf(std::size_t c, int reach, Half half, Cursors& cursor) const;
+  // The runs of cells within `reach` of cell k of the window's column.
+  CellNeighbourhood neighbourhoodOf(std::uint32_t k, const ColumnWindow& w, int reach) const;
   template <class Wanted, class F>
   void visitColumns(std::size_t begin, std::size_t end, int reach, Half half, Wanted& wanted, F& f) const;
   // The first column whose key is at least that of (ix, max(iy, 0)).
@@ -93,78 +112,78 @@ private:
   std::vector<std::uint32_t> cellStart_;  // first sorted position of each cell, plus the end
 };
 
+inline CellGrid::ColumnWindow CellGrid::windowOf(std::size_t c, int reach, Half half, Cursors& cursor) const {
+  const std::size_t columns = columnKey_.size();
+  const auto ix = static_cast<std::int64_t>(columnKey_[c] / static_cast<std::uint64_t>(ny_));
+  const auto iy = static_cast<std::int64_t>(columnKey_[c]) - ix * ny_;
+  ColumnWindow w;
+  for (int step = 0; step <= 2 * reach; ++step) {
+    // Rows reach, reach + 1, reach − 1, … (Both), or reach … 2·reach (Forward).
+    const int j = half == Half::Forward ? reach + step : reach + (step % 2 ? (step + 1) / 2 : -step / 2);
+    if (j > 2 * reach) break;
+    const std::int64_t row = ix + j - reach;
+    if (row < 0 || row >= nx_) continue;
+    const std::int64_t fromIy = half == Half::Forward && j == reach ? iy : iy - reach;
+    const auto lo = static_cast<std::uint64_t>(row * ny_ + std::max<std::int64_t>(fromIy, 0));
+    const auto hi = static_cast<std::uint64_t>(row * ny_ + std::min<std::int64_t>(iy + reach, ny_ - 1));
+    std::size_t& cur = cursor[j];
+    while (cur != columns && columnKey_[cur] < lo) ++cur;
+    std::size_t stop = cur;
+    w.izLo[j] = std::numeric_limits<std::int64_t>::max();
+    w.izHi[j] = std::numeric_limits<std::int64_t>::min();
+    for (; stop != columns && columnKey_[stop] <= hi; ++stop) {
+      w.izLo[j] = std::min<std::int64_t>(w.izLo[j], cellIz_[columnCell_[stop]]);
+      w.izHi[j] = std::max<std::int64_t>(w.izHi[j], cellIz_[columnCell_[stop + 1] - 1]);
+    }
+    w.first[j] = cur;
+    w.last[j] = stop;
+    if (cur != stop) w.rows[w.rowCount++] = j;
+  }
+  return w;
+}
+
+inline CellNeighbourhood CellGrid::neighbourhoodOf(std::uint32_t k, const ColumnWindow& w, int reach) const {
+  CellNeighbourhood nb;
+  nb.cell = k;
+  const std::int64_t iz = cellIz_[k];
+  const auto add = [&nb](std::uint32_t from, std::uint32_t to) {
+    if (from == to) return;
+    if (nb.count > 0 && nb.runs[nb.count - 1].end == from)
+      nb.runs[nb.count - 1].end = to;
+    else
+      nb.runs[nb.count++] = {from, to};
+  };
+  for (int r = 0; r < w.rowCount; ++r) {
+    const int j = w.rows[r];
+    if (w.izLo[j] >= iz - reach && w.izHi[j] <= iz + reach) { // the whole row is near: one run
+      add(columnCell_[w.first[j]], columnCell_[w.last[j]]);
+      continue;
+    }
+    for (std::size_t c2 = w.first[j]; c2 != w.last[j]; ++c2) {
+      std::uint32_t from = columnCell_[c2];
+      const std::uint32_t end2 = columnCell_[c2 + 1];
+      while (from != end2 && cellIz_[from] < iz - reach) ++from;
+      std::uint32_t to = from;
+      while (to != end2 && cellIz_[to] <= iz + reach) ++to;
+      add(from, to);
+    }
+  }
+  return nb;
+}
+
 template <class Wanted, class F>
 void CellGrid::visitColumns(std::size_t begin, std::size_t end, int reach, Half half, Wanted& wanted,
                             F& f) const {
-  constexpr int kRows = 2 * CellNeighbourhood::kMaxReach + 1;
   const auto ncols = static_cast<std::uint64_t>(ny_);
-  const std::size_t columns = columnKey_.size();
   // cursor[j]: the first column of row ix + j − reach not before the current window.
-  std::array<std::size_t, kRows> cursor{};
+  Cursors cursor{};
   const auto ix0 = static_cast<std::int64_t>(columnKey_[begin] / ncols);
   const auto iy0 = static_cast<std::int64_t>(columnKey_[begin] % ncols);
   for (int j = 0; j <= 2 * reach; ++j) cursor[j] = firstColumnFrom(ix0 + j - reach, iy0 - reach);
   for (std::size_t c = begin; c != end; ++c) {
-    const auto ix = static_cast<std::int64_t>(columnKey_[c] / ncols);
-    const auto iy = static_cast<std::int64_t>(columnKey_[c]) - ix * ny_;
-    // Row ix + dx holds the neighbour columns [first[j], last[j]), j = dx + reach, whose cells lie
-    // between izLo[j] and izHi[j]. The middle row first: its points are the nearest, so that a
-    // count of neighbours can stop early.
-    std::array<std::size_t, kRows> first{}, last{};
-    std::array<std::int64_t, kRows> izLo{}, izHi{};
-    std::array<int, kRows> rows{};
-    int rowCount = 0;
-    for (int step = 0; step <= 2 * reach; ++step) {
-      // Rows reach, reach + 1, reach − 1, … (Both), or reach … 2·reach (Forward).
-      const int j = half == Half::Forward ? reach + step : reach + (step % 2 ? (step + 1) / 2 : -step / 2);
-      if (j > 2 * reach) break;
-      const std::int64_t row = ix + j - reach;
-      if (row < 0 || row >= nx_) continue;
-      const std::int64_t fromIy = half == Half::Forward && j == reach ? iy : iy - reach;
-      const auto lo = static_cast<std::uint64_t>(row * ny_ + std::max<std::int64_t>(fromIy, 0));
-      const auto hi = static_cast<std::uint64_t>(row * ny_ + std::min<std::int64_t>(iy + reach, ny_ - 1));
-      std::size_t& cur = cursor[j];
-      while (cur != columns && columnKey_[cur] < lo) ++cur;
-      std::size_t stop = cur;
-      izLo[j] = std::numeric_limits<std::int64_t>::max();
-      izHi[j] = std::numeric_limits<std::int64_t>::min();
-      for (; stop != columns && columnKey_[stop] <= hi; ++stop) {
-        izLo[j] = std::min<std::int64_t>(izLo[j], cellIz_[columnCell_[stop]]);
-        izHi[j] = std::max<std::int64_t>(izHi[j], cellIz_[columnCell_[stop + 1] - 1]);
-      }
-      first[j] = cur;
-      last[j] = stop;
-      if (cur != stop) rows[rowCount++] = j;
-    }
-    for (std::uint32_t k = columnCell_[c]; k != columnCell_[c + 1]; ++k) {
-      if (!wanted(k)) continue;
-      CellNeighbourhood nb;
-      nb.cell = k;
-      const std::int64_t iz = cellIz_[k];
-      const auto add = [&nb](std::uint32_t from, std::uint32_t to) {
-        if (from == to) return;
-        if (nb.count > 0 && nb.runs[nb.count - 1].end == from)
-          nb.runs[nb.count - 1].end = to;
-        else
-          nb.runs[nb.count++] = {from, to};
-      };
-      for (int r = 0; r < rowCount; ++r) {
-        const int j = rows[r];
-        if (izLo[j] >= iz - reach && izHi[j] <= iz + reach) { // the whole row is near: one run
-          add(columnCell_[first[j]], columnCell_[last[j]]);
-          continue;
-        }
-        for (std::size_t c2 = first[j]; c2 != last[j]; ++c2) {
-          std::uint32_t from = columnCell_[c2];
-          const std::uint32_t end2 = columnCell_[c2 + 1];
-          while (from != end2 && cellIz_[from] < iz - reach) ++from;
-          std::uint32_t to = from;
-          while (to != end2 && cellIz_[to] <= iz + reach) ++to;
-          add(from, to);
-        }
-      }
-      f(nb);
-    }
+    const ColumnWindow w = windowOf(c, reach, half, cursor);
+    for (std::uint32_t k = columnCell_[c]; k != columnCell_[c + 1]; ++k)
+      if (wanted(k)) f(neighbourhoodOf(k, w, reach));
   }
 }
 
