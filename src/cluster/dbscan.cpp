@@ -89,58 +89,76 @@ private:
   std::vector<std::atomic<std::uint32_t>> parent_;
 };
 
-template <int D> Clusters dbscanOnGrid(const detail::CellGrid& grid, const DbscanParams& params) {
-  const std::size_t n = grid.size();
-  const std::uint32_t cells = static_cast<std::uint32_t>(grid.cells());
-  const double eps2 = params.eps * params.eps;
-  const auto minPts = static_cast<std::uint32_t>(params.minPts);
-  const auto& order = grid.order();
-  const auto start = [&](std::uint32_t k) { return grid.cellStart(k); };
+// What the three passes share: the grid, eps² and minPts.
+struct Pass {
+  const detail::CellGrid& grid;
+  double eps2 = 0;
+  std::uint32_t minPts = 0;
+  std::uint32_t cells = 0;
   // Cells up to two away hold every neighbour, as eps / cell = √d < 2.
-  constexpr int kReach = 2;
+  static constexpr int kReach = 2;
 
-  // 1. Core points (sorted positions).
-  std::vector<std::uint8_t> core(n, 0);
+  std::uint32_t start(std::uint32_t k) const { return grid.cellStart(k); }
+};
+
+// Pass 1: core points (sorted positions).
+template <int D> std::vector<std::uint8_t> corePoints(const Pass& p) {
+  const auto start = [&](std::uint32_t k) { return p.start(k); };
+  const std::uint32_t minPts = p.minPts;
+  std::vector<std::uint8_t> core(p.grid.size(), 0);
   // A cell of minPts points or more is all core: its points are within eps of each other.
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, cells, 4096), [&](const auto& r) {
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, p.cells, 4096), [&](const auto& r) {
     for (std::uint32_t k = r.begin(); k != r.end(); ++k)
       if (start(k + 1) - start(k) >= minPts)
         std::fill(core.begin() + start(k), core.begin() + start(k + 1), 1);
   });
   const auto sparse = [&](std::uint32_t k) { return start(k + 1) - start(k) < minPts; };
-  grid.forEachCell(kReach, detail::CellGrid::Half::Both, sparse, [&](const detail::CellNeighbourhood& nb) {
-    const std::uint32_t own = start(nb.cell), ownEnd = start(nb.cell + 1);
-    const std::uint32_t inCell = ownEnd - own;
-    for (std::uint32_t s = own; s != ownEnd; ++s) {
-      std::uint64_t count = inCell;
-      for (int r = 0; r < nb.count && count < minPts; ++r) {
-        const std::uint32_t first = start(nb.runs[r].begin), last = start(nb.runs[r].end);
-        if (first < own) count += countWithin<D>(grid, s, first, std::min(last, own), eps2);
-        if (last > ownEnd) count += countWithin<D>(grid, s, std::max(first, ownEnd), last, eps2);
-      }
-      core[s] = count >= minPts;
-    }
-  });
-  std::vector<std::uint8_t> coreCell(cells, 0);
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, cells, 4096), [&](const auto& r) {
+  p.grid.forEachCell(Pass::kReach, detail::CellGrid::Half::Both, sparse,
+                     [&](const detail::CellNeighbourhood& nb) {
+                       const std::uint32_t own = start(nb.cell), ownEnd = start(nb.cell + 1);
+                       const std::uint32_t inCell = ownEnd - own;
+                       for (std::uint32_t s = own; s != ownEnd; ++s) {
+                         std::uint64_t count = inCell;
+                         for (int r = 0; r < nb.count && count < minPts; ++r) {
+                           const std::uint32_t first = start(nb.runs[r].begin), last = start(nb.runs[r].end);
+                           if (first < own)
+                             count += countWithin<D>(p.grid, s, first, std::min(last, own), p.eps2);
+                           if (last > ownEnd)
+                             count += countWithin<D>(p.grid, s, std::max(first, ownEnd), last, p.eps2);
+                         }
+                         core[s] = count >= minPts;
+                       }
+                     });
+  return core;
+}
+
+// Per cell: it holds a core point.
+std::vector<std::uint8_t> coreCellsOf(const Pass& p, const std::vector<std::uint8_t>& core) {
+  std::vector<std::uint8_t> coreCell(p.cells, 0);
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, p.cells, 4096), [&](const auto& r) {
     for (std::uint32_t k = r.begin(); k != r.end(); ++k)
       coreCell[k] =
-          std::any_of(core.begin() + start(k), core.begin() + start(k + 1), [](auto c) { return c; });
+          std::any_of(core.begin() + p.start(k), core.begin() + p.start(k + 1), [](auto c) { return c; });
   });
+  return coreCell;
+}
 
-  // 2. Clusters of cells: each pair of core cells tried once (k2 > k), unless already joined.
-  // Adjacent cells first: they hold most of the links, so that by the second round nearly every
-  // pair two cells apart is already joined and needs no search.
-  ConcurrentForest forest(cells);
+// Pass 2: clusters of cells, each pair of core cells tried once (k2 > k), unless already joined.
+// Adjacent cells first: they hold most of the links, so that by the second round nearly every pair
+// two cells apart is already joined and needs no search.
+template <int D>
+void joinCoreCells(const Pass& p, const std::vector<std::uint8_t>& core,
+                   const std::vector<std::uint8_t>& coreCell, ConcurrentForest& forest) {
+  const auto start = [&](std::uint32_t k) { return p.start(k); };
   const auto corePairWithin = [&](std::uint32_t k, std::uint32_t k2) {
     for (std::uint32_t s = start(k); s != start(k + 1); ++s)
       if (core[s])
         for (std::uint32_t t = start(k2); t != start(k2 + 1); ++t)
-          if (core[t] && distance2<D>(grid, s, t) <= eps2) return true;
+          if (core[t] && distance2<D>(p.grid, s, t) <= p.eps2) return true;
     return false;
   };
-  for (const int reach : {1, kReach})
-    grid.forEachCell(
+  for (const int reach : {1, Pass::kReach})
+    p.grid.forEachCell(
         reach, detail::CellGrid::Half::Forward, [&](std::uint32_t k) { return coreCell[k] != 0; },
         [&](const detail::CellNeighbourhood& nb) {
           const std::uint32_t k = nb.cell;
@@ -152,9 +170,15 @@ template <int D> Clusters dbscanOnGrid(const detail::CellGrid& grid, const Dbsca
                 root = forest.find(k);
               }
         });
+}
 
-  // Number the clusters by their first core point in input order (a cell's points are in input
-  // order, so its first core point is its least).
+// The clusters numbered by their first core point in input order (a cell's points are in input
+// order, so its first core point is its least): per cell its cluster (kNoise without a core point),
+// and the count.
+std::pair<std::vector<int>, int> numberClusters(const Pass& p, const std::vector<std::uint8_t>& core,
+                                                const std::vector<std::uint8_t>& coreCell,
+                                                ConcurrentForest& forest) {
+  const std::uint32_t cells = p.cells;
   constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
   std::vector<std::uint32_t> rootOf(cells, kNone), firstCore(cells, kNone);
   tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, cells, 4096), [&](const auto& r) {
@@ -165,9 +189,9 @@ template <int D> Clusters dbscanOnGrid(const detail::CellGrid& grid, const Dbsca
   for (std::uint32_t k = 0; k < cells; ++k) {
     if (!coreCell[k]) continue;
     if (rootOf[k] == k) roots.push_back(k);
-    std::uint32_t s = start(k);
+    std::uint32_t s = p.start(k);
     while (!core[s]) ++s;
-    firstCore[rootOf[k]] = std::min(firstCore[rootOf[k]], order[s]);
+    firstCore[rootOf[k]] = std::min(firstCore[rootOf[k]], p.grid.order()[s]);
   }
   std::sort(roots.begin(), roots.end(), [&](auto a, auto b) { return firstCore[a] < firstCore[b]; });
   std::vector<int> clusterOfRoot(cells, kNoise), clusterOfCell(cells, kNoise);
@@ -176,13 +200,17 @@ template <int D> Clusters dbscanOnGrid(const detail::CellGrid& grid, const Dbsca
     for (std::uint32_t k = r.begin(); k != r.end(); ++k)
       if (coreCell[k]) clusterOfCell[k] = clusterOfRoot[rootOf[k]];
   });
+  return {std::move(clusterOfCell), static_cast<int>(roots.size())};
+}
 
-  // 3. Labels; border points take the lowest-numbered adjacent cluster.
-  Clusters out;
-  out.labels.assign(n, kNoise);
-  out.roles.assign(n, PointRole::Noise);
-  out.count = static_cast<int>(roots.size());
-  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, cells, 4096), [&](const auto& r) {
+// Pass 3: the labels; border points take the lowest-numbered adjacent cluster.
+template <int D>
+void labelPoints(const Pass& p, const std::vector<std::uint8_t>& core,
+                 const std::vector<std::uint8_t>& coreCell, const std::vector<int>& clusterOfCell,
+                 Clusters& out) {
+  const auto start = [&](std::uint32_t k) { return p.start(k); };
+  const auto& order = p.grid.order();
+  tbb::parallel_for(tbb::blocked_range<std::uint32_t>(0, p.cells, 4096), [&](const auto& r) {
     for (std::uint32_t k = r.begin(); k != r.end(); ++k)
       for (std::uint32_t s = start(k); s != start(k + 1); ++s)
         if (core[s]) {
@@ -193,26 +221,45 @@ template <int D> Clusters dbscanOnGrid(const detail::CellGrid& grid, const Dbsca
   const auto hasNonCore = [&](std::uint32_t k) {
     return !std::all_of(core.begin() + start(k), core.begin() + start(k + 1), [](auto c) { return c; });
   };
-  grid.forEachCell(kReach, detail::CellGrid::Half::Both, hasNonCore,
-                   [&](const detail::CellNeighbourhood& nb) {
-                     for (std::uint32_t s = start(nb.cell); s != start(nb.cell + 1); ++s) {
-                       if (core[s]) continue;
-                       int label = std::numeric_limits<int>::max();
-                       for (int r = 0; r < nb.count; ++r)
-                         for (std::uint32_t k2 = nb.runs[r].begin; k2 != nb.runs[r].end; ++k2) {
-                           if (!coreCell[k2] || clusterOfCell[k2] >= label) continue;
-                           for (std::uint32_t t = start(k2); t != start(k2 + 1); ++t)
-                             if (core[t] && distance2<D>(grid, s, t) <= eps2) {
-                               label = clusterOfCell[k2];
-                               break;
-                             }
+  p.grid.forEachCell(Pass::kReach, detail::CellGrid::Half::Both, hasNonCore,
+                     [&](const detail::CellNeighbourhood& nb) {
+                       for (std::uint32_t s = start(nb.cell); s != start(nb.cell + 1); ++s) {
+                         if (core[s]) continue;
+                         int label = std::numeric_limits<int>::max();
+                         for (int r = 0; r < nb.count; ++r)
+                           for (std::uint32_t k2 = nb.runs[r].begin; k2 != nb.runs[r].end; ++k2) {
+                             if (!coreCell[k2] || clusterOfCell[k2] >= label) continue;
+                             for (std::uint32_t t = start(k2); t != start(k2 + 1); ++t)
+                               if (core[t] && distance2<D>(p.grid, s, t) <= p.eps2) {
+                                 label = clusterOfCell[k2];
+                                 break;
+                               }
+                           }
+                         if (label != std::numeric_limits<int>::max()) {
+                           out.labels[order[s]] = label;
+                           out.roles[order[s]] = PointRole::Border;
                          }
-                       if (label != std::numeric_limits<int>::max()) {
-                         out.labels[order[s]] = label;
-                         out.roles[order[s]] = PointRole::Border;
                        }
-                     }
-                   });
+                     });
+}
+
+template <int D> Clusters dbscanOnGrid(const detail::CellGrid& grid, const DbscanParams& params) {
+  const Pass pass{.grid = grid,
+                  .eps2 = params.eps * params.eps,
+                  .minPts = static_cast<std::uint32_t>(params.minPts),
+                  .cells = static_cast<std::uint32_t>(grid.cells())};
+  const std::vector<std::uint8_t> core = corePoints<D>(pass);
+  const std::vector<std::uint8_t> coreCell = coreCellsOf(pass, core);
+  ConcurrentForest forest(pass.cells);
+  joinCoreCells<D>(pass, core, coreCell, forest);
+  const auto [clusterOfCell, count] = numberClusters(pass, core, coreCell, forest);
+
+  const std::size_t n = grid.size();
+  Clusters out;
+  out.labels.assign(n, kNoise);
+  out.roles.assign(n, PointRole::Noise);
+  out.count = count;
+  labelPoints<D>(pass, core, coreCell, clusterOfCell, out);
   for (std::size_t i = 0; i < n; ++i) {
     out.cores += out.roles[i] == PointRole::Core;
     out.noise += out.roles[i] == PointRole::Noise;
