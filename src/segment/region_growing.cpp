@@ -75,30 +75,26 @@ Voxels voxelise(const PointCloud& cloud, double voxel) {
   return v;
 }
 
-// Region growing proper on the units (points or cell means): per unit its region, numbered in the
-// order the regions were grown, and its curvature; the sizes in units.
-struct Grown {
-  std::vector<int> region;
-  std::vector<std::size_t> size;
+// Per unit (point or cell mean): its k nearest units (itself included), its normal turned up, and
+// its curvature λ₀ / (λ₀ + λ₁ + λ₂).
+struct Normals {
+  std::vector<std::uint32_t> neighbours; // k per unit
+  std::vector<Eigen::Vector3f> normal;
   std::vector<float> curvature;
 };
 
-Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGrowingTimings& timings) {
+Normals normalsOf(const PointCloud& units, std::size_t k) {
   const std::size_t n = units.size();
-  const auto k = static_cast<std::size_t>(params.neighbours);
-  Grown out;
-
-  // Neighbours, normals (up) and curvature.
-  Stopwatch t;
   const CloudSet set{&units};
   Tree tree(3, set, nanoflann::KDTreeSingleIndexAdaptorParams(16));
-  std::vector<std::uint32_t> neighbours(n * k);
-  std::vector<Eigen::Vector3f> normal(n);
+  Normals out;
+  out.neighbours.resize(n * k);
+  out.normal.resize(n);
   out.curvature.resize(n);
   tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 4096), [&](const auto& r) {
     std::vector<double> d2(k);
     for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      std::uint32_t* nb = neighbours.data() + i * k;
+      std::uint32_t* nb = out.neighbours.data() + i * k;
       const double q[3] = {units.x[i], units.y[i], units.z[i]};
       const std::size_t found = tree.knnSearch(q, k, nb, d2.data());
       std::fill(nb + found, nb + k, static_cast<std::uint32_t>(i)); // fewer units than k
@@ -114,17 +110,27 @@ Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGro
       eig.computeDirect(cov);
       Eigen::Vector3d v = eig.eigenvectors().col(0); // least spread (eigenvalues ascending)
       if (v.z() < 0) v = -v;
-      normal[i] = v.cast<float>();
+      out.normal[i] = v.cast<float>();
       const double sum = eig.eigenvalues().sum();
       out.curvature[i] = sum > 0 ? static_cast<float>(std::max(0.0, eig.eigenvalues()[0]) / sum) : 0.0f;
     }
   });
-  timings.normals += t.seconds();
+  return out;
+}
 
-  // Regions from the flattest unassigned unit (PCL: sorted by curvature), each neighbour within
-  // `smoothness` of the normal of the unit it is reached from (or of the first seed) joins, and
-  // seeds further when flat enough.
-  t.restart();
+// Region growing proper on the units: per unit its region, numbered in the order the regions were
+// grown, and its curvature; the sizes in units.
+struct Grown {
+  std::vector<int> region;
+  std::vector<std::size_t> size;
+  std::vector<float> curvature;
+};
+
+// Regions from the flattest unassigned unit (PCL: sorted by curvature), each neighbour within
+// `smoothness` of the normal of the unit it is reached from (or of the first seed) joins, and seeds
+// further when flat enough.
+void growRegions(const Normals& units, std::size_t k, const RegionGrowingParams& params, Grown& out) {
+  const std::size_t n = units.normal.size();
   std::vector<std::uint32_t> order(n);
   std::iota(order.begin(), order.end(), 0u);
   std::stable_sort(order.begin(), order.end(),
@@ -141,11 +147,11 @@ Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGro
     seeds.assign(1, first);
     for (std::size_t q = 0; q < seeds.size(); ++q) {
       const std::uint32_t s = seeds[q];
-      const Eigen::Vector3f& reference = normal[params.smoothMode ? s : first];
-      const std::uint32_t* nb = neighbours.data() + std::size_t(s) * k;
+      const Eigen::Vector3f& reference = units.normal[params.smoothMode ? s : first];
+      const std::uint32_t* nb = units.neighbours.data() + std::size_t(s) * k;
       for (std::size_t j = 0; j < k; ++j) {
         const std::uint32_t m = nb[j];
-        if (out.region[m] != kUnassigned || reference.dot(normal[m]) < cosLimit) continue;
+        if (out.region[m] != kUnassigned || reference.dot(units.normal[m]) < cosLimit) continue;
         out.region[m] = label;
         ++count;
         if (out.curvature[m] < curvatureLimit) seeds.push_back(m);
@@ -153,8 +159,83 @@ Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGro
     }
     out.size.push_back(count);
   }
+}
+
+Grown grow(const PointCloud& units, const RegionGrowingParams& params, RegionGrowingTimings& timings) {
+  const auto k = static_cast<std::size_t>(params.neighbours);
+  Grown out;
+  Stopwatch t;
+  Normals normals = normalsOf(units, k);
+  out.curvature = std::move(normals.curvature);
+  timings.normals += t.seconds();
+  t.restart();
+  growRegions(normals, k, params, out);
   timings.grow += t.seconds();
   return out;
+}
+
+// Kept regions (at least minRegion units) numbered by decreasing size in points (ties by the order
+// they were grown), the rest unassigned; each point takes its unit's region and curvature.
+template <class UnitOf>
+void keepRegions(const Grown& grown, std::size_t n, UnitOf&& unitOf, std::size_t minRegion,
+                 RegionGrowing& out) {
+  std::vector<std::size_t> points(grown.size.size(), 0);
+  for (std::size_t i = 0; i < n; ++i) ++points[static_cast<std::size_t>(grown.region[unitOf(i)])];
+  std::vector<std::size_t> rank(grown.size.size());
+  std::iota(rank.begin(), rank.end(), std::size_t{0});
+  std::stable_sort(rank.begin(), rank.end(),
+                   [&](std::size_t a, std::size_t b) { return points[a] > points[b]; });
+  std::vector<int> renumber(grown.size.size(), kUnassigned);
+  for (const std::size_t r : rank) {
+    if (grown.size[r] < minRegion) continue;
+    renumber[r] = out.regions++;
+    out.regionSize.push_back(points[r]);
+  }
+  out.region.resize(n);
+  out.curvature.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t u = unitOf(i);
+    out.region[i] = renumber[static_cast<std::size_t>(grown.region[u])];
+    out.curvature[i] = grown.curvature[u];
+    out.unassigned += out.region[i] == kUnassigned;
+  }
+}
+
+// The road (region 0) and its least-squares plane; the regions below it are ruts.
+void classifyRuts(const PointCloud& cloud, double rutDepth, RegionGrowing& out) {
+  const std::size_t n = cloud.size();
+  out.pointClass.assign(n, DistressClass::Intact);
+  if (out.regions == 0) return;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i)
+    if (out.region[i] == 0) centre += cloud.local(i);
+  centre /= static_cast<double>(out.regionSize[0]);
+  Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d atb = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (out.region[i] != 0) continue;
+    const Eigen::Vector3d a(1.0, cloud.x[i] - centre.x(), cloud.y[i] - centre.y());
+    ata += a * a.transpose();
+    atb += a * (cloud.z[i] - centre.z());
+  }
+  const Eigen::Vector3d c = ata.ldlt().solve(atb);
+  const auto road = [&](std::size_t i) {
+    return centre.z() + c[0] + c[1] * (cloud.x[i] - centre.x()) + c[2] * (cloud.y[i] - centre.y());
+  };
+  out.roadPlane = {centre.z() + c[0] - c[1] * centre.x() - c[2] * centre.y(), c[1], c[2]};
+  out.regionDepth.assign(static_cast<std::size_t>(out.regions), 0.0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (out.region[i] != kUnassigned)
+      out.regionDepth[static_cast<std::size_t>(out.region[i])] += road(i) - cloud.z[i];
+  for (std::size_t r = 0; r < out.regionDepth.size(); ++r)
+    out.regionDepth[r] /= static_cast<double>(out.regionSize[r]);
+  for (std::size_t i = 0; i < n; ++i) {
+    const int r = out.region[i];
+    if (r > 0 && out.regionDepth[static_cast<std::size_t>(r)] >= rutDepth) {
+      out.pointClass[i] = DistressClass::Rut;
+      ++out.rutPoints;
+    }
+  }
 }
 
 } // namespace
@@ -177,64 +258,9 @@ RegionGrowing regionGrowing(const PointCloud& cloud, const RegionGrowingParams& 
   out.timings.normals = t.seconds();
   const Grown grown = grow(units, params, out.timings);
 
-  // Kept regions (at least minRegion units) numbered by decreasing size in points (ties by the
-  // order they were grown), the rest unassigned.
   t.restart();
-  std::vector<std::size_t> points(grown.size.size(), 0);
-  for (std::size_t i = 0; i < n; ++i) ++points[static_cast<std::size_t>(grown.region[unitOf(i)])];
-  std::vector<std::size_t> rank(grown.size.size());
-  std::iota(rank.begin(), rank.end(), std::size_t{0});
-  std::stable_sort(rank.begin(), rank.end(),
-                   [&](std::size_t a, std::size_t b) { return points[a] > points[b]; });
-  std::vector<int> renumber(grown.size.size(), kUnassigned);
-  for (const std::size_t r : rank) {
-    if (grown.size[r] < params.minRegion) continue;
-    renumber[r] = out.regions++;
-    out.regionSize.push_back(points[r]);
-  }
-  out.region.resize(n);
-  out.curvature.resize(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::size_t u = unitOf(i);
-    out.region[i] = renumber[static_cast<std::size_t>(grown.region[u])];
-    out.curvature[i] = grown.curvature[u];
-    out.unassigned += out.region[i] == kUnassigned;
-  }
-
-  // The road (region 0) and its least-squares plane; the regions below it are ruts.
-  out.pointClass.assign(n, DistressClass::Intact);
-  if (out.regions > 0) {
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < n; ++i)
-      if (out.region[i] == 0) centre += cloud.local(i);
-    centre /= static_cast<double>(out.regionSize[0]);
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d atb = Eigen::Vector3d::Zero();
-    for (std::size_t i = 0; i < n; ++i) {
-      if (out.region[i] != 0) continue;
-      const Eigen::Vector3d a(1.0, cloud.x[i] - centre.x(), cloud.y[i] - centre.y());
-      ata += a * a.transpose();
-      atb += a * (cloud.z[i] - centre.z());
-    }
-    const Eigen::Vector3d c = ata.ldlt().solve(atb);
-    const auto road = [&](std::size_t i) {
-      return centre.z() + c[0] + c[1] * (cloud.x[i] - centre.x()) + c[2] * (cloud.y[i] - centre.y());
-    };
-    out.roadPlane = {centre.z() + c[0] - c[1] * centre.x() - c[2] * centre.y(), c[1], c[2]};
-    out.regionDepth.assign(static_cast<std::size_t>(out.regions), 0.0);
-    for (std::size_t i = 0; i < n; ++i)
-      if (out.region[i] != kUnassigned)
-        out.regionDepth[static_cast<std::size_t>(out.region[i])] += road(i) - cloud.z[i];
-    for (std::size_t r = 0; r < out.regionDepth.size(); ++r)
-      out.regionDepth[r] /= static_cast<double>(out.regionSize[r]);
-    for (std::size_t i = 0; i < n; ++i) {
-      const int r = out.region[i];
-      if (r > 0 && out.regionDepth[static_cast<std::size_t>(r)] >= params.rutDepth) {
-        out.pointClass[i] = DistressClass::Rut;
-        ++out.rutPoints;
-      }
-    }
-  }
+  keepRegions(grown, n, unitOf, params.minRegion, out);
+  classifyRuts(cloud, params.rutDepth, out);
   out.timings.classify = t.seconds();
   out.timings.total = started.seconds();
   return out;
