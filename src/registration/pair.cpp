@@ -1,0 +1,306 @@
+// Frame i onto frame i − 1: the coarse stages (cover rims, feature matches, dense correlation, the
+// FPFH baseline), ICP from their hypotheses, and the judgement of the fit.
+#include "registration/pair.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+namespace pave {
+
+std::string_view coarseMethodName(CoarseMethod m) {
+  switch (m) {
+  case CoarseMethod::None: return "";
+  case CoarseMethod::CoverRim: return "cover rim";
+  case CoarseMethod::Features: return "features";
+  case CoarseMethod::Correlation: return "correlation";
+  case CoarseMethod::Fpfh: return "fpfh";
+  }
+  return "";
+}
+
+namespace stitch {
+namespace {
+
+// Both frames' rims, when they see one of the same radius.
+bool sameRim(const Frame& source, const Frame& target, const StitchParams& p) {
+  return source.rim && target.rim && std::abs(source.rim->radius - target.rim->radius) <= p.rimTolerance;
+}
+
+// Where a motion takes the source's rim centre, less the target's (xy, m).
+Eigen::Vector2d rimMisfit(const RigidTransform& T, const Frame& source, const Frame& target) {
+  const Eigen::Vector2d c = source.rim->centre;
+  return (T * Eigen::Vector3d(c.x(), c.y(), 0)).head<2>() - target.rim->centre;
+}
+
+// T moved in xy so that it lays the source's rim centre on the target's.
+RigidTransform ontoRim(RigidTransform T, const Frame& source, const Frame& target) {
+  T.translation().head<2>() -= rimMisfit(T, source, target);
+  return T;
+}
+
+double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, const HeightGrid& g) {
+  double worst = 0;
+  for (double x : {g.x0, g.x0 + g.cols * g.cell})
+    for (double y : {g.y0, g.y0 + g.rows * g.cell})
+      worst = std::max(worst, (a * Eigen::Vector3d(x, y, 0) - b * Eigen::Vector3d(x, y, 0)).norm());
+  return worst;
+}
+
+// Accepts or refuses a refined motion, with the reason.
+PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
+                       const Frame& source, const StitchParams& p) {
+  out.icpRms = icp.rms;
+  out.overlap = icp.overlap;
+  out.toPrevious = icp.transform;
+  char buf[160];
+  if (icp.overlap < p.minOverlap) {
+    std::snprintf(buf, sizeof buf, "overlap %.0f %% is below %.0f %%", 100 * icp.overlap, 100 * p.minOverlap);
+    out.reason = buf;
+  } else if (!(icp.rms <= p.maxIcpRms)) {
+    std::snprintf(buf, sizeof buf, "surfaces disagree after ICP: %.2f mm RMS (limit %.2f mm)", 1e3 * icp.rms,
+                  1e3 * p.maxIcpRms);
+    out.reason = buf;
+  } else if (p.method != RegistrationMethod::Icp &&
+             cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
+    std::snprintf(buf, sizeof buf, "ICP left the coarse estimate by more than %.0f mm",
+                  1e3 * p.maxCoarseToFine);
+    out.reason = buf;
+  } else {
+    out.registered = true;
+  }
+  return out;
+}
+
+struct IcpStart {
+  RigidTransform coarse, start; // the coarse estimate ICP is judged against, and where it starts
+};
+
+// Every hypothesis; or, when they are more than refineHypotheses, the best distinct fits of a screen
+// by ICP at the pyramid's coarsest level, with `fine` left holding the finer levels.
+std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, const Frame& source,
+                                const Frame& target, const StitchParams& p, IcpParams& fine) {
+  std::vector<IcpStart> starts;
+  if (static_cast<int>(hypotheses.size()) <= p.refineHypotheses || p.icp.pyramid.size() < 2) {
+    for (const RigidTransform& h : hypotheses) starts.push_back({h, h});
+    return starts;
+  }
+  IcpParams screen = p.icp;
+  screen.pyramid = {p.icp.pyramid.front()};
+  screen.iterations = std::min(p.icp.iterations, p.screenIterations);
+  fine.pyramid.erase(fine.pyramid.begin());
+  std::vector<std::pair<IcpResult, RigidTransform>> screened;
+  for (const RigidTransform& h : hypotheses)
+    screened.emplace_back(icpPointToPlane(source.raster.grid, target.raster.grid, h, screen), h);
+  std::stable_sort(screened.begin(), screened.end(),
+                   [](const auto& a, const auto& b) { return a.first.rms < b.first.rms; });
+  // Screened fits within a cell of a better one have found the same optimum; its coarse estimate
+  // is the hypothesis nearest to it (ICP may not wander far from its estimate).
+  const HeightGrid& g = source.raster.grid;
+  const double same = screen.pyramid.front() * g.cell;
+  for (const auto& [icp, h] : screened) {
+    if (icp.overlap < p.minOverlap) continue;
+    const RigidTransform& fit = icp.transform; // clang 14 cannot capture a structured binding
+    const auto found = std::find_if(starts.begin(), starts.end(), [&](const IcpStart& s) {
+      return cornerDisplacement(s.start, fit, g) <= same;
+    });
+    if (found == starts.end() && static_cast<int>(starts.size()) < p.refineHypotheses)
+      starts.push_back({h, icp.transform});
+    else if (found != starts.end() &&
+             cornerDisplacement(h, found->start, g) < cornerDisplacement(found->coarse, found->start, g))
+      found->coarse = h;
+  }
+  if (starts.empty()) starts.push_back({screened.front().second, screened.front().first.transform});
+  return starts;
+}
+
+// ICP from each coarse hypothesis (or from the best of a screen, StitchParams::refineHypotheses);
+// the best usable fit is judged, against the best fit that ends elsewhere when there is one
+// (StitchParams::distinctRatio). alwaysDistinct: a fit above acceptIcpRms must be distinct too,
+// where the hypotheses are many (dense correlation's peaks) and so are the chances of a smooth
+// surface laid flat on another at a wrong place (0.28 mm over a 14 % overlap).
+PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransform>& hypotheses,
+                            const Frame& source, const Frame& target, const StitchParams& p,
+                            StageTimes& times, bool alwaysDistinct = false) {
+  const Stopwatch t;
+  struct Fit {
+    IcpResult icp;
+    RigidTransform coarse;
+  };
+  IcpParams fine = p.icp;
+  const std::vector<IcpStart> starts = icpStarts(hypotheses, source, target, p, fine);
+  std::vector<Fit> usable;
+  std::optional<Fit> first; // judged when no fit is usable, for its reason
+  for (const auto& [h, start] : starts) {
+    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, start, fine);
+    if (!first) first = Fit{icp, h};
+    if (icp.overlap < p.minOverlap) continue;
+    usable.push_back({icp, h});
+    if (icp.rms <= p.acceptIcpRms && judge(out, icp, h, source, p).registered) break;
+  }
+  times.icp += t.seconds();
+  if (usable.empty()) return first ? judge(out, first->icp, first->coarse, source, p) : out;
+  const auto best = std::min_element(usable.begin(), usable.end(),
+                                     [](const Fit& a, const Fit& b) { return a.icp.rms < b.icp.rms; });
+  // Fits from several starts may reach the best one's optimum: its coarse estimate is the nearest of
+  // theirs, as in the screen.
+  double runnerUp = std::numeric_limits<double>::infinity();
+  const HeightGrid& g = source.raster.grid;
+  for (const Fit& f : usable)
+    if (cornerDisplacement(f.icp.transform, best->icp.transform, g) > p.distinctDistance)
+      runnerUp = std::min(runnerUp, f.icp.rms);
+    else if (cornerDisplacement(f.coarse, best->icp.transform, g) <
+             cornerDisplacement(best->coarse, best->icp.transform, g))
+      best->coarse = f.coarse;
+  PairRegistration judged = judge(out, best->icp, best->coarse, source, p);
+  const bool distinct = best->icp.rms <= p.distinctRatio * runnerUp;
+  if (judged.registered && (distinct || !alwaysDistinct || best->icp.rms <= p.acceptIcpRms)) return judged;
+  if (distinct && best->icp.rms <= p.maxDistinctIcpRms) {
+    StitchParams relaxed = p;
+    relaxed.maxIcpRms = p.maxDistinctIcpRms;
+    return judge(out, best->icp, best->coarse, source, relaxed);
+  }
+  if (std::isfinite(runnerUp) && best->icp.rms <= p.maxDistinctIcpRms) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%sambiguous: %.2f mm RMS here, %.2f mm at a fit elsewhere",
+                  judged.registered ? "" : "; ", 1e3 * best->icp.rms, 1e3 * runnerUp);
+    judged.reason = judged.registered ? buf : judged.reason + buf;
+    judged.registered = false;
+  }
+  return judged;
+}
+
+PairRegistration byFeatures(const Frame& source, const Frame& target, const StitchParams& p,
+                            StageTimes& times) {
+  PairRegistration out;
+  out.coarse = CoarseMethod::Features;
+  Stopwatch t;
+  const std::vector<Match> matches = matchFeatures(source.features, target.features, p.match);
+  times.match += t.seconds();
+  out.matches = matches.size();
+  t.restart();
+  std::vector<Eigen::Vector3d> s, d;
+  for (const Match& m : matches) {
+    s.push_back(source.features.point[static_cast<std::size_t>(m.source)]);
+    d.push_back(target.features.point[static_cast<std::size_t>(m.target)]);
+  }
+  // Repetitive texture (a manhole cover's pattern) can give a second consistent set: take the
+  // best consensus and the best among the remaining matches, refine both, keep the better fit.
+  std::vector<RigidEstimate> consensus{ransacRigid(s, d, p.ransac)};
+  if (consensus[0].found) {
+    std::vector<char> used(s.size(), 0);
+    for (int i : consensus[0].inliers) used[static_cast<std::size_t>(i)] = 1;
+    std::vector<Eigen::Vector3d> rs, rd;
+    for (std::size_t i = 0; i < s.size(); ++i)
+      if (!used[i]) {
+        rs.push_back(s[i]);
+        rd.push_back(d[i]);
+      }
+    RigidEstimate second = ransacRigid(rs, rd, p.ransac);
+    if (second.found) consensus.push_back(std::move(second));
+  }
+  times.ransac += t.seconds();
+  out.inliers = consensus[0].inliers.size();
+  out.coarseRms = consensus[0].rms;
+  if (!consensus[0].found) {
+    out.reason = std::to_string(consensus[0].inliers.size()) + " consistent of " +
+                 std::to_string(matches.size()) + " feature matches (need " +
+                 std::to_string(p.ransac.minInliers) + ")";
+    return out;
+  }
+  std::vector<RigidTransform> hypotheses;
+  for (const RigidEstimate& e : consensus) hypotheses.push_back(e.transform);
+  return refineBest(out, hypotheses, source, target, p, times);
+}
+
+PairRegistration byCorrelation(const Frame& source, const Frame& target, const StitchParams& p,
+                               StageTimes& times) {
+  PairRegistration out;
+  out.coarse = CoarseMethod::Correlation;
+  const Stopwatch t;
+  const std::vector<CorrelationPeak> peaks = correlateFrames(source.bands, target.bands, p.correlation);
+  times.correlation += t.seconds();
+  if (peaks.empty()) {
+    out.reason =
+        "no shift overlaps " + std::to_string(static_cast<int>(100 * p.correlation.minOverlap)) + " %";
+    return out;
+  }
+  out.correlation = peaks[0].score;
+  std::vector<RigidTransform> hypotheses;
+  for (const CorrelationPeak& q : peaks) hypotheses.push_back(q.transform);
+  return refineBest(out, hypotheses, source, target, p, times, true);
+}
+
+// Where both frames see a cover's rim, tried first: over the cover's rib lattice, feature matching
+// and correlation find fits a period apart that the surfaces cannot tell apart. The rims' centres
+// fix the shift, and the turns within ±CorrelationParams::maxYaw about them are the hypotheses;
+// with the shift anchored, the best fit of the screen alone is refined, and must stay on the rim.
+PairRegistration byRims(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
+  PairRegistration out;
+  out.coarse = CoarseMethod::CoverRim;
+  const CorrelationParams& c = p.correlation;
+  std::vector<RigidTransform> hypotheses;
+  const int turns = static_cast<int>(std::floor(c.maxYaw / c.yawStep));
+  for (int k = -turns; k <= turns; ++k)
+    hypotheses.push_back(
+        ontoRim(RigidTransform(Eigen::AngleAxisd(k * c.yawStep, Eigen::Vector3d::UnitZ())), source, target));
+  StitchParams anchored = p;
+  anchored.refineHypotheses = 1;
+  out = refineBest(out, hypotheses, source, target, anchored, times);
+  const double offset = rimMisfit(out.toPrevious, source, target).norm();
+  if (out.registered && offset > p.rimTolerance) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "ICP left the cover rim by %.0f mm", 1e3 * offset);
+    out.reason = buf;
+    out.registered = false;
+  }
+  return out;
+}
+
+PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
+  PairRegistration out;
+  out.coarse = CoarseMethod::Fpfh;
+  Stopwatch t;
+  const RigidEstimate e = registerFpfh(source.fpfh, target.fpfh, p.fpfh);
+  times.ransac += t.seconds();
+  out.inliers = e.inliers.size();
+  out.coarseRms = e.rms;
+  if (!e.found) {
+    out.reason = "FPFH: " + std::to_string(e.inliers.size()) + " consistent feature matches (need " +
+                 std::to_string(p.fpfh.ransac.minInliers) + ")";
+    return out;
+  }
+  return refineBest(out, {e.transform}, source, target, p, times);
+}
+
+} // namespace
+
+PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
+                              StageTimes& times) {
+  if (p.method == RegistrationMethod::Icp) {
+    const Stopwatch t;
+    const IcpResult icp =
+        icpPointToPlane(source.raster.grid, target.raster.grid, RigidTransform::Identity(), p.icp);
+    times.icp += t.seconds();
+    return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
+  }
+  if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
+  std::string rims;
+  if (sameRim(source, target, p)) {
+    PairRegistration r = byRims(source, target, p, times);
+    if (r.registered) return r;
+    rims = "; cover rims: " + r.reason;
+  }
+  PairRegistration out = byFeatures(source, target, p, times);
+  if (out.registered) return out;
+  out.reason += rims;
+  if (!p.denseFallback) return out;
+  PairRegistration dense = byCorrelation(source, target, p, times);
+  if (dense.registered) return dense;
+  out.reason = "too little texture or overlap: " + out.reason + "; dense correlation: " + dense.reason;
+  return out;
+}
+
+} // namespace stitch
+} // namespace pave

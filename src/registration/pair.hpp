@@ -1,0 +1,29 @@
+// Pair registration inside the stitch (pave/stitch.hpp): a frame of the sweep as the stages see it,
+// and the registration of one frame onto its predecessor (pair.cpp). The sweep and the section
+// merge are stitch.cpp's.
+#pragma once
+
+#include "pave/stitch.hpp"
+
+#include <optional>
+
+namespace pave::stitch {
+
+// One frame of the sweep, levelled, rasterised and described for its registration.
+struct Frame {
+  Levelling levelling;
+  PointCloud cloud; // levelled
+  Raster raster;
+  HeightGrid bands; // correlationBands of its texture features (these are dropped once described)
+  FrameFeatures features;
+  FpfhFrame fpfh;              // RegistrationMethod::Fpfh
+  std::optional<CoverRim> rim; // StitchParams::coverRims
+};
+
+// `source` (frame i) onto `target` (frame i − 1): a coarse estimate (both cover rims, wavelet
+// feature matches, the dense correlation of the band images; or the method's baseline) refined by
+// point-to-plane ICP, and judged.
+PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
+                              StageTimes& times);
+
+} // namespace pave::stitch
