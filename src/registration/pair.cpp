@@ -2,6 +2,8 @@
 // FPFH baseline), ICP from their hypotheses, and the judgement of the fit.
 #include "registration/pair.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -54,22 +56,16 @@ PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTr
   out.icpRms = icp.rms;
   out.overlap = icp.overlap;
   out.toPrevious = icp.transform;
-  char buf[160];
-  if (icp.overlap < p.minOverlap) {
-    std::snprintf(buf, sizeof buf, "overlap %.0f %% is below %.0f %%", 100 * icp.overlap, 100 * p.minOverlap);
-    out.reason = buf;
-  } else if (!(icp.rms <= p.maxIcpRms)) {
-    std::snprintf(buf, sizeof buf, "surfaces disagree after ICP: %.2f mm RMS (limit %.2f mm)", 1e3 * icp.rms,
-                  1e3 * p.maxIcpRms);
-    out.reason = buf;
-  } else if (p.method != RegistrationMethod::Icp &&
-             cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
-    std::snprintf(buf, sizeof buf, "ICP left the coarse estimate by more than %.0f mm",
-                  1e3 * p.maxCoarseToFine);
-    out.reason = buf;
-  } else {
+  if (icp.overlap < p.minOverlap)
+    out.reason = fmt::format("overlap {:.0f} % is below {:.0f} %", 100 * icp.overlap, 100 * p.minOverlap);
+  else if (!(icp.rms <= p.maxIcpRms))
+    out.reason = fmt::format("surfaces disagree after ICP: {:.2f} mm RMS (limit {:.2f} mm)", 1e3 * icp.rms,
+                             1e3 * p.maxIcpRms);
+  else if (p.method != RegistrationMethod::Icp &&
+           cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine)
+    out.reason = fmt::format("ICP left the coarse estimate by more than {:.0f} mm", 1e3 * p.maxCoarseToFine);
+  else
     out.registered = true;
-  }
   return out;
 }
 
@@ -162,10 +158,9 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     return judge(out, best->icp, best->coarse, source, relaxed);
   }
   if (std::isfinite(runnerUp) && best->icp.rms <= p.maxDistinctIcpRms) {
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "%sambiguous: %.2f mm RMS here, %.2f mm at a fit elsewhere",
-                  judged.registered ? "" : "; ", 1e3 * best->icp.rms, 1e3 * runnerUp);
-    judged.reason = judged.registered ? buf : judged.reason + buf;
+    const std::string ambiguous = fmt::format("ambiguous: {:.2f} mm RMS here, {:.2f} mm at a fit elsewhere",
+                                              1e3 * best->icp.rms, 1e3 * runnerUp);
+    judged.reason = judged.registered ? ambiguous : judged.reason + "; " + ambiguous;
     judged.registered = false;
   }
   return judged;
@@ -250,9 +245,7 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
   out = refineBest(out, hypotheses, source, target, anchored, times);
   const double offset = rimMisfit(out.toPrevious, source, target).norm();
   if (out.registered && offset > p.rimTolerance) {
-    char buf[96];
-    std::snprintf(buf, sizeof buf, "ICP left the cover rim by %.0f mm", 1e3 * offset);
-    out.reason = buf;
+    out.reason = fmt::format("ICP left the cover rim by {:.0f} mm", 1e3 * offset);
     out.registered = false;
   }
   return out;
