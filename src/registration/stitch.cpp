@@ -14,112 +14,157 @@ using stitch::Frame;
 
 namespace {
 
-// One section from frames [first, last] with their motions into the section frame.
-Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTransform>& toSection,
-                     int first, int last, double cell) {
-  Section s;
-  Bounds box;
-  std::vector<Eigen::Vector2d> centre;
-  for (int i = first; i <= last; ++i) {
-    s.frames.push_back(i);
-    const HeightGrid& g = frames[static_cast<std::size_t>(i)].raster.grid;
-    for (double x : {g.x0, g.x0 + g.cols * g.cell})
-      for (double y : {g.y0, g.y0 + g.rows * g.cell}) {
-        const Eigen::Vector3d q = toSection[static_cast<std::size_t>(i)] * Eigen::Vector3d(x, y, 0);
-        box.min = box.min.cwiseMin(q);
-        box.max = box.max.cwiseMax(q);
+// The frames [first, last] of one section, with their motions into the section frame.
+struct SectionFrames {
+  const std::vector<Frame>& frames;
+  const std::vector<RigidTransform>& toSection;
+  int first, last;
+
+  int count() const { return last - first + 1; }
+  const Frame& frame(int k) const { return frames[static_cast<std::size_t>(first + k)]; }
+  const RigidTransform& motion(int k) const { return toSection[static_cast<std::size_t>(first + k)]; }
+};
+
+// A frame's grid in the section frame: the bounding box of its corners, and its centre.
+struct Footprint {
+  Eigen::AlignedBox2d box;
+  Eigen::Vector2d centre;
+};
+
+Footprint frameFootprint(const HeightGrid& g, const RigidTransform& toSection) {
+  Footprint f;
+  for (double x : {g.x0, g.x0 + g.cols * g.cell})
+    for (double y : {g.y0, g.y0 + g.rows * g.cell})
+      f.box.extend((toSection * Eigen::Vector3d(x, y, 0)).head<2>());
+  f.centre =
+      (toSection * Eigen::Vector3d(g.x0 + 0.5 * g.cols * g.cell, g.y0 + 0.5 * g.rows * g.cell, 0)).head<2>();
+  return f;
+}
+
+// Which frame each section cell is taken from (its index in the section, −1: none), and the
+// squared distance of the cell from that frame's centre.
+struct CellOwners {
+  std::vector<std::int8_t> frame;
+  std::vector<float> distance2;
+};
+
+// Frame k takes the cells it is nearest the centre of, with its height there. It visits only the
+// cells of its footprint's bounding box.
+void claimCells(Section& s, CellOwners& owners, const SectionFrames& in, int k, const Footprint& foot) {
+  const HeightGrid& g = in.frame(k).raster.grid;
+  const RigidTransform& A = in.motion(k);
+  const RigidTransform B = A.inverse();
+  const int rows = s.grid.rows, cols = s.grid.cols;
+  const double cell = s.grid.cell;
+  const int c0 = std::max(0, static_cast<int>((foot.box.min().x() - s.grid.x0) / cell) - 1),
+            c1 = std::min(cols, static_cast<int>((foot.box.max().x() - s.grid.x0) / cell) + 2),
+            r0 = std::max(0, static_cast<int>((foot.box.min().y() - s.grid.y0) / cell) - 1),
+            r1 = std::min(rows, static_cast<int>((foot.box.max().y() - s.grid.y0) / cell) + 2);
+  const Eigen::Vector2d mid = foot.centre;
+  tbb::parallel_for(r0, r1, [&](int r) {
+    double h = 0; // warm start from the row's previous cell
+    for (int c = c0; c < c1; ++c) {
+      const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
+      const std::size_t i = static_cast<std::size_t>(r) * cols + c;
+      const float d = static_cast<float>((xy - mid).squaredNorm());
+      if (d >= owners.distance2[i]) continue;
+      // The frame height whose section point lies over (x, y), by fixed-point steps: frames
+      // differ by ~1° of tilt, so a height error e moves the footprint by e·sin 1° and each step
+      // shrinks the error ~50-fold on slopes up to 0.3; two steps from a neighbour's height reach µm.
+      double z = 0;
+      bool ok = true;
+      for (int it = 0; it < 2 && ok; ++it) {
+        const Eigen::Vector3d local = B * Eigen::Vector3d(xy.x(), xy.y(), h);
+        ok = g.bilinear(local.x(), local.y(), z);
+        if (ok) h = (A * Eigen::Vector3d(local.x(), local.y(), z)).z();
       }
-    centre.push_back((toSection[static_cast<std::size_t>(i)] *
-                      Eigen::Vector3d(g.x0 + 0.5 * g.cols * g.cell, g.y0 + 0.5 * g.rows * g.cell, 0))
-                         .head<2>());
-  }
-  const int cols = static_cast<int>(std::ceil((box.max.x() - box.min.x()) / cell));
-  const int rows = static_cast<int>(std::ceil((box.max.y() - box.min.y()) / cell));
-  s.grid = HeightGrid(box.min.x(), box.min.y(), cell, rows, cols);
-  // Each cell from one frame only: of the frames that cover it, the one whose centre is nearest
-  // (overlaps are merged, not double-counted, and seams fall midway between frame centres). A frame
-  // visits only the cells of its own footprint's bounding box.
-  std::vector<std::int8_t> owner(s.grid.z.size(), -1);
-  std::vector<float> ownerDist(s.grid.z.size(), std::numeric_limits<float>::infinity());
-  for (int k = 0; k <= last - first; ++k) {
-    const HeightGrid& g = frames[static_cast<std::size_t>(first + k)].raster.grid;
-    const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
-    const RigidTransform B = A.inverse();
-    Eigen::AlignedBox2d foot;
-    for (double x : {g.x0, g.x0 + g.cols * g.cell})
-      for (double y : {g.y0, g.y0 + g.rows * g.cell}) foot.extend((A * Eigen::Vector3d(x, y, 0)).head<2>());
-    const int c0 = std::max(0, static_cast<int>((foot.min().x() - s.grid.x0) / cell) - 1),
-              c1 = std::min(cols, static_cast<int>((foot.max().x() - s.grid.x0) / cell) + 2),
-              r0 = std::max(0, static_cast<int>((foot.min().y() - s.grid.y0) / cell) - 1),
-              r1 = std::min(rows, static_cast<int>((foot.max().y() - s.grid.y0) / cell) + 2);
-    const Eigen::Vector2d mid = centre[static_cast<std::size_t>(k)];
-    tbb::parallel_for(r0, r1, [&](int r) {
-      double h = 0; // warm start from the row's previous cell
-      for (int c = c0; c < c1; ++c) {
-        const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
-        const std::size_t i = static_cast<std::size_t>(r) * cols + c;
-        const float d = static_cast<float>((xy - mid).squaredNorm());
-        if (d >= ownerDist[i]) continue;
-        // The frame height whose section point lies over (x, y), by fixed-point steps: frames
-        // differ by ~1° of tilt, so a height error e moves the footprint by e·sin 1° and each step
-        // shrinks the error ~50-fold on slopes up to 0.3; two steps from a neighbour's height reach µm.
-        double z = 0;
-        bool ok = true;
-        for (int it = 0; it < 2 && ok; ++it) {
-          const Eigen::Vector3d local = B * Eigen::Vector3d(xy.x(), xy.y(), h);
-          ok = g.bilinear(local.x(), local.y(), z);
-          if (ok) h = (A * Eigen::Vector3d(local.x(), local.y(), z)).z();
-        }
-        if (!ok) {
-          h = 0;
-          continue;
-        }
-        ownerDist[i] = d;
-        owner[i] = static_cast<std::int8_t>(k);
-        s.grid.z[i] = static_cast<float>(h);
+      if (!ok) {
+        h = 0;
+        continue;
       }
-    });
-  }
-  // The points of each cell's owner, in frame order and each frame's point order.
-  std::vector<std::size_t> offset(static_cast<std::size_t>(last - first + 2), 0);
-  std::vector<std::vector<char>> keep(static_cast<std::size_t>(last - first + 1));
-  for (int k = 0; k <= last - first; ++k) {
-    const Frame& f = frames[static_cast<std::size_t>(first + k)];
-    const RigidTransform& A = toSection[static_cast<std::size_t>(first + k)];
-    std::vector<char>& kept = keep[static_cast<std::size_t>(k)];
+      owners.distance2[i] = d;
+      owners.frame[i] = static_cast<std::int8_t>(k);
+      s.grid.z[i] = static_cast<float>(h);
+    }
+  });
+}
+
+// Each frame's points that fall in a cell it owns, and where they start in the section's cloud
+// (frame order).
+struct OwnedPoints {
+  std::vector<std::vector<char>> kept; // per frame, per point
+  std::vector<std::size_t> offset;     // per frame, and the total last
+};
+
+OwnedPoints ownedPoints(const Section& s, const CellOwners& owners, const SectionFrames& in) {
+  OwnedPoints out;
+  out.offset.assign(static_cast<std::size_t>(in.count() + 1), 0);
+  out.kept.resize(static_cast<std::size_t>(in.count()));
+  for (int k = 0; k < in.count(); ++k) {
+    const Frame& f = in.frame(k);
+    const RigidTransform& A = in.motion(k);
+    std::vector<char>& kept = out.kept[static_cast<std::size_t>(k)];
     kept.assign(f.cloud.size(), 0);
     tbb::parallel_for(std::size_t{0}, f.cloud.size(), [&](std::size_t i) {
       if (f.raster.pointCell[i] < 0) return; // an outlier spike
       const Eigen::Vector3d q = A * f.cloud.world(i);
       const auto rc = s.grid.cellOf(q.x(), q.y());
-      kept[i] = rc && owner[static_cast<std::size_t>(rc->first) * cols + rc->second] == k;
+      kept[i] = rc && owners.frame[static_cast<std::size_t>(rc->first) * s.grid.cols + rc->second] == k;
     });
-    offset[static_cast<std::size_t>(k) + 1] =
-        offset[static_cast<std::size_t>(k)] +
+    out.offset[static_cast<std::size_t>(k) + 1] =
+        out.offset[static_cast<std::size_t>(k)] +
         static_cast<std::size_t>(std::count(kept.begin(), kept.end(), 1));
   }
-  s.cloud.resize(offset.back());
-  s.frameOfPoint.values.resize(offset.back());
-  s.pointOfFrame.values.resize(offset.back());
-  for (int k = 0; k <= last - first; ++k) {
-    const Frame& f = frames[static_cast<std::size_t>(first + k)];
-    const RigidTransform A =
-        Eigen::Translation3d(-s.cloud.origin) * toSection[static_cast<std::size_t>(first + k)];
-    const std::vector<char>& kept = keep[static_cast<std::size_t>(k)];
-    std::size_t j = offset[static_cast<std::size_t>(k)];
+  return out;
+}
+
+// The section's cloud: the owned points in frame order and each frame's point order, with the frame
+// and the index in the file read of each.
+void gatherPoints(Section& s, const OwnedPoints& owned, const SectionFrames& in) {
+  s.cloud.resize(owned.offset.back());
+  s.frameOfPoint.values.resize(owned.offset.back());
+  s.pointOfFrame.values.resize(owned.offset.back());
+  for (int k = 0; k < in.count(); ++k) {
+    const Frame& f = in.frame(k);
+    const RigidTransform A = Eigen::Translation3d(-s.cloud.origin) * in.motion(k);
+    const std::vector<char>& kept = owned.kept[static_cast<std::size_t>(k)];
+    std::size_t j = owned.offset[static_cast<std::size_t>(k)];
     for (std::size_t i = 0; i < f.cloud.size(); ++i) {
       if (!kept[i]) continue;
       const Eigen::Vector3d q = A * f.cloud.world(i);
       s.cloud.x[j] = q.x();
       s.cloud.y[j] = q.y();
       s.cloud.z[j] = q.z();
-      s.frameOfPoint.values[j] = first + k;
+      s.frameOfPoint.values[j] = in.first + k;
       s.pointOfFrame.values[j++] = static_cast<double>(inputIndex(f.cloud, i)); // in the file read
     }
   }
   s.cloud.coordinateType = ScalarType::Float32;
   s.cloud.attributes.push_back(s.frameOfPoint);
   s.cloud.attributes.push_back(s.pointOfFrame);
+}
+
+// One section from frames [first, last] with their motions into the section frame.
+Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTransform>& toSection,
+                     int first, int last, double cell) {
+  const SectionFrames in{frames, toSection, first, last};
+  Section s;
+  Eigen::AlignedBox2d box;
+  std::vector<Footprint> feet;
+  for (int k = 0; k < in.count(); ++k) {
+    s.frames.push_back(first + k);
+    feet.push_back(frameFootprint(in.frame(k).raster.grid, in.motion(k)));
+    box.extend(feet.back().box);
+  }
+  const int cols = static_cast<int>(std::ceil((box.max().x() - box.min().x()) / cell));
+  const int rows = static_cast<int>(std::ceil((box.max().y() - box.min().y()) / cell));
+  s.grid = HeightGrid(box.min().x(), box.min().y(), cell, rows, cols);
+  // Each cell from one frame only: of the frames that cover it, the one whose centre is nearest
+  // (overlaps are merged, not double-counted, and seams fall midway between frame centres).
+  CellOwners owners{std::vector<std::int8_t>(s.grid.z.size(), -1),
+                    std::vector<float>(s.grid.z.size(), std::numeric_limits<float>::infinity())};
+  for (int k = 0; k < in.count(); ++k) claimCells(s, owners, in, k, feet[static_cast<std::size_t>(k)]);
+  gatherPoints(s, ownedPoints(s, owners, in), in);
   return s;
 }
 
