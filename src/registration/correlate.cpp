@@ -67,6 +67,191 @@ struct Peak {
   double yaw = 0, dx = 0, dy = 0; // m: target = R(yaw)(s − centre) + centre + (dx, dy)
 };
 
+// The turned source goes on a canvas with a margin for its corners; canvas and target are
+// zero-padded to one transform size.
+struct Canvas {
+  double cell = 0;             // m, the band images'
+  Eigen::Vector2d centre;      // the source's centre, which the turns are about
+  std::size_t sourceCells = 0; // the source's data cells
+  int rows = 0, cols = 0;      // the canvas's
+  double x0 = 0, y0 = 0;       // m, the canvas's corner
+  int R = 0, C = 0;            // the transforms'
+};
+
+Canvas canvasFor(const HeightGrid& a, const HeightGrid& b, const CorrelationParams& p) {
+  Canvas k;
+  k.cell = a.cell;
+  const double h = k.cell;
+  k.centre = Eigen::Vector2d(a.x0 + 0.5 * a.cols * h, a.y0 + 0.5 * a.rows * h);
+  k.sourceCells =
+      static_cast<std::size_t>(std::count_if(a.z.begin(), a.z.end(), [](float v) { return !std::isnan(v); }));
+  const int margin = static_cast<int>(std::ceil(0.5 * std::max(a.rows, a.cols) * std::sin(p.maxYaw))) + 1;
+  k.rows = a.rows + 2 * margin, k.cols = a.cols + 2 * margin;
+  k.x0 = a.x0 - margin * h, k.y0 = a.y0 - margin * h;
+  k.R = fftSize(k.rows + b.rows - 1), k.C = fftSize(k.cols + b.cols - 1);
+  return k;
+}
+
+// The target's spectra, once for every turn: G, G² and its mask's M.
+struct TargetSpectra {
+  Spectrum G, G2, mask;
+};
+
+TargetSpectra targetSpectra(const HeightGrid& b, const Canvas& k) {
+  Eigen::FFT<double> fft;
+  TargetSpectra t{Spectrum(k.R, k.C), Spectrum(k.R, k.C), Spectrum(k.R, k.C)};
+  Spectrum tz(k.R, k.C); // G + i·G²
+  for (int r = 0; r < b.rows; ++r)
+    for (int c = 0; c < b.cols; ++c)
+      if (b.filled(r, c)) {
+        const double g = b.at(r, c);
+        tz.at(r, c) = Complex(g, g * g);
+        t.mask.at(r, c) = 1;
+      }
+  fft2(tz, false, fft);
+  fft2(t.mask, false, fft);
+  unpack(tz, t.G, t.G2);
+  return t;
+}
+
+// The source turned by `yaw` about its centre onto the canvas: F + i·F² in `sz`, its mask in `sm`.
+// A canvas cell takes the source at the point it comes from, bilinear where all four cells are data.
+void turnedSource(const HeightGrid& a, const Canvas& k, double yaw, Spectrum& sz, Spectrum& sm) {
+  const double h = k.cell;
+  const Eigen::Rotation2Dd back(-yaw);
+  for (int r = 0; r < k.rows; ++r)
+    for (int c = 0; c < k.cols; ++c) {
+      const Eigen::Vector2d q =
+          back * (Eigen::Vector2d(k.x0 + (c + 0.5) * h, k.y0 + (r + 0.5) * h) - k.centre) + k.centre;
+      const double u = (q.x() - a.x0) / h - 0.5, v = (q.y() - a.y0) / h - 0.5;
+      const int c0 = static_cast<int>(std::floor(u)), r0 = static_cast<int>(std::floor(v));
+      if (r0 < 0 || c0 < 0 || r0 + 1 >= a.rows || c0 + 1 >= a.cols) continue;
+      const float z00 = a.at(r0, c0), z01 = a.at(r0, c0 + 1), z10 = a.at(r0 + 1, c0),
+                  z11 = a.at(r0 + 1, c0 + 1);
+      if (std::isnan(z00) || std::isnan(z01) || std::isnan(z10) || std::isnan(z11)) continue;
+      const double fu = u - c0, fv = v - r0;
+      const double f = (1 - fv) * ((1 - fu) * z00 + fu * z01) + fv * ((1 - fu) * z10 + fu * z11);
+      sz.at(r, c) = Complex(f, f * f);
+      sm.at(r, c) = 1;
+    }
+}
+
+// Per shift k (cells, canvas cell n over target cell n + k, stored at k mod size): the masked
+// normalised cross-correlation, −1 where fewer cells than minOverlap compare, and N, the cells
+// compared.
+struct ShiftScores {
+  std::vector<double> score, cells;
+};
+
+ShiftScores maskedCorrelation(const Spectrum& F, const Spectrum& F2, const Spectrum& sm,
+                              const TargetSpectra& t, const Canvas& k, const CorrelationParams& p,
+                              Eigen::FFT<double>& fft) {
+  const int R = k.R, C = k.C;
+  // corr(x, y)[k] = Σ x[n] y[n + k] ↔ conj(X)·Y. Two real results per inverse transform.
+  Spectrum fg_n(R, C), f2_g2(R, C), f_g(R, C);
+  for (std::size_t i = 0; i < fg_n.v.size(); ++i) {
+    const Complex cF = std::conj(F.v[i]), cF2 = std::conj(F2.v[i]), cM = std::conj(sm.v[i]);
+    fg_n.v[i] = cF * t.G.v[i] + Complex(0, 1) * (cM * t.mask.v[i]);    // SFG + i·N
+    f2_g2.v[i] = cF2 * t.mask.v[i] + Complex(0, 1) * (cM * t.G2.v[i]); // SF² + i·SG²
+    f_g.v[i] = cF * t.mask.v[i] + Complex(0, 1) * (cM * t.G.v[i]);     // SF + i·SG
+  }
+  fft2(fg_n, true, fft);
+  fft2(f2_g2, true, fft);
+  fft2(f_g, true, fft);
+  ShiftScores out{std::vector<double>(static_cast<std::size_t>(R) * C, -1), {}};
+  out.cells.resize(out.score.size());
+  const double minCells = std::max(16.0, p.minOverlap * static_cast<double>(k.sourceCells));
+  for (std::size_t i = 0; i < out.score.size(); ++i) {
+    out.cells[i] = fg_n.v[i].imag();
+    const double n = std::round(fg_n.v[i].imag());
+    if (n < minCells) continue;
+    const double sf = f_g.v[i].real(), sg = f_g.v[i].imag();
+    const double num = fg_n.v[i].real() - sf * sg / n;
+    const double vf = f2_g2.v[i].real() - sf * sf / n, vg = f2_g2.v[i].imag() - sg * sg / n;
+    if (vf > 0 && vg > 0) out.score[i] = num / std::sqrt(vf * vg);
+  }
+  return out;
+}
+
+// The sub-cell offset of a parabola's vertex through (−1, m), (0, z), (1, q), within half a cell.
+double parabolicVertex(double m, double z, double q) {
+  const double d = m - 2 * z + q;
+  return m > 0 && q > 0 && d < 0 ? std::clamp(0.5 * (m - q) / d, -0.5, 0.5) : 0.0;
+}
+
+// The local maxima of the scores (3 × 3, circular), the best `hypotheses` by significance, with a
+// parabolic sub-cell shift.
+std::vector<Peak> scorePeaks(const ShiftScores& s, const Canvas& k, const HeightGrid& b, double yaw,
+                             const CorrelationParams& p) {
+  const int R = k.R, C = k.C;
+  const double h = k.cell;
+  const auto at = [&](int r, int c) {
+    return s.score[static_cast<std::size_t>((r + R) % R) * C + static_cast<std::size_t>((c + C) % C)];
+  };
+  std::vector<Peak> peaks;
+  for (int r = 0; r < R; ++r)
+    for (int c = 0; c < C; ++c) {
+      const double v = at(r, c);
+      if (v <= 0) continue;
+      bool top = true;
+      for (int dr = -1; dr <= 1 && top; ++dr)
+        for (int dc = -1; dc <= 1 && top; ++dc)
+          if ((dr || dc) && at(r + dr, c + dc) > v) top = false;
+      if (!top) continue;
+      const double kr = (r < R - k.rows + 1 ? r : r - R) + parabolicVertex(at(r - 1, c), v, at(r + 1, c));
+      const double kc = (c < C - k.cols + 1 ? c : c - C) + parabolicVertex(at(r, c - 1), v, at(r, c + 1));
+      const double cells = s.cells[static_cast<std::size_t>(r) * C + c];
+      Peak pk;
+      pk.score = v;
+      pk.significance = v * std::sqrt(cells);
+      pk.overlap = std::round(cells) / k.sourceCells;
+      pk.yaw = yaw;
+      pk.dx = b.x0 - k.x0 + kc * h;
+      pk.dy = b.y0 - k.y0 + kr * h;
+      peaks.push_back(pk);
+    }
+  const std::size_t keep = std::min<std::size_t>(peaks.size(), static_cast<std::size_t>(p.hypotheses));
+  std::partial_sort(peaks.begin(), peaks.begin() + static_cast<std::ptrdiff_t>(keep), peaks.end(),
+                    [](const Peak& x, const Peak& y) { return x.significance > y.significance; });
+  peaks.resize(keep);
+  return peaks;
+}
+
+// The best peaks of the source turned by `yaw` over the target.
+std::vector<Peak> peaksAtYaw(const HeightGrid& a, const HeightGrid& b, const Canvas& k,
+                             const TargetSpectra& t, double yaw, const CorrelationParams& p) {
+  Eigen::FFT<double> fft;
+  Spectrum sz(k.R, k.C), sm(k.R, k.C), F(k.R, k.C), F2(k.R, k.C);
+  turnedSource(a, k, yaw, sz, sm);
+  fft2(sz, false, fft);
+  fft2(sm, false, fft);
+  unpack(sz, F, F2);
+  return scorePeaks(maskedCorrelation(F, F2, sm, t, k, p, fft), k, b, yaw, p);
+}
+
+// The motions of the most significant peaks over every turn, one per place: the same motion at a
+// neighbouring yaw is the same peak.
+std::vector<CorrelationPeak> distinctMotions(std::vector<Peak> all, const Eigen::Vector2d& centre,
+                                             const CorrelationParams& p) {
+  std::sort(all.begin(), all.end(), [](const Peak& x, const Peak& y) {
+    return x.significance > y.significance || (x.significance == y.significance && x.yaw < y.yaw);
+  });
+  std::vector<CorrelationPeak> out;
+  for (const Peak& pk : all) {
+    if (static_cast<int>(out.size()) >= p.hypotheses) break;
+    RigidTransform T = RigidTransform::Identity();
+    const Eigen::Rotation2Dd turn(pk.yaw);
+    T.linear().topLeftCorner<2, 2>() = turn.toRotationMatrix();
+    T.translation().head<2>() = centre - turn * centre + Eigen::Vector2d(pk.dx, pk.dy);
+    const bool seen = std::any_of(out.begin(), out.end(), [&](const CorrelationPeak& q) {
+      return (q.transform.translation() - T.translation()).norm() <
+             3 * p.cell + 0.3 * std::abs(q.yaw - pk.yaw);
+    });
+    if (!seen) out.push_back({T, pk.score, pk.overlap, pk.yaw});
+  }
+  return out;
+}
+
 } // namespace
 
 HeightGrid correlationBands(const HeightGrid& grid, const TextureFeatures& f, const CorrelationParams& p) {
@@ -118,134 +303,17 @@ std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const
 
 std::vector<CorrelationPeak> correlateFrames(const HeightGrid& a, const HeightGrid& b,
                                              const CorrelationParams& p) {
-  std::vector<CorrelationPeak> out;
-  if (a.empty() || b.empty()) return out;
-  const double h = a.cell;
-  const Eigen::Vector2d centre(a.x0 + 0.5 * a.cols * h, a.y0 + 0.5 * a.rows * h);
-  const std::size_t sourceCells =
-      static_cast<std::size_t>(std::count_if(a.z.begin(), a.z.end(), [](float v) { return !std::isnan(v); }));
-  // The turned source goes on a canvas with a margin for its corners.
-  const int margin = static_cast<int>(std::ceil(0.5 * std::max(a.rows, a.cols) * std::sin(p.maxYaw))) + 1;
-  const int ra = a.rows + 2 * margin, ca = a.cols + 2 * margin;
-  const double ax0 = a.x0 - margin * h, ay0 = a.y0 - margin * h;
-  const int R = fftSize(ra + b.rows - 1), C = fftSize(ca + b.cols - 1);
-
-  // Target spectra, once: G + i·G², and the mask mG.
-  Eigen::FFT<double> fft;
-  Spectrum tz(R, C), tm(R, C), G(R, C), G2(R, C);
-  for (int r = 0; r < b.rows; ++r)
-    for (int c = 0; c < b.cols; ++c)
-      if (b.filled(r, c)) {
-        const double g = b.at(r, c);
-        tz.at(r, c) = Complex(g, g * g);
-        tm.at(r, c) = 1;
-      }
-  fft2(tz, false, fft);
-  fft2(tm, false, fft);
-  unpack(tz, G, G2);
-
+  if (a.empty() || b.empty()) return {};
+  const Canvas k = canvasFor(a, b, p);
+  const TargetSpectra t = targetSpectra(b, k);
   const int steps = std::max(0, static_cast<int>(std::floor(p.maxYaw / p.yawStep + 1e-9)));
   std::vector<std::vector<Peak>> perYaw(static_cast<std::size_t>(2 * steps + 1));
   tbb::parallel_for(0, 2 * steps + 1, [&](int s) {
-    const double yaw = (s - steps) * p.yawStep;
-    const Eigen::Rotation2Dd back(-yaw);
-    Eigen::FFT<double> local;
-    Spectrum sz(R, C), sm(R, C), F(R, C), F2(R, C);
-    // Canvas cell → source point under the turn about the centre, bilinear where all four are data.
-    for (int r = 0; r < ra; ++r)
-      for (int c = 0; c < ca; ++c) {
-        const Eigen::Vector2d q =
-            back * (Eigen::Vector2d(ax0 + (c + 0.5) * h, ay0 + (r + 0.5) * h) - centre) + centre;
-        const double u = (q.x() - a.x0) / h - 0.5, v = (q.y() - a.y0) / h - 0.5;
-        const int c0 = static_cast<int>(std::floor(u)), r0 = static_cast<int>(std::floor(v));
-        if (r0 < 0 || c0 < 0 || r0 + 1 >= a.rows || c0 + 1 >= a.cols) continue;
-        const float z00 = a.at(r0, c0), z01 = a.at(r0, c0 + 1), z10 = a.at(r0 + 1, c0),
-                    z11 = a.at(r0 + 1, c0 + 1);
-        if (std::isnan(z00) || std::isnan(z01) || std::isnan(z10) || std::isnan(z11)) continue;
-        const double fu = u - c0, fv = v - r0;
-        const double f = (1 - fv) * ((1 - fu) * z00 + fu * z01) + fv * ((1 - fu) * z10 + fu * z11);
-        sz.at(r, c) = Complex(f, f * f);
-        sm.at(r, c) = 1;
-      }
-    fft2(sz, false, local);
-    fft2(sm, false, local);
-    unpack(sz, F, F2);
-    // corr(x, y)[k] = Σ x[n] y[n + k] ↔ conj(X)·Y. Two real results per inverse transform.
-    Spectrum fg_n(R, C), f2_g2(R, C), f_g(R, C);
-    for (std::size_t i = 0; i < fg_n.v.size(); ++i) {
-      const Complex cF = std::conj(F.v[i]), cF2 = std::conj(F2.v[i]), cM = std::conj(sm.v[i]);
-      fg_n.v[i] = cF * G.v[i] + Complex(0, 1) * (cM * tm.v[i]);    // SFG + i·N
-      f2_g2.v[i] = cF2 * tm.v[i] + Complex(0, 1) * (cM * G2.v[i]); // SF² + i·SG²
-      f_g.v[i] = cF * tm.v[i] + Complex(0, 1) * (cM * G.v[i]);     // SF + i·SG
-    }
-    fft2(fg_n, true, local);
-    fft2(f2_g2, true, local);
-    fft2(f_g, true, local);
-    // Shifts k (cells) with canvas cell n over target cell n + k; stored at k mod size.
-    std::vector<double> score(static_cast<std::size_t>(R) * C, -1);
-    const double minCells = std::max(16.0, p.minOverlap * static_cast<double>(sourceCells));
-    for (std::size_t i = 0; i < score.size(); ++i) {
-      const double n = std::round(fg_n.v[i].imag());
-      if (n < minCells) continue;
-      const double sf = f_g.v[i].real(), sg = f_g.v[i].imag();
-      const double num = fg_n.v[i].real() - sf * sg / n;
-      const double vf = f2_g2.v[i].real() - sf * sf / n, vg = f2_g2.v[i].imag() - sg * sg / n;
-      if (vf > 0 && vg > 0) score[i] = num / std::sqrt(vf * vg);
-    }
-    // Local maxima (3 × 3, circular), the best few, with a parabolic sub-cell shift.
-    const auto at = [&](int r, int c) {
-      return score[static_cast<std::size_t>((r + R) % R) * C + static_cast<std::size_t>((c + C) % C)];
-    };
-    std::vector<Peak>& peaks = perYaw[static_cast<std::size_t>(s)];
-    for (int r = 0; r < R; ++r)
-      for (int c = 0; c < C; ++c) {
-        const double v = at(r, c);
-        if (v <= 0) continue;
-        bool top = true;
-        for (int dr = -1; dr <= 1 && top; ++dr)
-          for (int dc = -1; dc <= 1 && top; ++dc)
-            if ((dr || dc) && at(r + dr, c + dc) > v) top = false;
-        if (!top) continue;
-        const auto vertex = [](double m, double z, double q) {
-          const double d = m - 2 * z + q;
-          return m > 0 && q > 0 && d < 0 ? std::clamp(0.5 * (m - q) / d, -0.5, 0.5) : 0.0;
-        };
-        const double kr = (r < R - ra + 1 ? r : r - R) + vertex(at(r - 1, c), v, at(r + 1, c));
-        const double kc = (c < C - ca + 1 ? c : c - C) + vertex(at(r, c - 1), v, at(r, c + 1));
-        Peak pk;
-        pk.score = v;
-        pk.significance = v * std::sqrt(fg_n.v[static_cast<std::size_t>(r) * C + c].imag());
-        pk.overlap = std::round(fg_n.v[static_cast<std::size_t>(r) * C + c].imag()) / sourceCells;
-        pk.yaw = yaw;
-        pk.dx = b.x0 - ax0 + kc * h;
-        pk.dy = b.y0 - ay0 + kr * h;
-        peaks.push_back(pk);
-      }
-    const std::size_t keep = std::min<std::size_t>(peaks.size(), static_cast<std::size_t>(p.hypotheses));
-    std::partial_sort(peaks.begin(), peaks.begin() + static_cast<std::ptrdiff_t>(keep), peaks.end(),
-                      [](const Peak& x, const Peak& y) { return x.significance > y.significance; });
-    peaks.resize(keep);
+    perYaw[static_cast<std::size_t>(s)] = peaksAtYaw(a, b, k, t, (s - steps) * p.yawStep, p);
   });
-
   std::vector<Peak> all;
   for (const auto& v : perYaw) all.insert(all.end(), v.begin(), v.end());
-  std::sort(all.begin(), all.end(), [](const Peak& x, const Peak& y) {
-    return x.significance > y.significance || (x.significance == y.significance && x.yaw < y.yaw);
-  });
-  for (const Peak& pk : all) {
-    if (static_cast<int>(out.size()) >= p.hypotheses) break;
-    RigidTransform T = RigidTransform::Identity();
-    const Eigen::Rotation2Dd turn(pk.yaw);
-    T.linear().topLeftCorner<2, 2>() = turn.toRotationMatrix();
-    T.translation().head<2>() = centre - turn * centre + Eigen::Vector2d(pk.dx, pk.dy);
-    // One hypothesis per place: the same motion at a neighbouring yaw is the same peak.
-    const bool seen = std::any_of(out.begin(), out.end(), [&](const CorrelationPeak& q) {
-      return (q.transform.translation() - T.translation()).norm() <
-             3 * p.cell + 0.3 * std::abs(q.yaw - pk.yaw);
-    });
-    if (!seen) out.push_back({T, pk.score, pk.overlap, pk.yaw});
-  }
-  return out;
+  return distinctMotions(std::move(all), k.centre, p);
 }
 
 } // namespace pave
