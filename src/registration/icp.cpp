@@ -7,7 +7,10 @@
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_reduce.h>
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
+#include <vector>
 
 namespace pave {
 
@@ -36,9 +39,12 @@ HeightGrid coarsen(const HeightGrid& g, int factor) {
 
 namespace {
 
+using Vector6 = Eigen::Matrix<double, 6, 1>;
+
+// The normal equations of the point-to-plane error, summed over the used samples.
 struct Normal6 {
   Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-  Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+  Vector6 b = Vector6::Zero();
   double ss = 0;
   std::size_t used = 0, over = 0;
   void add(const Normal6& o) {
@@ -50,6 +56,108 @@ struct Normal6 {
   }
 };
 
+// Every stride-th filled cell of a pyramid level's source grid, as a point at its cell centre.
+std::vector<Eigen::Vector3d> sourceSamples(const HeightGrid& src, int stride) {
+  std::vector<Eigen::Vector3d> pts;
+  for (int r = 0; r < src.rows; r += stride)
+    for (int c = 0; c < src.cols; c += stride)
+      if (src.filled(r, c)) {
+        const Eigen::Vector2d xy = src.cellCentre(r, c);
+        pts.emplace_back(xy.x(), xy.y(), src.at(r, c));
+      }
+  return pts;
+}
+
+// The samples under T against the target surface, linearised about c (small turns): each sample's
+// residual along the target's normal, trimmed beyond `limit` and off edges steeper than maxSlope.
+Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
+                        const RigidTransform& T, const Eigen::Vector3d& c, double limit, const IcpParams& p) {
+  return tbb::parallel_reduce(
+      tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
+      [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
+        for (std::size_t i = range.begin(); i != range.end(); ++i) {
+          const Eigen::Vector3d q = T * pts[i];
+          double z, gx, gy;
+          if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
+          ++acc.over;
+          if (gx * gx + gy * gy > p.maxSlope * p.maxSlope) continue;
+          const Eigen::Vector3d n = Eigen::Vector3d(-gx, -gy, 1.0).normalized();
+          const double res = (q.z() - z) * n.z();
+          if (std::abs(res) > limit) continue;
+          Vector6 J;
+          J << (q - c).cross(n), n;
+          acc.A.selfadjointView<Eigen::Upper>().rankUpdate(J);
+          acc.b += J * res;
+          acc.ss += res * res;
+          ++acc.used;
+        }
+        return acc;
+      },
+      [](Normal6 a, const Normal6& b) {
+        a.add(b);
+        return a;
+      });
+}
+
+// The update (rotation vector, translation) that solves the normal equations.
+Vector6 update(const Normal6& sum) {
+  Eigen::Matrix<double, 6, 6> A = sum.A.selfadjointView<Eigen::Upper>();
+  // A little damping: on smooth pavement the in-plane motion is weakly constrained.
+  A.diagonal().array() += 1e-9 * A.diagonal().maxCoeff();
+  return -A.ldlt().solve(sum.b);
+}
+
+// The update as a motion: the turn about c, then the translation.
+RigidTransform motionOf(const Vector6& x, const Eigen::Vector3d& c) {
+  RigidTransform step = RigidTransform::Identity();
+  const double angle = x.head<3>().norm();
+  if (angle > 0) step.rotate(Eigen::AngleAxisd(angle, x.head<3>() / angle));
+  step.pretranslate(c - step.linear() * c + x.tail<3>());
+  return step;
+}
+
+// Gauss–Newton iterations at one pyramid level, from result.transform; at the finest level they
+// also give the fit's RMS, overlap and samples.
+void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
+                  double limit, bool finest, const IcpParams& p) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (const auto& q : pts) centre += q;
+  centre /= static_cast<double>(pts.size());
+  for (int it = 0; it < p.iterations; ++it) {
+    const RigidTransform T = result.transform;
+    const Eigen::Vector3d c = T * centre;
+    const Normal6 sum = normalEquations(pts, tgt, T, c, limit, p);
+    ++result.iterations;
+    if (finest) {
+      result.rms = sum.used ? std::sqrt(sum.ss / static_cast<double>(sum.used)) : 0;
+      result.overlap = static_cast<double>(sum.over) / static_cast<double>(pts.size());
+      result.samples = sum.used;
+    }
+    if (sum.used < 6) break;
+    const Vector6 x = update(sum);
+    if (!x.allFinite()) break;
+    result.transform = motionOf(x, c) * T;
+    if (x.head<3>().norm() < p.convergence && x.tail<3>().norm() < p.convergence) break;
+  }
+}
+
+// The median |residual| under the final motion, untrimmed: the noise floor where the surfaces
+// agree, larger where a smooth surface was merely laid flat on another. None without a sample.
+std::optional<float> medianResidual(const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
+                                    const RigidTransform& T, const IcpParams& p) {
+  std::vector<float> residuals;
+  for (const Eigen::Vector3d& q0 : pts) {
+    const Eigen::Vector3d q = T * q0;
+    double z, gx, gy;
+    if (tgt.bilinear(q.x(), q.y(), z, &gx, &gy) && gx * gx + gy * gy <= p.maxSlope * p.maxSlope)
+      residuals.push_back(static_cast<float>(std::abs(q.z() - z) / std::sqrt(1 + gx * gx + gy * gy)));
+  }
+  if (residuals.empty()) return std::nullopt;
+  const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
+  std::nth_element(residuals.begin(), mid, residuals.end());
+  return *mid;
+}
+
 } // namespace
 
 IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
@@ -60,83 +168,13 @@ IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, co
   std::vector<Eigen::Vector3d> pts;
   for (std::size_t level = 0; level < p.pyramid.size(); ++level) {
     const int f = std::max(1, p.pyramid[level]);
-    const HeightGrid src = coarsen(source, f);
+    pts = sourceSamples(coarsen(source, f), f == 1 ? std::max(1, p.stride) : 1);
     tgt = coarsen(target, f);
-    pts.clear();
-    const int stride = f == 1 ? std::max(1, p.stride) : 1;
-    for (int r = 0; r < src.rows; r += stride)
-      for (int c = 0; c < src.cols; c += stride)
-        if (src.filled(r, c)) {
-          const Eigen::Vector2d xy = src.cellCentre(r, c);
-          pts.emplace_back(xy.x(), xy.y(), src.at(r, c));
-        }
     if (pts.size() < 6) continue;
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    for (const auto& q : pts) centre += q;
-    centre /= static_cast<double>(pts.size());
-    const double limit = p.maxDistance * f;
-    for (int it = 0; it < p.iterations; ++it) {
-      const RigidTransform T = result.transform;
-      const Eigen::Vector3d c = T * centre;
-      const Normal6 sum = tbb::parallel_reduce(
-          tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
-          [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
-            for (std::size_t i = range.begin(); i != range.end(); ++i) {
-              const Eigen::Vector3d q = T * pts[i];
-              double z, gx, gy;
-              if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
-              ++acc.over;
-              if (gx * gx + gy * gy > p.maxSlope * p.maxSlope) continue;
-              const Eigen::Vector3d n = Eigen::Vector3d(-gx, -gy, 1.0).normalized();
-              const double res = (q.z() - z) * n.z();
-              if (std::abs(res) > limit) continue;
-              Eigen::Matrix<double, 6, 1> J;
-              J << (q - c).cross(n), n;
-              acc.A.selfadjointView<Eigen::Upper>().rankUpdate(J);
-              acc.b += J * res;
-              acc.ss += res * res;
-              ++acc.used;
-            }
-            return acc;
-          },
-          [](Normal6 a, const Normal6& b) {
-            a.add(b);
-            return a;
-          });
-      ++result.iterations;
-      if (level + 1 == p.pyramid.size()) {
-        result.rms = sum.used ? std::sqrt(sum.ss / static_cast<double>(sum.used)) : 0;
-        result.overlap = static_cast<double>(sum.over) / static_cast<double>(pts.size());
-        result.samples = sum.used;
-      }
-      if (sum.used < 6) break;
-      Eigen::Matrix<double, 6, 6> A = sum.A.selfadjointView<Eigen::Upper>();
-      // A little damping: on smooth pavement the in-plane motion is weakly constrained.
-      A.diagonal().array() += 1e-9 * A.diagonal().maxCoeff();
-      const Eigen::Matrix<double, 6, 1> x = -A.ldlt().solve(sum.b);
-      if (!x.allFinite()) break;
-      RigidTransform step = RigidTransform::Identity();
-      const double angle = x.head<3>().norm();
-      if (angle > 0) step.rotate(Eigen::AngleAxisd(angle, x.head<3>() / angle));
-      step.pretranslate(c - step.linear() * c + x.tail<3>());
-      result.transform = step * T;
-      if (angle < p.convergence && x.tail<3>().norm() < p.convergence) break;
-    }
+    iterateLevel(result, pts, tgt, p.maxDistance * f, level + 1 == p.pyramid.size(), p);
   }
-  // The median |residual| under the final motion, untrimmed: the noise floor where the surfaces
-  // agree, larger where a smooth surface was merely laid flat on another.
-  std::vector<float> residuals;
-  for (const Eigen::Vector3d& q0 : pts) {
-    const Eigen::Vector3d q = result.transform * q0;
-    double z, gx, gy;
-    if (tgt.bilinear(q.x(), q.y(), z, &gx, &gy) && gx * gx + gy * gy <= p.maxSlope * p.maxSlope)
-      residuals.push_back(static_cast<float>(std::abs(q.z() - z) / std::sqrt(1 + gx * gx + gy * gy)));
-  }
-  if (!residuals.empty()) {
-    const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
-    std::nth_element(residuals.begin(), mid, residuals.end());
-    result.medianResidual = *mid;
-  }
+  if (const std::optional<float> m = medianResidual(pts, tgt, result.transform, p))
+    result.medianResidual = *m;
   return result;
 }
 
