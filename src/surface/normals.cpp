@@ -161,6 +161,121 @@ Eigen::Vector3d trendPlane(const PointCloud& cloud, const Eigen::Vector3d& lo) {
   return s.allFinite() ? s : Eigen::Vector3d::Zero();
 }
 
+// The cells of gridNormals: squares of side `cell` from the cloud's lower corner `lo`, in
+// detrended coordinates: x, y from the grid corner, z from a least-squares plane; p' = A p with
+// A = [1 0 0; 0 1 0; −b −c 1], so the covariance is C = A⁻¹ C' A⁻ᵀ.
+// (computed on the fly: a copy of the coordinates would double the memory of a 24 M point cloud).
+struct CellFrame {
+  const PointCloud& cloud;
+  double cell = 0;
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero();       // local coordinates
+  std::int64_t nx = 0, ny = 0;                        // columns, rows
+  Eigen::Vector3d trend = Eigen::Vector3d::Zero();    // the plane z = a + b x + c y, from lo
+  Eigen::Matrix3d Ainv = Eigen::Matrix3d::Identity(); // A⁻¹
+
+  std::uint32_t colOf(std::size_t i) const {
+    return static_cast<std::uint32_t>(
+        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.x[i] - lo.x()) / cell), nx - 1));
+  }
+  std::uint32_t rowOf(std::size_t i) const {
+    return static_cast<std::uint32_t>(
+        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.y[i] - lo.y()) / cell), ny - 1));
+  }
+  Eigen::Vector3d detrended(std::size_t i) const {
+    const double x = cloud.x[i] - lo.x(), y = cloud.y[i] - lo.y();
+    return Eigen::Vector3d(x, y, cloud.z[i] - lo.z() - (trend[0] + trend[1] * x + trend[2] * y));
+  }
+};
+
+// A window of (2 reach + 1)² cells holds as much area as the disc of the radius.
+CellFrame cellFrame(const PointCloud& cloud, const GridNormalParams& p) {
+  CellFrame g{cloud};
+  g.cell = p.radius * std::sqrt(std::numbers::pi) / (2 * p.reach + 1);
+  const Bounds b = bounds(cloud);
+  g.lo = b.min - cloud.origin;
+  const double spanX = (b.max.x() - b.min.x()) / g.cell, spanY = (b.max.y() - b.min.y()) / g.cell;
+  if (!(spanX < 2e9 && spanY < 2e9)) fail("the cloud spans more than 2^31 cells: split it into tiles");
+  g.nx = static_cast<std::int64_t>(spanX) + 1, g.ny = static_cast<std::int64_t>(spanY) + 1;
+  g.trend = trendPlane(cloud, g.lo);
+  g.Ainv(2, 0) = g.trend[1];
+  g.Ainv(2, 1) = g.trend[2];
+  return g;
+}
+
+// Points by row (a stable counting sort): row r is order[rowStart[r] .. rowStart[r + 1]).
+struct RowOrder {
+  std::vector<std::uint32_t> rowStart, order;
+};
+
+RowOrder byRow(const CellFrame& g, std::size_t n) {
+  const auto rows = static_cast<std::size_t>(g.ny);
+  RowOrder o{std::vector<std::uint32_t>(rows + 1, 0), std::vector<std::uint32_t>(n)};
+  for (std::size_t i = 0; i < n; ++i) ++o.rowStart[g.rowOf(i) + 1];
+  for (std::size_t r = 0; r < rows; ++r) o.rowStart[r + 1] += o.rowStart[r];
+  std::vector<std::uint32_t> at(o.rowStart.begin(), o.rowStart.end() - 1);
+  for (std::size_t i = 0; i < n; ++i) o.order[at[g.rowOf(i)]++] = static_cast<std::uint32_t>(i);
+  return o;
+}
+
+// The normal of a window's m ≥ 3 points from their ten terms (UAV paper eq. 2), back from the
+// detrended coordinates.
+Eigen::Vector3f windowNormal(const Terms& w, double m, const Eigen::Matrix3d& Ainv) {
+  const double mx = w[1] / m, my = w[2] / m, mz = w[3] / m;
+  Eigen::Matrix3d C;
+  C(0, 0) = w[4] / m - mx * mx, C(0, 1) = w[5] / m - mx * my, C(0, 2) = w[6] / m - mx * mz;
+  C(1, 1) = w[7] / m - my * my, C(1, 2) = w[8] / m - my * mz, C(2, 2) = w[9] / m - mz * mz;
+  C(1, 0) = C(0, 1), C(2, 0) = C(0, 2), C(2, 1) = C(1, 2);
+  return leastEigenvector(Ainv * C * Ainv.transpose());
+}
+
+// The normals of the points in rows [r0, r1): a strip of per-column terms over rows r ± R slides
+// down a row at a time (2R rows of set-up), and its prefix sums give each cell's window.
+void blockNormals(NormalField& f, const CellFrame& g, const RowOrder& o, int R, std::int64_t r0,
+                  std::int64_t r1) {
+  const auto cols = static_cast<std::size_t>(g.nx);
+  const std::int64_t nx = g.nx, ny = g.ny;
+  std::vector<Terms> strip(cols, Terms{}), prefix(cols + 1, Terms{});
+  std::vector<std::int64_t> stamp(cols, -1);
+  std::vector<Eigen::Vector3f> cellNormal(cols);
+  std::vector<std::uint32_t> cellCount(cols);
+  const auto addRow = [&](std::int64_t r, double sign) {
+    if (r < 0 || r >= ny) return;
+    for (std::uint32_t s = o.rowStart[r]; s != o.rowStart[r + 1]; ++s) {
+      const std::uint32_t i = o.order[s];
+      const Eigen::Vector3d q = g.detrended(i);
+      addTerms(strip[g.colOf(i)], q.x(), q.y(), q.z(), sign);
+    }
+  };
+  for (std::int64_t r = r0 - R; r < r0 + R; ++r) addRow(r, 1.0);
+  for (std::int64_t r = r0; r < r1; ++r) {
+    addRow(r + R, 1.0);
+    if (r > r0) addRow(r - R - 1, -1.0);
+    if (o.rowStart[r] == o.rowStart[r + 1]) continue;
+    for (std::size_t c = 0; c < cols; ++c)
+      for (int t = 0; t < 10; ++t) prefix[c + 1][t] = prefix[c][t] + strip[c][t];
+    for (std::uint32_t s = o.rowStart[r]; s != o.rowStart[r + 1]; ++s) {
+      const std::uint32_t i = o.order[s];
+      const std::uint32_t c = g.colOf(i);
+      if (stamp[c] != r) {
+        stamp[c] = r;
+        const std::size_t a = static_cast<std::size_t>(std::max<std::int64_t>(std::int64_t{c} - R, 0));
+        const std::size_t e =
+            static_cast<std::size_t>(std::min<std::int64_t>(std::int64_t{c} + R, nx - 1)) + 1;
+        Terms w;
+        for (int t = 0; t < 10; ++t) w[t] = prefix[e][t] - prefix[a][t];
+        const double m = std::round(w[0]);
+        cellCount[c] = static_cast<std::uint32_t>(m);
+        if (m < 3)
+          cellNormal[c] = Eigen::Vector3f::Constant(kNaN);
+        else
+          cellNormal[c] = windowNormal(w, m, g.Ainv);
+      }
+      f.normal[i] = cellNormal[c];
+      f.neighbours[i] = cellCount[c];
+    }
+  }
+}
+
 } // namespace
 
 NormalField gridNormals(const PointCloud& cloud, const GridNormalParams& p) {
@@ -174,96 +289,15 @@ NormalField gridNormals(const PointCloud& cloud, const GridNormalParams& p) {
   if (n == 0) return f;
   if (n >= std::numeric_limits<std::uint32_t>::max()) fail("more points than 32-bit indices hold");
   cloud.validate();
-  const int R = p.reach;
-  const double cell = p.radius * std::sqrt(std::numbers::pi) / (2 * R + 1);
-  const Bounds b = bounds(cloud);
-  const Eigen::Vector3d lo = b.min - cloud.origin;
-  const double spanX = (b.max.x() - b.min.x()) / cell, spanY = (b.max.y() - b.min.y()) / cell;
-  if (!(spanX < 2e9 && spanY < 2e9)) fail("the cloud spans more than 2^31 cells: split it into tiles");
-  const auto nx = static_cast<std::int64_t>(spanX) + 1, ny = static_cast<std::int64_t>(spanY) + 1;
-
-  // Detrended coordinates: x, y from the grid corner, z from a least-squares plane; p' = A p with
-  // A = [1 0 0; 0 1 0; −b −c 1], so the covariance is C = A⁻¹ C' A⁻ᵀ.
-  // (computed on the fly: a copy of the coordinates would double the memory of a 24 M point cloud).
-  const auto colOf = [&](std::size_t i) {
-    return static_cast<std::uint32_t>(
-        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.x[i] - lo.x()) / cell), nx - 1));
-  };
-  const auto rowOf = [&](std::size_t i) {
-    return static_cast<std::uint32_t>(
-        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.y[i] - lo.y()) / cell), ny - 1));
-  };
-  const Eigen::Vector3d trend = trendPlane(cloud, lo);
-  const auto detrended = [&](std::size_t i) {
-    const double x = cloud.x[i] - lo.x(), y = cloud.y[i] - lo.y();
-    return Eigen::Vector3d(x, y, cloud.z[i] - lo.z() - (trend[0] + trend[1] * x + trend[2] * y));
-  };
-  Eigen::Matrix3d Ainv = Eigen::Matrix3d::Identity();
-  Ainv(2, 0) = trend[1];
-  Ainv(2, 1) = trend[2];
-
-  // Points by row (a stable counting sort): row r is order[rowStart[r] .. rowStart[r + 1]).
-  const auto rows = static_cast<std::size_t>(ny), cols = static_cast<std::size_t>(nx);
-  std::vector<std::uint32_t> rowStart(rows + 1, 0), order(n);
-  for (std::size_t i = 0; i < n; ++i) ++rowStart[rowOf(i) + 1];
-  for (std::size_t r = 0; r < rows; ++r) rowStart[r + 1] += rowStart[r];
-  {
-    std::vector<std::uint32_t> at(rowStart.begin(), rowStart.end() - 1);
-    for (std::size_t i = 0; i < n; ++i) order[at[rowOf(i)]++] = static_cast<std::uint32_t>(i);
-  }
-
-  // Blocks of rows in parallel; each slides its own strip (2R extra rows of set-up per block).
-  const std::size_t block = std::max<std::size_t>(64, 8 * static_cast<std::size_t>(R));
+  const CellFrame g = cellFrame(cloud, p);
+  const RowOrder o = byRow(g, n);
+  // Blocks of rows in parallel; each slides its own strip.
+  const auto rows = static_cast<std::size_t>(g.ny);
+  const std::size_t block = std::max<std::size_t>(64, 8 * static_cast<std::size_t>(p.reach));
   const std::size_t blocks = (rows + block - 1) / block;
   tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t bk) {
     const std::int64_t r0 = static_cast<std::int64_t>(bk * block);
-    const std::int64_t r1 = std::min<std::int64_t>(r0 + static_cast<std::int64_t>(block), ny);
-    std::vector<Terms> strip(cols, Terms{}), prefix(cols + 1, Terms{});
-    std::vector<std::int64_t> stamp(cols, -1);
-    std::vector<Eigen::Vector3f> cellNormal(cols);
-    std::vector<std::uint32_t> cellCount(cols);
-    const auto addRow = [&](std::int64_t r, double sign) {
-      if (r < 0 || r >= ny) return;
-      for (std::uint32_t s = rowStart[r]; s != rowStart[r + 1]; ++s) {
-        const std::uint32_t i = order[s];
-        const Eigen::Vector3d q = detrended(i);
-        addTerms(strip[colOf(i)], q.x(), q.y(), q.z(), sign);
-      }
-    };
-    for (std::int64_t r = r0 - R; r < r0 + R; ++r) addRow(r, 1.0);
-    for (std::int64_t r = r0; r < r1; ++r) {
-      addRow(r + R, 1.0);
-      if (r > r0) addRow(r - R - 1, -1.0);
-      if (rowStart[r] == rowStart[r + 1]) continue;
-      for (std::size_t c = 0; c < cols; ++c)
-        for (int t = 0; t < 10; ++t) prefix[c + 1][t] = prefix[c][t] + strip[c][t];
-      for (std::uint32_t s = rowStart[r]; s != rowStart[r + 1]; ++s) {
-        const std::uint32_t i = order[s];
-        const std::uint32_t c = colOf(i);
-        if (stamp[c] != r) {
-          stamp[c] = r;
-          const std::size_t a = static_cast<std::size_t>(std::max<std::int64_t>(std::int64_t{c} - R, 0));
-          const std::size_t e =
-              static_cast<std::size_t>(std::min<std::int64_t>(std::int64_t{c} + R, nx - 1)) + 1;
-          Terms w;
-          for (int t = 0; t < 10; ++t) w[t] = prefix[e][t] - prefix[a][t];
-          const double m = std::round(w[0]);
-          cellCount[c] = static_cast<std::uint32_t>(m);
-          if (m < 3) {
-            cellNormal[c] = Eigen::Vector3f::Constant(kNaN);
-          } else {
-            const double mx = w[1] / m, my = w[2] / m, mz = w[3] / m;
-            Eigen::Matrix3d C;
-            C(0, 0) = w[4] / m - mx * mx, C(0, 1) = w[5] / m - mx * my, C(0, 2) = w[6] / m - mx * mz;
-            C(1, 1) = w[7] / m - my * my, C(1, 2) = w[8] / m - my * mz, C(2, 2) = w[9] / m - mz * mz;
-            C(1, 0) = C(0, 1), C(2, 0) = C(0, 2), C(2, 1) = C(1, 2);
-            cellNormal[c] = leastEigenvector(Ainv * C * Ainv.transpose());
-          }
-        }
-        f.normal[i] = cellNormal[c];
-        f.neighbours[i] = cellCount[c];
-      }
-    }
+    blockNormals(f, g, o, p.reach, r0, std::min<std::int64_t>(r0 + static_cast<std::int64_t>(block), g.ny));
   });
   summarise(f);
   return f;
