@@ -10,6 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <queue>
 #include <string>
 
@@ -60,66 +61,72 @@ Eigen::Vector3d LocalSurface::normal(double x, double y) const {
   return Eigen::Vector3d(-gx, -gy, 1).normalized();
 }
 
-LocalSurface fitLocalSurface(const PointCloud& cloud, std::span<const std::uint8_t> use,
-                             const LocalSurfaceParams& p) {
-  if (!(p.tile > 0) || !(p.window >= p.tile) || !(p.cell > 0))
-    fail("local surface: tile, window and cell must be positive");
+namespace {
+
+// The mean height of the used points in each cell of a dense raster over their box.
+struct CellMeans {
   Eigen::AlignedBox2d box;
+  double cell = 0;           // m, coarser than asked where the raster would be huge
+  std::int64_t W = 0, H = 0; // cells along x and y
+  std::vector<double> sum;   // m, of the heights
+  std::vector<float> count;  // points
+};
+
+CellMeans cellMeans(const PointCloud& cloud, std::span<const std::uint8_t> use, double cellSize) {
+  CellMeans m;
   for (std::size_t i = 0; i < cloud.size(); ++i)
-    if (use.empty() || use[i]) box.extend(Eigen::Vector2d(cloud.x[i], cloud.y[i]));
-  if (box.isEmpty()) fail("no road points to fit the local surface to");
-  // Mean height per cell (a dense raster of the box; coarser when it would be huge).
-  double cell = p.cell;
+    if (use.empty() || use[i]) m.box.extend(Eigen::Vector2d(cloud.x[i], cloud.y[i]));
+  if (m.box.isEmpty()) fail("no road points to fit the local surface to");
+  const Eigen::AlignedBox2d& box = m.box;
+  double cell = cellSize;
   while ((box.sizes().x() / cell + 1) * (box.sizes().y() / cell + 1) > 4e7) cell *= 2;
-  const auto W = static_cast<std::int64_t>(box.sizes().x() / cell) + 1;
-  const auto H = static_cast<std::int64_t>(box.sizes().y() / cell) + 1;
-  std::vector<double> sum(static_cast<std::size_t>(W * H), 0.0);
-  std::vector<float> count(sum.size(), 0.0f);
+  m.cell = cell;
+  m.W = static_cast<std::int64_t>(box.sizes().x() / cell) + 1;
+  m.H = static_cast<std::int64_t>(box.sizes().y() / cell) + 1;
+  m.sum.assign(static_cast<std::size_t>(m.W * m.H), 0.0);
+  m.count.assign(m.sum.size(), 0.0f);
   for (std::size_t i = 0; i < cloud.size(); ++i) {
     if (!use.empty() && !use[i]) continue;
     const auto ci =
-        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.x[i] - box.min().x()) / cell), W - 1);
+        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.x[i] - box.min().x()) / cell), m.W - 1);
     const auto cj =
-        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.y[i] - box.min().y()) / cell), H - 1);
-    const auto k = static_cast<std::size_t>(cj * W + ci);
-    sum[k] += cloud.z[i];
-    count[k] += 1;
+        std::min<std::int64_t>(static_cast<std::int64_t>((cloud.y[i] - box.min().y()) / cell), m.H - 1);
+    const auto k = static_cast<std::size_t>(cj * m.W + ci);
+    m.sum[k] += cloud.z[i];
+    m.count[k] += 1;
   }
-  LocalSurface s;
-  s.tile = p.tile;
-  s.x0 = box.min().x() + p.tile / 2;
-  s.y0 = box.min().y() + p.tile / 2;
-  s.cols = std::max(1, static_cast<int>(std::ceil(box.sizes().x() / p.tile)));
-  s.rows = std::max(1, static_cast<int>(std::ceil(box.sizes().y() / p.tile)));
-  const auto tiles = static_cast<std::size_t>(s.cols) * static_cast<std::size_t>(s.rows);
-  s.planes.assign(tiles, Eigen::Vector3d::Zero());
-  std::vector<std::uint8_t> have(tiles, 0);
-  const auto half = static_cast<std::int64_t>(std::ceil(p.window / 2 / cell));
-  tbb::parallel_for(std::size_t{0}, tiles, [&](std::size_t t) {
-    const double cx = s.x0 + static_cast<double>(t % static_cast<std::size_t>(s.cols)) * s.tile;
-    const double cy = s.y0 + static_cast<double>(t / static_cast<std::size_t>(s.cols)) * s.tile;
-    const auto ci = static_cast<std::int64_t>((cx - box.min().x()) / cell);
-    const auto cj = static_cast<std::int64_t>((cy - box.min().y()) / cell);
-    std::vector<double> xs, ys, zs, ws;
-    for (std::int64_t j = std::max<std::int64_t>(cj - half, 0); j <= std::min(cj + half, H - 1); ++j)
-      for (std::int64_t i = std::max<std::int64_t>(ci - half, 0); i <= std::min(ci + half, W - 1); ++i) {
-        const auto k = static_cast<std::size_t>(j * W + i);
-        if (count[k] == 0) continue;
-        xs.push_back(box.min().x() + (static_cast<double>(i) + 0.5) * cell);
-        ys.push_back(box.min().y() + (static_cast<double>(j) + 0.5) * cell);
-        zs.push_back(sum[k] / count[k]);
-        ws.push_back(count[k]);
-      }
-    if (xs.size() < static_cast<std::size_t>(std::max(p.minCells, 3))) return;
-    const RobustPlane rp = fitBisquarePlane(xs, ys, zs, {}, ws);
-    if (!rp.valid) return;
-    // Re-expressed about the tile centre.
-    s.planes[t] = {rp.height(cx, cy), rp.coefficients[1], rp.coefficients[2]};
-    have[t] = 1;
-  });
-  // Tiles without a plane take the nearest fitted one's (breadth-first), extrapolated to their centre.
+  return m;
+}
+
+// Tile t's plane: the bisquare-robust plane of the cell means within the window around its
+// centre, weighted by their points, re-expressed about the centre. Nothing with too few cells.
+std::optional<Eigen::Vector3d> tilePlane(const CellMeans& m, const LocalSurface& s, std::size_t t,
+                                         const LocalSurfaceParams& p) {
+  const double cx = s.x0 + static_cast<double>(t % static_cast<std::size_t>(s.cols)) * s.tile;
+  const double cy = s.y0 + static_cast<double>(t / static_cast<std::size_t>(s.cols)) * s.tile;
+  const auto ci = static_cast<std::int64_t>((cx - m.box.min().x()) / m.cell);
+  const auto cj = static_cast<std::int64_t>((cy - m.box.min().y()) / m.cell);
+  const auto half = static_cast<std::int64_t>(std::ceil(p.window / 2 / m.cell));
+  std::vector<double> xs, ys, zs, ws;
+  for (std::int64_t j = std::max<std::int64_t>(cj - half, 0); j <= std::min(cj + half, m.H - 1); ++j)
+    for (std::int64_t i = std::max<std::int64_t>(ci - half, 0); i <= std::min(ci + half, m.W - 1); ++i) {
+      const auto k = static_cast<std::size_t>(j * m.W + i);
+      if (m.count[k] == 0) continue;
+      xs.push_back(m.box.min().x() + (static_cast<double>(i) + 0.5) * m.cell);
+      ys.push_back(m.box.min().y() + (static_cast<double>(j) + 0.5) * m.cell);
+      zs.push_back(m.sum[k] / m.count[k]);
+      ws.push_back(m.count[k]);
+    }
+  if (xs.size() < static_cast<std::size_t>(std::max(p.minCells, 3))) return std::nullopt;
+  const RobustPlane rp = fitBisquarePlane(xs, ys, zs, {}, ws);
+  if (!rp.valid) return std::nullopt;
+  return Eigen::Vector3d(rp.height(cx, cy), rp.coefficients[1], rp.coefficients[2]);
+}
+
+// Tiles without a plane take the nearest fitted one's (breadth-first), extrapolated to their centre.
+void fillFromNearest(LocalSurface& s, std::vector<std::uint8_t>& have) {
   std::queue<std::size_t> q;
-  for (std::size_t t = 0; t < tiles; ++t)
+  for (std::size_t t = 0; t < have.size(); ++t)
     if (have[t]) q.push(t);
   if (q.empty()) fail("no tile of the road holds enough points for a local surface");
   while (!q.empty()) {
@@ -140,6 +147,33 @@ LocalSurface fitLocalSurface(const PointCloud& cloud, std::span<const std::uint8
       q.push(u);
     }
   }
+}
+
+} // namespace
+
+LocalSurface fitLocalSurface(const PointCloud& cloud, std::span<const std::uint8_t> use,
+                             const LocalSurfaceParams& p) {
+  if (!(p.tile > 0) || !(p.window >= p.tile) || !(p.cell > 0))
+    fail("local surface: tile, window and cell must be positive");
+  // Mean height per cell (a dense raster of the box; coarser when it would be huge).
+  const CellMeans m = cellMeans(cloud, use, p.cell);
+  const Eigen::AlignedBox2d& box = m.box;
+  LocalSurface s;
+  s.tile = p.tile;
+  s.x0 = box.min().x() + p.tile / 2;
+  s.y0 = box.min().y() + p.tile / 2;
+  s.cols = std::max(1, static_cast<int>(std::ceil(box.sizes().x() / p.tile)));
+  s.rows = std::max(1, static_cast<int>(std::ceil(box.sizes().y() / p.tile)));
+  const auto tiles = static_cast<std::size_t>(s.cols) * static_cast<std::size_t>(s.rows);
+  s.planes.assign(tiles, Eigen::Vector3d::Zero());
+  std::vector<std::uint8_t> have(tiles, 0);
+  tbb::parallel_for(std::size_t{0}, tiles, [&](std::size_t t) {
+    if (const std::optional<Eigen::Vector3d> plane = tilePlane(m, s, t, p)) {
+      s.planes[t] = *plane;
+      have[t] = 1;
+    }
+  });
+  fillFromNearest(s, have);
   return s;
 }
 
