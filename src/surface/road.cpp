@@ -177,33 +177,41 @@ LocalSurface fitLocalSurface(const PointCloud& cloud, std::span<const std::uint8
   return s;
 }
 
-RoadExtraction extractRoad(const PointCloud& cloud, std::span<const float> V, const NormalField& normals,
-                           const RoadExtractionParams& p) {
-  const std::size_t n = cloud.size();
-  if (V.size() != n || normals.normal.size() != n)
-    fail("verticality and normals must have one value per point");
-  RoadExtraction out;
-  std::vector<std::uint8_t> low(n);
-  for (std::size_t i = 0; i < n; ++i) low[i] = V[i] < p.maxVerticality ? 1 : 0;
-  const Voxels vox = voxelGrid(cloud, p.voxel, low);
-  out.voxels = vox.count.size();
+namespace {
+
+// The Euclidean clusters of the low-verticality voxels and the largest by points.
+struct LargestCluster {
+  Voxels voxels;
+  Clusters clusters;
+  int best = 0;            // its label
+  std::size_t largest = 0; // its voxels
+};
+
+LargestCluster largestCluster(const PointCloud& cloud, std::span<const std::uint8_t> low,
+                              const RoadExtractionParams& p) {
+  LargestCluster out{voxelGrid(cloud, p.voxel, low), {}, 0, 0};
+  const Voxels& vox = out.voxels;
   if (vox.count.empty())
     fail("no road: no point has verticality below " + std::to_string(p.maxVerticality) +
          " (no horizontal surface in the cloud)");
   // Euclidean clustering (PCL's, refs. [62, 63]) is DBSCAN with MinPts = 1.
-  const Clusters cl = dbscan(PointsView{vox.x, vox.y, vox.z}, {.eps = p.tolerance, .minPts = 1});
-  out.clusters = cl.count;
+  out.clusters = dbscan(PointsView{vox.x, vox.y, vox.z}, {.eps = p.tolerance, .minPts = 1});
+  const Clusters& cl = out.clusters;
   std::vector<std::size_t> pointsOf(static_cast<std::size_t>(cl.count), 0), voxelsOf(pointsOf.size(), 0);
   for (std::size_t v = 0; v < vox.count.size(); ++v)
     pointsOf[cl.labels[v]] += vox.count[v], ++voxelsOf[cl.labels[v]];
-  const int best = static_cast<int>(std::max_element(pointsOf.begin(), pointsOf.end()) - pointsOf.begin());
-  out.largest = voxelsOf[best];
-  // The hull of the largest cluster's points: of each voxel's extreme points in x and y.
-  std::vector<std::array<std::uint32_t, 4>> extreme(vox.count.size(),
+  out.best = static_cast<int>(std::max_element(pointsOf.begin(), pointsOf.end()) - pointsOf.begin());
+  out.largest = voxelsOf[out.best];
+  return out;
+}
+
+// The hull of the largest cluster's points: of each voxel's extreme points in x and y.
+std::vector<Eigen::Vector2d> clusterHull(const PointCloud& cloud, const LargestCluster& c) {
+  std::vector<std::array<std::uint32_t, 4>> extreme(c.voxels.count.size(),
                                                     {UINT32_MAX, UINT32_MAX, UINT32_MAX, UINT32_MAX});
-  for (std::size_t i = 0; i < n; ++i) {
-    const std::uint32_t v = vox.voxelOf[i];
-    if (v == UINT32_MAX || cl.labels[v] != best) continue;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const std::uint32_t v = c.voxels.voxelOf[i];
+    if (v == UINT32_MAX || c.clusters.labels[v] != c.best) continue;
     auto& e = extreme[v];
     const auto u = static_cast<std::uint32_t>(i);
     if (e[0] == UINT32_MAX) e = {u, u, u, u};
@@ -216,41 +224,64 @@ RoadExtraction extractRoad(const PointCloud& cloud, std::span<const float> V, co
   for (const auto& e : extreme)
     if (e[0] != UINT32_MAX)
       for (std::uint32_t i : e) candidates.emplace_back(cloud.x[i], cloud.y[i]);
-  out.hull = convexHull(std::move(candidates));
+  return convexHull(std::move(candidates));
+}
+
+// Height normalisation (§3.2): the local surface of the low points inside the hull; verticality
+// against its normal, and road the points within the grown hull and the height band about it.
+void normalisedRoad(RoadExtraction& out, const PointCloud& cloud, std::span<const std::uint8_t> low,
+                    const NormalField& normals, const RoadExtractionParams& p) {
+  const std::size_t n = cloud.size();
+  std::vector<std::uint8_t> use(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192),
+                    [&](const tbb::blocked_range<std::size_t>& r) {
+                      for (std::size_t i = r.begin(); i != r.end(); ++i)
+                        use[i] = low[i] && insideConvex(out.hull, {cloud.x[i], cloud.y[i]}) ? 1 : 0;
+                    });
+  out.surface = fitLocalSurface(cloud, use, p.surface);
+  const std::vector<Eigen::Vector2d> grown = offsetConvex(out.hull, p.grow);
+  tbb::parallel_for(
+      tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
+        for (std::size_t i = r.begin(); i != r.end(); ++i) {
+          const Eigen::Vector3f& nrm = normals.normal[i];
+          const Eigen::Vector3d up = out.surface.normal(cloud.x[i], cloud.y[i]);
+          const float v = std::isnan(nrm.x()) ? 1.0f : 1.0f - std::abs(nrm.dot(up.cast<float>()));
+          out.verticality[i] = v;
+          if (!insideConvex(grown, {cloud.x[i], cloud.y[i]})) continue;
+          const double h = cloud.z[i] - out.surface.height(cloud.x[i], cloud.y[i]);
+          const bool steepAbove = v >= p.maxVerticality && h > p.steepAbove;
+          out.road[i] = h <= p.maxAbove && h >= -p.maxBelow && !steepAbove ? 1 : 0;
+        }
+      });
+}
+
+} // namespace
+
+RoadExtraction extractRoad(const PointCloud& cloud, std::span<const float> V, const NormalField& normals,
+                           const RoadExtractionParams& p) {
+  const std::size_t n = cloud.size();
+  if (V.size() != n || normals.normal.size() != n)
+    fail("verticality and normals must have one value per point");
+  RoadExtraction out;
+  std::vector<std::uint8_t> low(n);
+  for (std::size_t i = 0; i < n; ++i) low[i] = V[i] < p.maxVerticality ? 1 : 0;
+  const LargestCluster largest = largestCluster(cloud, low, p);
+  out.voxels = largest.voxels.count.size();
+  out.clusters = largest.clusters.count;
+  out.largest = largest.largest;
+  out.hull = clusterHull(cloud, largest);
   if (out.hull.size() < 3 || polygonArea(out.hull) < 1.0)
     fail("no road: the largest horizontal surface covers less than 1 m²");
-
   out.road.assign(n, 0);
   out.verticality.assign(V.begin(), V.end());
-  if (!p.normalise) {
+  if (p.normalise)
+    normalisedRoad(out, cloud, low, normals, p);
+  else
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192),
                       [&](const tbb::blocked_range<std::size_t>& r) {
                         for (std::size_t i = r.begin(); i != r.end(); ++i)
                           out.road[i] = insideConvex(out.hull, {cloud.x[i], cloud.y[i]}) ? 1 : 0;
                       });
-  } else {
-    std::vector<std::uint8_t> use(n, 0);
-    tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192),
-                      [&](const tbb::blocked_range<std::size_t>& r) {
-                        for (std::size_t i = r.begin(); i != r.end(); ++i)
-                          use[i] = low[i] && insideConvex(out.hull, {cloud.x[i], cloud.y[i]}) ? 1 : 0;
-                      });
-    out.surface = fitLocalSurface(cloud, use, p.surface);
-    const std::vector<Eigen::Vector2d> grown = offsetConvex(out.hull, p.grow);
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
-          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const Eigen::Vector3f& nrm = normals.normal[i];
-            const Eigen::Vector3d up = out.surface.normal(cloud.x[i], cloud.y[i]);
-            const float v = std::isnan(nrm.x()) ? 1.0f : 1.0f - std::abs(nrm.dot(up.cast<float>()));
-            out.verticality[i] = v;
-            if (!insideConvex(grown, {cloud.x[i], cloud.y[i]})) continue;
-            const double h = cloud.z[i] - out.surface.height(cloud.x[i], cloud.y[i]);
-            const bool steepAbove = v >= p.maxVerticality && h > p.steepAbove;
-            out.road[i] = h <= p.maxAbove && h >= -p.maxBelow && !steepAbove ? 1 : 0;
-          }
-        });
-  }
   for (std::uint8_t r : out.road) out.roadPoints += r;
   return out;
 }
