@@ -2,8 +2,9 @@
 #include "frame.hpp"
 #include "pave/report_set.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
-#include <cstdio>
 
 namespace pave {
 
@@ -12,9 +13,7 @@ namespace {
 // A value with `digits` decimals; empty when not measured (NaN).
 std::string cell(double v, int digits) {
   if (!std::isfinite(v)) return {};
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v);
-  return buf;
+  return fmt::format("{:.{}f}", v, digits);
 }
 
 std::string join(std::initializer_list<std::string> cells) {

@@ -2,8 +2,9 @@
 #include "frame.hpp"
 #include "pave/report_set.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
-#include <cstdio>
 
 namespace pave {
 
@@ -37,9 +38,7 @@ std::string escape(std::string_view s) {
 // A number with `digits` decimals after scaling (1e3: m → mm); "–" when not measured.
 std::string num(double v, int digits, double scale = 1) {
   if (!std::isfinite(v)) return "&ndash;";
-  char buf[64];
-  std::snprintf(buf, sizeof buf, "%.*f", digits, v * scale);
-  return buf;
+  return fmt::format("{:.{}f}", v * scale, digits);
 }
 
 std::string td(const std::string& s) { return "<td>" + s + "</td>"; }

@@ -3,9 +3,10 @@
 
 #include "frame.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 namespace pave::report {
 
@@ -72,10 +73,9 @@ int drawScaleBar(Image& im, const MapView& view, int x, int y) {
   for (int k = 0; k < 4; ++k)
     fillRect(im, x + k * pixels / 4, y, x + (k + 1) * pixels / 4, y + 8, k % 2 ? kWhite : kBlack);
   drawRect(im, x, y, x + pixels, y + 8, kBlack);
-  char buf[32];
-  std::snprintf(buf, sizeof buf, length >= 1 ? "%.0f m" : "%.2g m", length);
+  const std::string label = length >= 1 ? fmt::format("{:.0f} m", length) : fmt::format("{:.2g} m", length);
   drawText(im, x, y + 12, "0", kBlack);
-  drawText(im, x + pixels - textWidth(buf) / 2, y + 12, buf, kBlack);
+  drawText(im, x + pixels - textWidth(label) / 2, y + 12, label, kBlack);
   return 12 + textHeight();
 }
 

@@ -4,9 +4,10 @@
 #include "map_view.hpp"
 #include "pave/report_set.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 namespace pave {
 
@@ -25,12 +26,6 @@ double quantile(std::vector<float> v, double q) {
   const auto at = v.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(v.size() - 1));
   std::nth_element(v.begin(), at, v.end());
   return *at;
-}
-
-std::string format(const char* fmt, double a, double b = 0) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, fmt, a, b);
-  return buf;
 }
 
 // Title, map, and below it the legend, the scale bar and the north arrow.
@@ -80,7 +75,7 @@ std::string heightMapPng(const ReportGrids& grids, const Detection& d) {
     const double t = hi > lo ? (g.at(r, c) - lo) / (hi - lo) : 0.5;
     return shade(terrain(t), 0.35 + 0.8 * light[static_cast<std::size_t>(r) * g.cols + c]);
   });
-  pic.furniture(format("Height, hill shaded: %.3f to %.3f m", q2, q98) +
+  pic.furniture(fmt::format("Height, hill shaded: {:.3f} to {:.3f} m", q2, q98) +
                     (grids.levelled ? " (levelled frame)" : ""),
                 d);
   return encodePng(pic.image);
@@ -112,14 +107,14 @@ std::string depthMapPng(const ReportGrids& grids, const Detection& d) {
   for (double v = 0; v <= top * (1 + 1e-9); v += step) {
     const int y = by + static_cast<int>(std::lround((1 - v / top) * (bh - 1)));
     fillRect(pic.image, bx + 20, y, bx + 26, y + 1, kBlack);
-    drawText(pic.image, bx + 30, y - textHeight() / 2, format(step * 1e3 < 1 ? "%.1f" : "%.0f", v * 1e3),
-             kBlack);
+    drawText(pic.image, bx + 30, y - textHeight() / 2,
+             fmt::format("{:.{}f}", v * 1e3, step * 1e3 < 1 ? 1 : 0), kBlack);
   }
   drawText(pic.image, bx - 4, by + bh + 8, "mm", kBlack);
   pic.furniture("Depth below the reference surface (" +
                     (grids.fittedReference ? std::string("a plane fitted to the heights")
                                            : std::string(surfaceModelName(d.segmentation.reference.model))) +
-                    format("), 0 to %.0f mm", top * 1e3),
+                    fmt::format("), 0 to {:.0f} mm", top * 1e3),
                 d);
   return encodePng(pic.image);
 }

@@ -4,9 +4,10 @@
 #include "image.hpp"
 #include "pave/report_set.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 namespace pave {
 
@@ -17,13 +18,9 @@ using namespace report;
 constexpr int kWidth = 1200, kPanel = 270, kLeft = 80, kRight = 20, kTop = 44, kBottom = 40;
 const Rgb kProfile{60, 60, 60}, kWire{30, 110, 230}, kStraightedge{220, 40, 40};
 
-std::string format(const char* fmt, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, fmt, v);
-  return buf;
+std::string depthValue(const RutDepth& r) {
+  return r.measured() ? fmt::format("{:.1f}", r.depth * 1e3) : "-";
 }
-
-std::string depthValue(const RutDepth& r) { return r.measured() ? format("%.1f", r.depth * 1e3) : "-"; }
 std::string depthText(const RutDepth& r) { return r.measured() ? depthValue(r) + " mm" : "-"; }
 
 double deepest(const ProfileRuts& p) {
@@ -78,7 +75,7 @@ void panel(Image& im, int top, const TransverseProfile& p, const ProfileRuts& ru
   for (double u = std::ceil(ulo / us) * us; u <= uhi; u += us) {
     const int x = static_cast<int>(std::lround(px(u, zlo).x()));
     fillRect(im, x, y1, x + 1, y1 + 5, kBlack);
-    const std::string label = format(us < 0.1 ? "%.2f" : "%.1f", u);
+    const std::string label = fmt::format("{:.{}f}", u, us < 0.1 ? 2 : 1);
     drawText(im, x - textWidth(label) / 2, y1 + 8, label, kBlack);
   }
   drawText(im, x1 - textWidth("across the lane, m"), y1 + 24, "across the lane, m", kBlack);
@@ -87,7 +84,7 @@ void panel(Image& im, int top, const TransverseProfile& p, const ProfileRuts& ru
     const int y = static_cast<int>(std::lround(px(ulo, z).y()));
     fillRect(im, x0 - 5, y, x0, y + 1, kBlack);
     for (int x = x0 + 2; x < x1; x += 8) im.blend(x, y, kGrey, 0.5); // grid line
-    const std::string label = format("%.0f", (z - ztop) * 1e3);
+    const std::string label = fmt::format("{:.0f}", (z - ztop) * 1e3);
     drawText(im, x0 - 8 - textWidth(label), y - textHeight() / 2, label, kBlack);
   }
   drawText(im, 8, y0 - 14, "mm", kBlack);
@@ -127,7 +124,7 @@ void panel(Image& im, int top, const TransverseProfile& p, const ProfileRuts& ru
                        : static_cast<int>(from.y()) - textHeight() - 5;
     drawLabel(im, lx, ly, label, kStraightedge, kWhite);
   }
-  const std::string title = format("Profile at %.2f m:", ruts.position) + " straightedge " +
+  const std::string title = fmt::format("Profile at {:.2f} m:", ruts.position) + " straightedge " +
                             depthValue(ruts.straightedge.left) + " / " + depthValue(ruts.straightedge.right) +
                             " mm, wire " + depthValue(ruts.wire.left) + " / " + depthValue(ruts.wire.right) +
                             " mm (left / right)";
