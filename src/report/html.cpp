@@ -65,20 +65,13 @@ var p=document.getElementById('page-check');p.setAttribute('data-images',imgs.le
 p.setAttribute('data-errors',window.paveErrors.length);
 p.textContent='Page check: '+ok+' of '+imgs.length+' pictures shown, '+window.paveErrors.length+' script errors.';});</script>)";
 
-} // namespace
-
-std::string reportHtml(const PointCloud& input, const Detection& d, const std::string& inputName,
-                       std::span<const IntervalSummary> intervals, const ReportPictures& pictures) {
+// The run: input, CRS, method, orientation, reference surface, counts and time.
+std::string runTable(const PointCloud& input, const Detection& d, const std::string& inputName) {
   const RutSegmentation& s = d.segmentation;
   const std::string crs = input.crs.epsg      ? "EPSG:" + std::to_string(input.crs.epsg)
                           : input.crs.known() ? "WKT (see REPORT.json)"
                                               : "none (local coordinates)";
-  std::string h = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-                  "<meta name=\"viewport\" content=\"width=device-width\">"
-                  "<title>pavecloud report: " +
-                  escape(inputName) + "</title><style>" + kStyle + "</style>" + kCheckHead +
-                  "</head><body>\n";
-  h += "<h1>Pavement distress report</h1>\n<table class=\"meta\">";
+  std::string h = "<h1>Pavement distress report</h1>\n<table class=\"meta\">";
   const auto meta = [&](const char* key, const std::string& value) {
     h += "<tr><th>" + std::string(key) + "</th><td>" + value + "</td></tr>";
   };
@@ -94,8 +87,13 @@ std::string reportHtml(const PointCloud& input, const Detection& d, const std::s
   meta("distresses", std::to_string(s.distresses.size()));
   meta("time", num(d.timings.total(), 2) + " s");
   h += "</table>\n";
+  return h;
+}
 
-  h +=
+// One row a distress, its severity as the row's class.
+std::string distressTable(const Detection& d) {
+  const RutSegmentation& s = d.segmentation;
+  std::string h =
       "<h2>Distresses</h2>\n<table id=\"distresses\"><tr><th>id</th><th>class</th><th>severity</th>"
       "<th>max depth, mm</th><th>mean depth, mm</th><th>area, m&sup2;</th><th>length, m</th><th>width, m</th>"
       "<th>perimeter, m</th><th>diameter, m</th><th>volume, L</th><th>along the lane, m</th><th>centroid "
@@ -114,19 +112,17 @@ std::string reportHtml(const PointCloud& input, const Detection& d, const std::s
   }
   if (s.distresses.empty()) h += "<tr><td colspan=\"14\">no distress found</td></tr>\n";
   h += "</table>\n";
+  return h;
+}
 
-  h += "<h2>Maps</h2>\n";
-  h += figure(pictures.heightMap, "height map with distress outlines",
-              "Height, hill shaded, with each distress outlined and numbered (orange: rut, red: pothole, "
-              "blue: crack). North up.");
-  h += figure(pictures.depthMap, "depth below the reference surface",
-              "Depth below the reference surface; grey: less than 1 mm below it, or above it.");
-
-  h += "<h2>Rut depth along the lane</h2>\n<table id=\"intervals\"><tr><th>from, m</th><th>to, m</th>"
-       "<th>profiles</th><th>left: mean / max straightedge, mm</th><th>left: mean / max wire, mm</th>"
-       "<th>left severity</th><th>right: mean / max straightedge, mm</th><th>right: mean / max wire, mm</th>"
-       "<th>right severity</th><th>potholes</th><th>pothole area, m&sup2;</th><th>cracks</th>"
-       "<th>crack length, m</th><th>low / moderate / high</th></tr>\n";
+// Rut depth, potholes and cracks by interval along the lane.
+std::string intervalTable(std::span<const IntervalSummary> intervals) {
+  std::string h =
+      "<h2>Rut depth along the lane</h2>\n<table id=\"intervals\"><tr><th>from, m</th><th>to, m</th>"
+      "<th>profiles</th><th>left: mean / max straightedge, mm</th><th>left: mean / max wire, mm</th>"
+      "<th>left severity</th><th>right: mean / max straightedge, mm</th><th>right: mean / max wire, mm</th>"
+      "<th>right severity</th><th>potholes</th><th>pothole area, m&sup2;</th><th>cracks</th>"
+      "<th>crack length, m</th><th>low / moderate / high</th></tr>\n";
   const auto side = [](const WheelPathSummary& w) {
     return td(num(w.meanStraightedge, 1, 1e3) + " / " + num(w.maxStraightedge, 1, 1e3)) +
            td(num(w.meanWire, 1, 1e3) + " / " + num(w.maxWire, 1, 1e3)) +
@@ -140,18 +136,44 @@ std::string reportHtml(const PointCloud& input, const Detection& d, const std::s
          td(std::to_string(i.low) + " / " + std::to_string(i.moderate) + " / " + std::to_string(i.high)) +
          "</tr>\n";
   h += "</table>\n";
-  h += figure(pictures.profiles, "transverse profiles",
-              "Transverse profiles (heights exaggerated): the wire line over the highest points and, in each "
-              "wheel path, the straightedge and the rut depth under it.");
+  return h;
+}
 
-  h += "<details><summary>Every transverse profile (" + std::to_string(d.profiles.size()) +
-       ")</summary>\n<table id=\"profiles\"><tr><th>position, m</th><th>straightedge left, mm</th>"
-       "<th>straightedge right, mm</th><th>wire left, mm</th><th>wire right, mm</th></tr>\n";
+// Every transverse profile's straightedge and wire rut depths, folded.
+std::string profileTable(const Detection& d) {
+  std::string h = "<details><summary>Every transverse profile (" + std::to_string(d.profiles.size()) +
+                  ")</summary>\n<table id=\"profiles\"><tr><th>position, m</th><th>straightedge left, mm</th>"
+                  "<th>straightedge right, mm</th><th>wire left, mm</th><th>wire right, mm</th></tr>\n";
   for (const ProfileRuts& p : d.profiles)
     h += "<tr>" + td(num(p.position, 2)) + td(num(p.straightedge.left.depth, 1, 1e3)) +
          td(num(p.straightedge.right.depth, 1, 1e3)) + td(num(p.wire.left.depth, 1, 1e3)) +
          td(num(p.wire.right.depth, 1, 1e3)) + "</tr>\n";
   h += "</table></details>\n";
+  return h;
+}
+
+} // namespace
+
+std::string reportHtml(const PointCloud& input, const Detection& d, const std::string& inputName,
+                       std::span<const IntervalSummary> intervals, const ReportPictures& pictures) {
+  std::string h = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+                  "<meta name=\"viewport\" content=\"width=device-width\">"
+                  "<title>pavecloud report: " +
+                  escape(inputName) + "</title><style>" + kStyle + "</style>" + kCheckHead +
+                  "</head><body>\n";
+  h += runTable(input, d, inputName);
+  h += distressTable(d);
+  h += "<h2>Maps</h2>\n";
+  h += figure(pictures.heightMap, "height map with distress outlines",
+              "Height, hill shaded, with each distress outlined and numbered (orange: rut, red: pothole, "
+              "blue: crack). North up.");
+  h += figure(pictures.depthMap, "depth below the reference surface",
+              "Depth below the reference surface; grey: less than 1 mm below it, or above it.");
+  h += intervalTable(intervals);
+  h += figure(pictures.profiles, "transverse profiles",
+              "Transverse profiles (heights exaggerated): the wire line over the highest points and, in each "
+              "wheel path, the straightedge and the rut depth under it.");
+  h += profileTable(d);
   h += "<p id=\"page-check\">Page check did not run (scripts off).</p>\n";
   h += kCheckBody;
   h += "\n</body></html>\n";
