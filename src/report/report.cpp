@@ -27,6 +27,47 @@ nlohmann::json rutDepth(const RutDepth& r) {
   return {{"depth_m", number(r.depth)}, {"station_m", number(r.station)}};
 }
 
+// Each distress in the input's coordinates, its outline on the reference surface.
+nlohmann::json distressList(const Detection& d) {
+  const RutSegmentation& s = d.segmentation;
+  nlohmann::json list = nlohmann::json::array();
+  for (std::size_t k = 0; k < s.distresses.size(); ++k) {
+    const Distress& x = s.distresses[k];
+    const Eigen::Vector3d c = report::toInput(d, x.centroid);
+    nlohmann::json polygon = nlohmann::json::array();
+    for (const Eigen::Vector3d& w : report::outlineInInput(d, x)) polygon.push_back({w.x(), w.y()});
+    list.push_back({{"id", x.id},
+                    {"class", distressClassName(x.cls)},
+                    {"centroid", {c.x(), c.y(), c.z()}},
+                    {"max_depth_m", x.maxDepth},
+                    {"mean_depth_m", x.meanDepth},
+                    {"area_m2", x.area},
+                    {"perimeter_m", x.perimeter},
+                    {"length_m", x.length},
+                    {"width_m", x.width},
+                    {"diameter_m", x.diameter},
+                    {"volume_m3", x.volume},
+                    {"rut_depth_m", x.rutDepth},
+                    {"points", x.points},
+                    {"severity", severityName(d.severity[k])},
+                    {"truncated", x.truncated},
+                    {"polygon", polygon}});
+  }
+  return list;
+}
+
+// Each transverse profile's rut depths, under the straightedge and the wire.
+nlohmann::json profileList(const Detection& d) {
+  nlohmann::json profiles = nlohmann::json::array();
+  for (const ProfileRuts& p : d.profiles)
+    profiles.push_back(
+        {{"position_m", p.position},
+         {"straightedge",
+          {{"left", rutDepth(p.straightedge.left)}, {"right", rutDepth(p.straightedge.right)}}},
+         {"wire", {{"left", rutDepth(p.wire.left)}, {"right", rutDepth(p.wire.right)}}}});
+  return profiles;
+}
+
 } // namespace
 
 std::string reportJson(const PointCloud& input, const Detection& d, const std::string& inputName) {
@@ -62,30 +103,7 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
                  {"min_pts", s.dbscan.minPts},
                  {"silhouette", number(s.silhouette)},
                  {"clusters", s.clusters}};
-  nlohmann::json list = nlohmann::json::array();
-  for (std::size_t k = 0; k < s.distresses.size(); ++k) {
-    const Distress& x = s.distresses[k];
-    const Eigen::Vector3d c = report::toInput(d, x.centroid);
-    nlohmann::json polygon = nlohmann::json::array();
-    for (const Eigen::Vector3d& w : report::outlineInInput(d, x)) polygon.push_back({w.x(), w.y()});
-    list.push_back({{"id", x.id},
-                    {"class", distressClassName(x.cls)},
-                    {"centroid", {c.x(), c.y(), c.z()}},
-                    {"max_depth_m", x.maxDepth},
-                    {"mean_depth_m", x.meanDepth},
-                    {"area_m2", x.area},
-                    {"perimeter_m", x.perimeter},
-                    {"length_m", x.length},
-                    {"width_m", x.width},
-                    {"diameter_m", x.diameter},
-                    {"volume_m3", x.volume},
-                    {"rut_depth_m", x.rutDepth},
-                    {"points", x.points},
-                    {"severity", severityName(d.severity[k])},
-                    {"truncated", x.truncated},
-                    {"polygon", polygon}});
-  }
-  j["distresses"] = list;
+  j["distresses"] = distressList(d);
   nlohmann::json sections = nlohmann::json::array();
   for (const RutInterval& r : d.intervals)
     sections.push_back({{"begin_m", r.begin},
@@ -94,14 +112,7 @@ std::string reportJson(const PointCloud& input, const Detection& d, const std::s
                         {"left", wheelPath(r.left)},
                         {"right", wheelPath(r.right)}});
   j["sections"] = sections;
-  nlohmann::json profiles = nlohmann::json::array();
-  for (const ProfileRuts& p : d.profiles)
-    profiles.push_back(
-        {{"position_m", p.position},
-         {"straightedge",
-          {{"left", rutDepth(p.straightedge.left)}, {"right", rutDepth(p.straightedge.right)}}},
-         {"wire", {{"left", rutDepth(p.wire.left)}, {"right", rutDepth(p.wire.right)}}}});
-  j["profiles"] = profiles;
+  j["profiles"] = profileList(d);
   const RutTimings& t = s.timings;
   j["timing_s"] = {
       {"orient", d.timings.orient},     {"reference", t.reference},  {"candidates", t.candidates},
