@@ -4,15 +4,17 @@
 
 #include "pave/geometry.hpp"
 
+#include <fmt/format.h>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <string>
+#include <vector>
 
 namespace pave {
 
@@ -39,6 +41,196 @@ void checkProjected(const PointCloud& cloud) {
     fail("the coordinates look like degrees (longitude/latitude: a footprint of " + std::to_string(e.x()) +
          " × " + std::to_string(e.y()) + " against heights spanning " + std::to_string(e.z()) +
          " m): reproject the cloud to a projected CRS in metres");
+}
+
+// The normal radius (paper Table 5: 15 point spacings), refused where the cloud is too sparse for
+// distress 0.1 m wide or for the radius to hold minNeighbours points.
+double normalRadiusFor(const CloudStats& st, const VerticalityParams& p) {
+  if (!(st.spacing <= p.maxSpacing))
+    fail(fmt::format(
+        "too sparse: mean point spacing {:.1f} mm, more than the {:.0f} mm at which distress 0.1 m "
+        "wide can be found",
+        1e3 * st.spacing, 1e3 * p.maxSpacing));
+  const double radius = p.normalRadius > 0 ? p.normalRadius : 15 * st.spacing;
+  const double expected = st.density * std::numbers::pi * radius * radius;
+  if (expected < p.minNeighbours)
+    fail(fmt::format("too sparse for the normal radius: {:.0f} mm holds {:.1f} points on average at {:.0f} "
+                     "points/m² (need {:.0f}): use a radius of at least {:.0f} mm",
+                     1e3 * radius, expected, st.density, p.minNeighbours,
+                     1e3 * std::sqrt(p.minNeighbours / (std::numbers::pi * st.density))));
+  return radius;
+}
+
+// The reference surface of the road points (RANSAC, the intact surface) with their depths below it
+// (per point of the cloud, 0 off the road), and the depth raster in the frame of the road hull's
+// least width.
+struct RoadDepths {
+  ReferenceSurface reference;
+  DepthRaster raster;
+};
+
+RoadDepths roadDepths(const PointCloud& cloud, const RoadExtraction& road, double cell,
+                      ReferenceParams refParams) {
+  const std::size_t n = cloud.size();
+  std::vector<double> rx, ry, rz;
+  rx.reserve(road.roadPoints), ry.reserve(road.roadPoints), rz.reserve(road.roadPoints);
+  for (std::size_t i = 0; i < n; ++i)
+    if (road.road[i]) rx.push_back(cloud.x[i]), ry.push_back(cloud.y[i]), rz.push_back(cloud.z[i]);
+  Eigen::Vector2d across = Eigen::Vector2d::UnitX(); // across the road: its hull's least width
+  minimumWidth(road.hull, &across);
+  refParams.across = across;
+  if (refParams.intact && !(refParams.intact->cell > 0)) refParams.intact->cell = cell;
+  RoadDepths out{.reference = fitReferenceSurface(PointsView{rx, ry, rz}, refParams), .raster = {}};
+  std::vector<float> depth(n, 0.0f);
+  for (std::size_t i = 0, k = 0; i < n; ++i)
+    if (road.road[i]) depth[i] = out.reference.depth[k++];
+  out.reference.depth = std::move(depth);
+  out.raster =
+      depthRaster(pointsView(cloud), out.reference.depth, road.road,
+                  {.cell = cell, .filterRadius = 1, .along = Eigen::Vector2d(-across.y(), across.x())});
+  return out;
+}
+
+// The depth rule's thresholds (CandidateRule::Depth), from the intact road's noise.
+struct DepthThresholds {
+  double candidate = 0; // m, of a cell's filtered depth
+  double strong = 0;    // m, of a cell's plain mean (narrow cracks, which the median removes)
+};
+
+DepthThresholds depthThresholds(const SurfaceNoise& noise, const VerticalityParams& p) {
+  const double candidate = std::max(p.minCandidateDepth, p.depthSigmas * noise.cellSigma);
+  return {.candidate = candidate, .strong = std::max(candidate, p.strongSigmas * noise.meanSigma)};
+}
+
+// The paper's distress points (§3.3, Fig. 8): the threshold read from the CDF of the road points'
+// verticality at `probability`, the k-th smallest, k = ⌊probability · (n − 1)⌋; none without road.
+std::optional<float> verticalityCdfThreshold(std::span<const float> verticality,
+                                             std::span<const std::uint8_t> road, double probability) {
+  std::vector<float> v;
+  for (std::size_t i = 0; i < verticality.size(); ++i)
+    if (road[i]) v.push_back(verticality[i]);
+  if (v.empty()) return std::nullopt;
+  const auto at =
+      static_cast<std::size_t>(std::clamp(probability, 0.0, 1.0) * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(at), v.end());
+  return v[at];
+}
+
+// The road points steeper than the threshold.
+std::vector<std::uint8_t> verticalityCandidates(std::span<const float> verticality,
+                                                std::span<const std::uint8_t> road, double threshold) {
+  std::vector<std::uint8_t> out(verticality.size(), 0);
+  for (std::size_t i = 0; i < verticality.size(); ++i)
+    if (road[i] && verticality[i] > threshold) out[i] = 1;
+  return out;
+}
+
+// The depth rule: a road point whose cell's filtered depth exceeds the candidate depth, or whose
+// cell's plain mean exceeds the strong depth.
+std::vector<std::uint8_t> depthCandidates(const DepthRaster& raster, double candidateDepth,
+                                          double strongDepth) {
+  const std::size_t n = raster.cellOf.size();
+  std::vector<std::uint8_t> out(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const std::uint32_t k = raster.cellOf[i];
+      if (k != DepthRaster::kNoCell && (raster.filtered[k] > candidateDepth || raster.mean[k] > strongDepth))
+        out[i] = 1;
+    }
+  });
+  return out;
+}
+
+// Distress points (paper §3.3) by the rule chosen: 1 per candidate point; out.candidates lists them.
+std::vector<std::uint8_t> pickDistressPoints(const DepthRaster& raster, const DepthThresholds& depth,
+                                             const VerticalityParams& p, UavDetection& out) {
+  std::vector<std::uint8_t> isCandidate;
+  out.rule = p.rule;
+  if (p.rule == CandidateRule::Depth) {
+    out.threshold = depth.candidate;
+    isCandidate = depthCandidates(raster, depth.candidate, depth.strong);
+  } else {
+    const std::optional<float> cdf =
+        verticalityCdfThreshold(out.road.verticality, out.road.road, p.cdfProbability);
+    if (!cdf) fail("no road points");
+    out.threshold = *cdf;
+    isCandidate = verticalityCandidates(out.road.verticality, out.road.road, out.threshold);
+  }
+  for (std::size_t i = 0; i < isCandidate.size(); ++i)
+    if (isCandidate[i]) out.candidates.push_back(static_cast<std::uint32_t>(i));
+  return isCandidate;
+}
+
+// DBSCAN on the distress points' x, y; Eps and MinPts given, or from the spacing and density.
+Clusters clusterDistressPoints(const PointCloud& cloud, const CloudStats& st, const VerticalityParams& p,
+                               UavDetection& out) {
+  if (p.dbscan) {
+    out.dbscan = *p.dbscan;
+  } else {
+    out.dbscan.eps = std::clamp(5 * st.spacing, 0.025, 0.1);
+    out.dbscan.minPts = suggestMinPts(st.density, out.dbscan.eps, p.coreFraction);
+  }
+  std::vector<double> cx(out.candidates.size()), cy(out.candidates.size());
+  for (std::size_t k = 0; k < out.candidates.size(); ++k)
+    cx[k] = cloud.x[out.candidates[k]], cy[k] = cloud.y[out.candidates[k]];
+  return dbscan(PointsView{cx, cy, {}}, out.dbscan);
+}
+
+// Every cluster measured and classed (distress.hpp), in parallel, with its severity (LTPP, and ASTM
+// D6433 for potholes); the points off the road NotRoad, the rest Intact where no distress takes them.
+void measureDistresses(const PointCloud& cloud, const RoadDepths& road,
+                       std::span<const std::uint8_t> isCandidate, const DepthThresholds& depth,
+                       const Clusters& cl, const VerticalityParams& p, UavDetection& out) {
+  const std::size_t n = cloud.size();
+  Detection& det = out.detection;
+  RutSegmentation& seg = det.segmentation;
+  seg.pointClass.assign(n, DistressClass::NotRoad);
+  seg.pointDistress.assign(n, 0);
+  for (std::size_t i = 0; i < n; ++i)
+    if (out.road.road[i]) seg.pointClass[i] = DistressClass::Intact;
+  const DistressScene scene{.points = pointsView(cloud),
+                            .depth = road.reference.depth,
+                            .raster = &road.raster,
+                            .candidate = isCandidate,
+                            .candidateDepth = depth.candidate,
+                            .strongDepth = depth.strong,
+                            .slopeNoise = intactSlopeNoise(road.raster, road.reference.cellBand),
+                            .extentDepth = std::max(p.minCandidateDepth, 2 * out.noise.cellSigma)};
+  detail::measureClusters(scene, out.candidates, cl.labels, cl.count, p.measure, seg);
+  for (const Distress& d : seg.distresses) {
+    det.severity.push_back(distressSeverity(d));
+    out.astm.push_back(d.cls == DistressClass::Pothole ? potholeSeverityAstm(d.maxDepth, d.diameter)
+                                                       : distressSeverity(d));
+  }
+}
+
+// What REPORT.json reads of the run: the segmentation's surface, thresholds and counts, the cloud's
+// own frame (z up), the timings and the note.
+void recordRun(ReferenceSurface reference, const DepthThresholds& depth, int clusters,
+               const PointCloud& cloud, const VerticalityParams& p, UavDetection& out) {
+  Detection& det = out.detection;
+  RutSegmentation& seg = det.segmentation;
+  seg.reference = std::move(reference);
+  seg.noise = out.noise;
+  seg.candidateDepth = depth.candidate;
+  seg.strongDepth = depth.strong;
+  det.orientation = Orientation::ZUp;
+  det.origin = cloud.origin;
+  det.plane.normal = Eigen::Vector3d::UnitZ();
+  seg.candidates = out.candidates.size();
+  seg.dbscan = out.dbscan;
+  seg.clusters = clusters;
+  seg.timings = {.reference = out.timings.normals + out.timings.road,
+                 .candidates = out.timings.candidates,
+                 .choice = 0,
+                 .dbscan = out.timings.dbscan,
+                 .measure = out.timings.measure,
+                 .total = out.timings.total()};
+  det.timings.segment = out.timings.total();
+  det.orientationNote = fmt::format(
+      "UAV cloud (spacing {:.1f} mm): normals r = {:.0f} mm, road {} of {} points, {} threshold {:.4g}",
+      1e3 * out.spacing, 1e3 * out.normalRadius, out.road.roadPoints, cloud.size(), candidateRuleName(p.rule),
+      out.threshold);
 }
 
 constexpr double kLaneWidth = 4.5; // m, wider than any one lane's scan (3.0–4.0 m and its overhang)
@@ -98,25 +290,7 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   const CloudStats st = cloudStats(cloud);
   out.spacing = st.spacing;
   out.density = st.density;
-  char buf[512];
-  if (!(st.spacing <= p.maxSpacing)) {
-    std::snprintf(
-        buf, sizeof buf,
-        "too sparse: mean point spacing %.1f mm, more than the %.0f mm at which distress 0.1 m wide can "
-        "be found",
-        1e3 * st.spacing, 1e3 * p.maxSpacing);
-    fail(buf);
-  }
-  out.normalRadius = p.normalRadius > 0 ? p.normalRadius : 15 * st.spacing;
-  const double expected = st.density * std::numbers::pi * out.normalRadius * out.normalRadius;
-  if (expected < p.minNeighbours) {
-    std::snprintf(buf, sizeof buf,
-                  "too sparse for the normal radius: %.0f mm holds %.1f points on average at %.0f points/m² "
-                  "(need %.0f): use a radius of at least %.0f mm",
-                  1e3 * out.normalRadius, expected, st.density, p.minNeighbours,
-                  1e3 * std::sqrt(p.minNeighbours / (std::numbers::pi * st.density)));
-    fail(buf);
-  }
+  out.normalRadius = normalRadiusFor(st, p);
   const NormalField normals = gridNormals(cloud, {.radius = out.normalRadius, .reach = p.normalReach});
   const std::vector<float> V = verticality(normals);
   out.timings.normals = t.seconds();
@@ -128,124 +302,25 @@ UavDetection detectByVerticality(const PointCloud& cloud, const VerticalityParam
   out.cell = p.cell > 0 ? p.cell : std::max(0.005, 2 * st.spacing);
   out.timings.road = t.seconds();
 
-  // The reference surface of the road points (RANSAC, the intact surface), their depths below it,
-  // and the depth raster in the frame of the road hull's least width.
   t.restart();
-  const std::size_t n = cloud.size();
-  std::vector<double> rx, ry, rz;
-  rx.reserve(out.road.roadPoints), ry.reserve(out.road.roadPoints), rz.reserve(out.road.roadPoints);
-  for (std::size_t i = 0; i < n; ++i)
-    if (out.road.road[i]) rx.push_back(cloud.x[i]), ry.push_back(cloud.y[i]), rz.push_back(cloud.z[i]);
-  Eigen::Vector2d across = Eigen::Vector2d::UnitX(); // across the road: its hull's least width
-  minimumWidth(out.road.hull, &across);
-  ReferenceParams refParams = p.reference;
-  refParams.across = across;
-  if (refParams.intact && !(refParams.intact->cell > 0)) refParams.intact->cell = out.cell;
-  ReferenceSurface reference = fitReferenceSurface(PointsView{rx, ry, rz}, refParams);
-  std::vector<float> depth(n, 0.0f);
-  for (std::size_t i = 0, k = 0; i < n; ++i)
-    if (out.road.road[i]) depth[i] = reference.depth[k++];
-  reference.depth = depth;
-  const PointsView points = pointsView(cloud);
-  const DepthRaster R =
-      depthRaster(points, depth, out.road.road,
-                  {.cell = out.cell, .filterRadius = 1, .along = Eigen::Vector2d(-across.y(), across.x())});
-  out.noise = estimateNoise(points, depth, R, reference.cellBand);
-  const double candidateDepth = std::max(p.minCandidateDepth, p.depthSigmas * out.noise.cellSigma);
-  const double strongDepth = std::max(candidateDepth, p.strongSigmas * out.noise.meanSigma);
+  RoadDepths road = roadDepths(cloud, out.road, out.cell, p.reference);
+  out.noise = estimateNoise(pointsView(cloud), road.reference.depth, road.raster, road.reference.cellBand);
+  const DepthThresholds depth = depthThresholds(out.noise, p);
   out.timings.road += t.seconds();
 
-  // Distress points.
   t.restart();
-  std::vector<std::uint8_t> isCandidate(n, 0);
-  out.rule = p.rule;
-  if (p.rule == CandidateRule::Depth) {
-    out.threshold = candidateDepth;
-    tbb::parallel_for(
-        tbb::blocked_range<std::size_t>(0, n, 8192), [&](const tbb::blocked_range<std::size_t>& r) {
-          for (std::size_t i = r.begin(); i != r.end(); ++i) {
-            const std::uint32_t k = R.cellOf[i];
-            if (k != DepthRaster::kNoCell && (R.filtered[k] > candidateDepth || R.mean[k] > strongDepth))
-              isCandidate[i] = 1;
-          }
-        });
-  } else {
-    std::vector<float> v;
-    v.reserve(out.road.roadPoints);
-    for (std::size_t i = 0; i < n; ++i)
-      if (out.road.road[i]) v.push_back(out.road.verticality[i]);
-    if (v.empty()) fail("no road points");
-    const auto at =
-        static_cast<std::size_t>(std::clamp(p.cdfProbability, 0.0, 1.0) * static_cast<double>(v.size() - 1));
-    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(at), v.end());
-    out.threshold = v[at];
-    for (std::size_t i = 0; i < n; ++i)
-      if (out.road.road[i] && out.road.verticality[i] > out.threshold) isCandidate[i] = 1;
-  }
-  for (std::size_t i = 0; i < n; ++i)
-    if (isCandidate[i]) out.candidates.push_back(static_cast<std::uint32_t>(i));
+  const std::vector<std::uint8_t> isCandidate = pickDistressPoints(road.raster, depth, p, out);
   out.timings.candidates = t.seconds();
 
-  // DBSCAN on the candidates' x, y.
   t.restart();
-  if (p.dbscan) {
-    out.dbscan = *p.dbscan;
-  } else {
-    out.dbscan.eps = std::clamp(5 * st.spacing, 0.025, 0.1);
-    out.dbscan.minPts = suggestMinPts(st.density, out.dbscan.eps, p.coreFraction);
-  }
-  std::vector<double> cx(out.candidates.size()), cy(out.candidates.size());
-  for (std::size_t k = 0; k < out.candidates.size(); ++k)
-    cx[k] = cloud.x[out.candidates[k]], cy[k] = cloud.y[out.candidates[k]];
-  const Clusters cl = dbscan(PointsView{cx, cy, {}}, out.dbscan);
+  const Clusters cl = clusterDistressPoints(cloud, st, p, out);
   out.timings.dbscan = t.seconds();
 
-  // Every cluster measured and classed (distress.hpp), in parallel.
   t.restart();
-  Detection& det = out.detection;
-  RutSegmentation& seg = det.segmentation;
-  seg.pointClass.assign(n, DistressClass::NotRoad);
-  seg.pointDistress.assign(n, 0);
-  for (std::size_t i = 0; i < n; ++i)
-    if (out.road.road[i]) seg.pointClass[i] = DistressClass::Intact;
-  const DistressScene scene{.points = points,
-                            .depth = depth,
-                            .raster = &R,
-                            .candidate = isCandidate,
-                            .candidateDepth = candidateDepth,
-                            .strongDepth = strongDepth,
-                            .slopeNoise = intactSlopeNoise(R, reference.cellBand),
-                            .extentDepth = std::max(p.minCandidateDepth, 2 * out.noise.cellSigma)};
-  detail::measureClusters(scene, out.candidates, cl.labels, cl.count, p.measure, seg);
-  for (const Distress& d : seg.distresses) {
-    det.severity.push_back(distressSeverity(d));
-    out.astm.push_back(d.cls == DistressClass::Pothole ? potholeSeverityAstm(d.maxDepth, d.diameter)
-                                                       : distressSeverity(d));
-  }
+  measureDistresses(cloud, road, isCandidate, depth, cl, p, out);
   out.timings.measure = t.seconds();
 
-  seg.reference = std::move(reference);
-  seg.noise = out.noise;
-  seg.candidateDepth = candidateDepth;
-  seg.strongDepth = strongDepth;
-  det.orientation = Orientation::ZUp;
-  det.origin = cloud.origin;
-  det.plane.normal = Eigen::Vector3d::UnitZ();
-  seg.candidates = out.candidates.size();
-  seg.dbscan = out.dbscan;
-  seg.clusters = cl.count;
-  seg.timings = {.reference = out.timings.normals + out.timings.road,
-                 .candidates = out.timings.candidates,
-                 .choice = 0,
-                 .dbscan = out.timings.dbscan,
-                 .measure = out.timings.measure,
-                 .total = out.timings.total()};
-  det.timings.segment = out.timings.total();
-  std::snprintf(buf, sizeof buf,
-                "UAV cloud (spacing %.1f mm): normals r = %.0f mm, road %zu of %zu points, %s threshold %.4g",
-                1e3 * st.spacing, 1e3 * out.normalRadius, out.road.roadPoints, n,
-                std::string(candidateRuleName(p.rule)).c_str(), out.threshold);
-  det.orientationNote = buf;
+  recordRun(std::move(road.reference), depth, cl.count, cloud, p, out);
   return out;
 }
 
