@@ -1,6 +1,6 @@
 // Surface geometry (issue 6 items 1–2): normals against brute-force PCA, Euclidean clustering against
 // brute-force connected components, hulls against their definitions, road extraction against the
-// truth of a synthetic road.
+// truth of a synthetic road, the distress points' CDF threshold against a sort.
 #include "pave/cluster.hpp"
 #include "pave/geometry.hpp"
 #include "pave/surface.hpp"
@@ -8,9 +8,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -206,6 +209,47 @@ TEST(Road, NoHorizontalSurfaceIsNoRoad) {
   } catch (const pave::Error& e) {
     EXPECT_NE(std::string(e.what()).find("no road"), std::string::npos) << e.what();
   }
+}
+
+// UAV paper §3.3, Fig. 8: the threshold is the verticality the road's CDF reaches at the probability
+// (the k-th smallest road value, k = ⌊p · (n − 1)⌋: by sorting), the points off the road taking no
+// part; the distress points are the road points above it (a brute-force count).
+TEST(DistressPoints, CdfThresholdIsTheRoadsOrderStatisticAndTheDistressPointsLieAboveIt) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<float> u(0.0f, 0.2f);
+  std::vector<float> v(5000);
+  std::vector<std::uint8_t> road(v.size());
+  std::vector<float> sorted;
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    v[i] = u(rng);
+    road[i] = rng() % 4 != 0;
+    if (road[i]) sorted.push_back(v[i]);
+  }
+  std::sort(sorted.begin(), sorted.end());
+  for (const double p : {0.0, 0.5, 0.9, 1.0}) {
+    const auto k = static_cast<std::size_t>(p * static_cast<double>(sorted.size() - 1));
+    const std::optional<float> t = pave::verticalityCdfThreshold(v, road, p);
+    ASSERT_TRUE(t.has_value());
+    EXPECT_EQ(*t, sorted[k]) << "p " << p;
+    const std::vector<std::uint8_t> distress = pave::verticalityCandidates(v, road, *t);
+    ASSERT_EQ(distress.size(), v.size());
+    std::size_t marked = 0;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+      EXPECT_EQ(distress[i] != 0, road[i] && v[i] > *t) << "point " << i;
+      marked += distress[i];
+    }
+    EXPECT_EQ(marked,
+              static_cast<std::size_t>(sorted.end() - std::upper_bound(sorted.begin(), sorted.end(), *t)));
+  }
+  // Closed form: 0.00, 0.01, … 0.99 in any order, at 0.9 the 90th value; the probability clamped.
+  std::vector<float> ramp(100);
+  for (std::size_t i = 0; i < ramp.size(); ++i) ramp[i] = static_cast<float>(i) / 100.0f;
+  std::shuffle(ramp.begin(), ramp.end(), rng);
+  const std::vector<std::uint8_t> all(ramp.size(), 1), none(ramp.size(), 0);
+  EXPECT_EQ(pave::verticalityCdfThreshold(ramp, all, 0.9).value_or(-1.0f), 89.0f / 100.0f);
+  EXPECT_EQ(pave::verticalityCdfThreshold(ramp, all, 1.5).value_or(-1.0f), 99.0f / 100.0f);
+  EXPECT_EQ(pave::verticalityCdfThreshold(ramp, all, -1.0).value_or(-1.0f), 0.0f);
+  EXPECT_FALSE(pave::verticalityCdfThreshold(ramp, none, 0.9).has_value());
 }
 
 } // namespace

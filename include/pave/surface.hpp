@@ -3,7 +3,8 @@
 // does not grow with the radius), verticality V = 1 − |n_z| (eq. 1), voxel grid, convex and concave
 // (alpha-shape) hulls, the robust local surface that normalises heights on grades and
 // superelevation, and the road extraction: low verticality, voxel grid, Euclidean clustering, the
-// largest cluster's convex hull, the full cloud clipped by it.
+// largest cluster's convex hull, the full cloud clipped by it; and the paper's distress points (§3.3):
+// the road points steeper than the verticality the CDF of the road's reaches at a chosen probability.
 //
 // Units: metres, the cloud's local coordinates (world = origin + local), z up. Normals are unit
 // vectors with n_z ≥ 0. Thread-safety: pure functions of their arguments, safe to call concurrently;
@@ -17,6 +18,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -146,5 +148,18 @@ struct RoadExtraction {
 // cluster without area); `verticality` is eq. (1) per point against z.
 RoadExtraction extractRoad(const PointCloud& cloud, std::span<const float> verticality,
                            const NormalField& normals, const RoadExtractionParams& params = {});
+
+// ---------------------------------------------------------------------------------------------
+// Distress points by verticality (§3.3, Fig. 8)
+
+// The threshold read from the CDF of the road points' verticality at `probability` (clamped to
+// [0, 1]; the paper's 0.90: 90 % of the road smooth): the k-th smallest of the n values with
+// road[i], k = ⌊probability · (n − 1)⌋ (0-based). None when no point is road.
+std::optional<float> verticalityCdfThreshold(std::span<const float> verticality,
+                                             std::span<const std::uint8_t> road, double probability);
+
+// The distress points: 1 where road[i] and verticality[i] > threshold, else 0 (per point).
+std::vector<std::uint8_t> verticalityCandidates(std::span<const float> verticality,
+                                                std::span<const std::uint8_t> road, double threshold);
 
 } // namespace pave

@@ -27,7 +27,8 @@ enum class CandidateRule : std::uint8_t {
   // where it is, whereas verticality marks the walls of a distress and also every steep grain.
   Depth,
   // The paper's (§3.3, Fig. 8): points whose verticality (against the local surface) exceeds the
-  // value the CDF of the road's verticality reaches at cdfProbability.
+  // value the CDF of the road's verticality reaches at cdfProbability (pave::verticalityCdfThreshold
+  // and pave::verticalityCandidates, surface.hpp).
   VerticalityCdf,
 };
 std::string_view candidateRuleName(CandidateRule r); // "depth", "verticality-cdf"

@@ -102,29 +102,6 @@ DepthThresholds depthThresholds(const SurfaceNoise& noise, const VerticalityPara
   return {.candidate = candidate, .strong = std::max(candidate, p.strongSigmas * noise.meanSigma)};
 }
 
-// The paper's distress points (§3.3, Fig. 8): the threshold read from the CDF of the road points'
-// verticality at `probability`, the k-th smallest, k = ⌊probability · (n − 1)⌋; none without road.
-std::optional<float> verticalityCdfThreshold(std::span<const float> verticality,
-                                             std::span<const std::uint8_t> road, double probability) {
-  std::vector<float> v;
-  for (std::size_t i = 0; i < verticality.size(); ++i)
-    if (road[i]) v.push_back(verticality[i]);
-  if (v.empty()) return std::nullopt;
-  const auto at =
-      static_cast<std::size_t>(std::clamp(probability, 0.0, 1.0) * static_cast<double>(v.size() - 1));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(at), v.end());
-  return v[at];
-}
-
-// The road points steeper than the threshold.
-std::vector<std::uint8_t> verticalityCandidates(std::span<const float> verticality,
-                                                std::span<const std::uint8_t> road, double threshold) {
-  std::vector<std::uint8_t> out(verticality.size(), 0);
-  for (std::size_t i = 0; i < verticality.size(); ++i)
-    if (road[i] && verticality[i] > threshold) out[i] = 1;
-  return out;
-}
-
 // The depth rule: a road point whose cell's filtered depth exceeds the candidate depth, or whose
 // cell's plain mean exceeds the strong depth.
 std::vector<std::uint8_t> depthCandidates(const DepthRaster& raster, double candidateDepth,
