@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <map>
 #include <numbers>
 #include <random>
@@ -310,6 +311,35 @@ TEST(DepthRaster, NarrowBayInTheBorderIsAHoleAWideOneOutside) {
       depthRaster(pointsView(c), depth, {},
                   {.cell = 0.005, .filterRadius = 0, .along = std::nullopt, .borderClosing = 0});
   EXPECT_TRUE(plain.exterior[plain.cellAt(0.275, 0.55)]); // without the closing, only enclosed holes
+}
+
+// §2.3.1: a point is a candidate where its cell's filtered depth passes the candidate depth or its
+// cell's plain mean the strong depth; a point without a cell (off the road) never is. Against a
+// brute force over every point of a raster made by hand, with empty (NaN) cells among its cells.
+TEST(RutCandidates, DepthRuleMatchesABruteForceOverEveryPoint) {
+  pave::DepthRaster R;
+  R.cols = 20, R.rows = 10;
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> depth(-0.004f, 0.012f);
+  for (std::size_t k = 0; k < 200; ++k) {
+    R.mean.push_back(depth(rng));
+    R.filtered.push_back(k % 17 == 0 ? std::numeric_limits<float>::quiet_NaN() : depth(rng));
+  }
+  for (std::size_t t = 0; t < 30000; ++t)
+    R.cellOf.push_back(t % 11 == 0 ? pave::DepthRaster::kNoCell : static_cast<std::uint32_t>(rng() % 200));
+  const double candidate = 0.003, strong = 0.008;
+  const std::vector<std::uint8_t> is = pave::depthCandidates(R, candidate, strong);
+  ASSERT_EQ(is.size(), R.cellOf.size());
+  std::size_t count = 0;
+  for (std::size_t i = 0; i < is.size(); ++i) {
+    const std::uint32_t k = R.cellOf[i];
+    const bool expected =
+        k != pave::DepthRaster::kNoCell && (R.filtered[k] > candidate || R.mean[k] > strong);
+    EXPECT_EQ(is[i] != 0, expected) << "point " << i;
+    count += expected;
+  }
+  EXPECT_GT(count, 0u);
+  EXPECT_LT(count, is.size() - is.size() / 11);
 }
 
 TEST(RutReference, BadInputIsAnError) {

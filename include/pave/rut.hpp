@@ -102,6 +102,13 @@ struct RutSegmentation {
   RutTimings timings;
 };
 
+// The candidates (§2.3.1; also the UAV method's depth rule, CandidateRule::Depth): per point of the
+// raster (DepthRaster::cellOf), 1 where its cell's median-filtered depth exceeds candidateDepth or its
+// cell's plain mean depth exceeds strongDepth (a narrow crack, which the median removes), 0 elsewhere
+// and for a point without a cell (not road). Depths in m below the reference, positive downward.
+std::vector<std::uint8_t> depthCandidates(const DepthRaster& raster, double candidateDepth,
+                                          double strongDepth);
+
 // The whole of §2.3 on a z-up section (metres, local coordinates). Every point is road (no class
 // NotRoad): extract the road first for a cloud with kerbs and verges. Throws pave::Error on bad
 // parameters or input (see fitReferenceSurface); a section without distress gives no distresses.

@@ -23,8 +23,9 @@ namespace pave {
 enum class CandidateRule : std::uint8_t {
   // The automatic threshold (the default): depth below the robust local surface, per cell of a
   // raster (median of 3 × 3 cell means), deeper than depthSigmas robust σ of those depths over the
-  // road. Measured on synth roads: it finds every distress the acceptance asks for and outlines it
-  // where it is, whereas verticality marks the walls of a distress and also every steep grain.
+  // road (pave::depthCandidates, rut.hpp). Measured on synth roads: it finds every distress the
+  // acceptance asks for and outlines it where it is, whereas verticality marks the walls of a
+  // distress and also every steep grain.
   Depth,
   // The paper's (§3.3, Fig. 8): points whose verticality (against the local surface) exceeds the
   // value the CDF of the road's verticality reaches at cdfProbability (pave::verticalityCdfThreshold

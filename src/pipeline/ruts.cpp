@@ -41,6 +41,20 @@ void check(const PointCloud& cloud, const RutParams& p) {
 
 } // namespace
 
+std::vector<std::uint8_t> depthCandidates(const DepthRaster& raster, double candidateDepth,
+                                          double strongDepth) {
+  const std::size_t n = raster.cellOf.size();
+  std::vector<std::uint8_t> out(n, 0);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192), [&](const auto& r) {
+    for (std::size_t i = r.begin(); i != r.end(); ++i) {
+      const std::uint32_t k = raster.cellOf[i];
+      if (k != DepthRaster::kNoCell && (raster.filtered[k] > candidateDepth || raster.mean[k] > strongDepth))
+        out[i] = 1;
+    }
+  });
+  return out;
+}
+
 RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   const Stopwatch started;
   check(cloud, params);
@@ -71,17 +85,9 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   out.candidateDepth =
       std::max(params.reference.candidateDepth, params.candidateSigmas * out.noise.cellSigma);
   out.strongDepth = std::max(params.strongDepth, params.strongSigmas * out.noise.meanSigma);
-  std::vector<std::uint8_t> candidateCell(grid.cells());
-  const float threshold = static_cast<float>(out.candidateDepth);
-  const float strong = static_cast<float>(out.strongDepth);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, grid.cells(), 16384), [&](const auto& r) {
-    for (std::size_t k = r.begin(); k != r.end(); ++k)
-      candidateCell[k] = grid.filtered[k] > threshold || grid.mean[k] > strong;
-  });
-  std::vector<std::uint8_t> isCandidate(n, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 65536), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) isCandidate[i] = candidateCell[grid.cellOf[i]];
-  });
+  // In float, the raster's depths' own precision (what this path has always compared).
+  const std::vector<std::uint8_t> isCandidate =
+      depthCandidates(grid, static_cast<float>(out.candidateDepth), static_cast<float>(out.strongDepth));
   // The candidates in input order: counted per block, then written from each block's offset.
   constexpr std::size_t kBlock = 65536;
   const std::size_t blocks = (n + kBlock - 1) / kBlock;

@@ -5,8 +5,6 @@
 #include "pave/geometry.hpp"
 
 #include <fmt/format.h>
-#include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -100,22 +98,6 @@ struct DepthThresholds {
 DepthThresholds depthThresholds(const SurfaceNoise& noise, const VerticalityParams& p) {
   const double candidate = std::max(p.minCandidateDepth, p.depthSigmas * noise.cellSigma);
   return {.candidate = candidate, .strong = std::max(candidate, p.strongSigmas * noise.meanSigma)};
-}
-
-// The depth rule: a road point whose cell's filtered depth exceeds the candidate depth, or whose
-// cell's plain mean exceeds the strong depth.
-std::vector<std::uint8_t> depthCandidates(const DepthRaster& raster, double candidateDepth,
-                                          double strongDepth) {
-  const std::size_t n = raster.cellOf.size();
-  std::vector<std::uint8_t> out(n, 0);
-  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 8192), [&](const auto& r) {
-    for (std::size_t i = r.begin(); i != r.end(); ++i) {
-      const std::uint32_t k = raster.cellOf[i];
-      if (k != DepthRaster::kNoCell && (raster.filtered[k] > candidateDepth || raster.mean[k] > strongDepth))
-        out[i] = 1;
-    }
-  });
-  return out;
 }
 
 // Distress points (paper §3.3) by the rule chosen: 1 per candidate point; out.candidates lists them.
