@@ -39,6 +39,73 @@ void check(const PointCloud& cloud, const RutParams& p) {
   if (cloud.size() >= std::numeric_limits<std::uint32_t>::max()) fail("more points than 32-bit indices hold");
 }
 
+// The candidates (§2.3.1) in input order, with their x, y: what DBSCAN clusters.
+struct Candidates {
+  std::vector<std::uint8_t> is;     // per point
+  std::vector<std::uint32_t> index; // point indices, ascending
+  std::vector<double> x, y;         // m
+};
+
+// Counted per block, then written from each block's offset (in input order, whatever the threads).
+Candidates gatherCandidates(const PointsView& points, std::vector<std::uint8_t> isCandidate) {
+  const std::size_t n = points.size();
+  constexpr std::size_t kBlock = 65536;
+  const std::size_t blocks = (n + kBlock - 1) / kBlock;
+  std::vector<std::size_t> offset(blocks + 1, 0);
+  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+    for (std::size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i) offset[b + 1] += isCandidate[i];
+  });
+  for (std::size_t b = 0; b < blocks; ++b) offset[b + 1] += offset[b];
+  const std::size_t nc = offset[blocks];
+  Candidates c{.is = std::move(isCandidate), .index = std::vector<std::uint32_t>(nc), .x = {}, .y = {}};
+  c.x.resize(nc), c.y.resize(nc);
+  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
+    std::size_t j = offset[b];
+    for (std::size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i)
+      if (c.is[i]) {
+        c.index[j] = static_cast<std::uint32_t>(i);
+        c.x[j] = points.x[i];
+        c.y[j] = points.y[i];
+        ++j;
+      }
+  });
+  return c;
+}
+
+// Eps and MinPts (§2.3.2): given, or the best silhouette on a seeded sample of the candidates, else
+// the density-based Eps of the sample with the fallback MinPts; a sample's Eps scaled to all of them.
+void chooseDbscan(const Candidates& c, const RutParams& params, RutSegmentation& out) {
+  if (params.dbscan) {
+    out.dbscan = *params.dbscan;
+    return;
+  }
+  const std::size_t nc = c.index.size();
+  // A seeded sample without replacement, in input order.
+  std::vector<std::uint32_t> pick(nc);
+  std::iota(pick.begin(), pick.end(), 0u);
+  const std::size_t m = std::min(params.dbscanSample, nc);
+  if (m < nc) {
+    std::mt19937_64 rng(params.seed);
+    for (std::size_t j = 0; j < m; ++j) std::swap(pick[j], pick[j + rng() % (nc - j)]);
+    pick.resize(m);
+    std::sort(pick.begin(), pick.end());
+  }
+  std::vector<double> sx(m), sy(m);
+  for (std::size_t j = 0; j < m; ++j) sx[j] = c.x[pick[j]], sy[j] = c.y[pick[j]];
+  const PointsView sample{sx, sy, {}};
+  // The sample is the candidates at m / nc of their density: the same expected neighbour count
+  // at Eps·√(m / nc) on all of them.
+  const double scale = std::sqrt(static_cast<double>(m) / static_cast<double>(nc));
+  out.dbscanChoice = chooseDbscanParams(sample, params.dbscanSearch);
+  if (out.dbscanChoice.found()) {
+    out.dbscan = {out.dbscanChoice.best.eps * scale, out.dbscanChoice.best.minPts};
+    out.silhouette = out.dbscanChoice.silhouette;
+  } else {
+    const EpsSuggestion e = suggestEps(sample, EpsParams{.minPts = params.fallbackMinPts});
+    out.dbscan = {e.densityEps * scale, params.fallbackMinPts};
+  }
+}
+
 } // namespace
 
 std::vector<std::uint8_t> depthCandidates(const DepthRaster& raster, double candidateDepth,
@@ -85,72 +152,24 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   out.candidateDepth =
       std::max(params.reference.candidateDepth, params.candidateSigmas * out.noise.cellSigma);
   out.strongDepth = std::max(params.strongDepth, params.strongSigmas * out.noise.meanSigma);
-  // In float, the raster's depths' own precision (what this path has always compared).
-  const std::vector<std::uint8_t> isCandidate =
-      depthCandidates(grid, static_cast<float>(out.candidateDepth), static_cast<float>(out.strongDepth));
-  // The candidates in input order: counted per block, then written from each block's offset.
-  constexpr std::size_t kBlock = 65536;
-  const std::size_t blocks = (n + kBlock - 1) / kBlock;
-  std::vector<std::size_t> offset(blocks + 1, 0);
-  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
-    for (std::size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i) offset[b + 1] += isCandidate[i];
-  });
-  for (std::size_t b = 0; b < blocks; ++b) offset[b + 1] += offset[b];
-  const std::size_t nc = offset[blocks];
-  out.candidates = nc;
-  std::vector<std::uint32_t> candidates(nc);
-  std::vector<double> cx(nc), cy(nc);
-  tbb::parallel_for(std::size_t{0}, blocks, [&](std::size_t b) {
-    std::size_t j = offset[b];
-    for (std::size_t i = b * kBlock; i < std::min(n, (b + 1) * kBlock); ++i)
-      if (isCandidate[i]) {
-        candidates[j] = static_cast<std::uint32_t>(i);
-        cx[j] = points.x[i];
-        cy[j] = points.y[i];
-        ++j;
-      }
-  });
-  const PointsView candidateView{cx, cy, {}};
+  // The thresholds in float, the raster's depths' own precision (what this path has always compared).
+  const Candidates candidates =
+      gatherCandidates(points, depthCandidates(grid, static_cast<float>(out.candidateDepth),
+                                               static_cast<float>(out.strongDepth)));
+  out.candidates = candidates.index.size();
   out.timings.candidates = t.seconds();
 
   // 2. DBSCAN on the candidates' footprint (§2.3.2).
   t.restart();
   Clusters clusters;
-  if (nc > 0) {
-    if (params.dbscan) {
-      out.dbscan = *params.dbscan;
-    } else {
-      // A seeded sample without replacement, in input order.
-      std::vector<std::uint32_t> pick(nc);
-      std::iota(pick.begin(), pick.end(), 0u);
-      const std::size_t m = std::min(params.dbscanSample, nc);
-      if (m < nc) {
-        std::mt19937_64 rng(params.seed);
-        for (std::size_t j = 0; j < m; ++j) std::swap(pick[j], pick[j + rng() % (nc - j)]);
-        pick.resize(m);
-        std::sort(pick.begin(), pick.end());
-      }
-      std::vector<double> sx(m), sy(m);
-      for (std::size_t j = 0; j < m; ++j) sx[j] = cx[pick[j]], sy[j] = cy[pick[j]];
-      const PointsView sample{sx, sy, {}};
-      // The sample is the candidates at m / nc of their density: the same expected neighbour count
-      // at Eps·√(m / nc) on all of them.
-      const double scale = std::sqrt(static_cast<double>(m) / static_cast<double>(nc));
-      out.dbscanChoice = chooseDbscanParams(sample, params.dbscanSearch);
-      if (out.dbscanChoice.found()) {
-        out.dbscan = {out.dbscanChoice.best.eps * scale, out.dbscanChoice.best.minPts};
-        out.silhouette = out.dbscanChoice.silhouette;
-      } else {
-        const EpsSuggestion e = suggestEps(sample, EpsParams{.minPts = params.fallbackMinPts});
-        out.dbscan = {e.densityEps * scale, params.fallbackMinPts};
-      }
-    }
+  if (out.candidates > 0) {
+    chooseDbscan(candidates, params, out);
     out.timings.choice = t.seconds();
     t.restart();
     if (std::isfinite(out.dbscan.eps) && out.dbscan.eps > 0)
-      clusters = dbscan(candidateView, out.dbscan);
+      clusters = dbscan(PointsView{candidates.x, candidates.y, {}}, out.dbscan);
     else
-      clusters.labels.assign(nc, kNoise);
+      clusters.labels.assign(out.candidates, kNoise);
   }
   out.clusters = clusters.count;
   out.timings.dbscan = t.seconds();
@@ -161,12 +180,12 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
       .points = points,
       .depth = out.reference.depth,
       .raster = &grid,
-      .candidate = isCandidate,
+      .candidate = candidates.is,
       .candidateDepth = out.candidateDepth,
       .strongDepth = out.strongDepth,
       .slopeNoise = intactSlopeNoise(grid, out.reference.cellBand),
       .extentDepth = std::max(params.reference.candidateDepth, params.extentSigmas * out.noise.cellSigma)};
-  detail::measureClusters(scene, candidates, clusters.labels, clusters.count, params.measure, out);
+  detail::measureClusters(scene, candidates.index, clusters.labels, clusters.count, params.measure, out);
   out.timings.measure = t.seconds();
   out.timings.total = started.seconds();
   return out;
