@@ -5,6 +5,8 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <span>
+#include <vector>
 
 namespace pave::detail {
 
@@ -99,87 +101,106 @@ std::vector<int> potholeFragments(const DepthRaster& R, const std::vector<std::v
   return into;
 }
 
-} // namespace
+// The clusters as they are measured: each one's points (ascending) and its measures, by index.
+struct ClusterSet {
+  const DistressScene& scene;
+  const MeasureParams& params;
+  std::vector<std::vector<std::uint32_t>> groups;
+  std::vector<Distress> measured;
 
-void measureClusters(const DistressScene& scene, std::span<const std::uint32_t> candidates,
-                     std::span<const int> rawLabels, int clusters, const MeasureParams& params,
-                     RutSegmentation& seg) {
-  const DepthRaster& R = *scene.raster;
-  const std::vector<int> labels = joinAcrossHoles(R, candidates, rawLabels, clusters, params.maxHole);
-  const auto k = static_cast<std::size_t>(clusters);
-  std::vector<std::vector<std::uint32_t>> groups(k);
-  for (std::size_t j = 0; j < candidates.size(); ++j)
-    if (labels[j] >= 0) groups[static_cast<std::size_t>(labels[j])].push_back(candidates[j]);
-  std::vector<Distress> measured(k);
-  const auto measureAll = [&](const std::vector<std::uint8_t>& which) {
-    tbb::parallel_for(std::size_t{0}, k, [&](std::size_t c) {
+  std::size_t size() const { return groups.size(); }
+  // The clusters with which[c] (and points left) measured again, in parallel.
+  void measure(const std::vector<std::uint8_t>& which) {
+    tbb::parallel_for(std::size_t{0}, size(), [&](std::size_t c) {
       if (groups[c].empty() || !which[c]) return;
       measured[c] = measureDistress(scene, groups[c], params);
       measured[c].cluster = static_cast<int>(c);
     });
-  };
-  measureAll(std::vector<std::uint8_t>(k, 1));
-
-  // Pieces of one pothole joined, measured again; then each pothole keeps its own points: the hole
-  // and its walls, not the shallower ground DBSCAN joined to it (ravelled, settled).
-  {
-    const std::vector<int> into = potholeFragments(R, groups, measured, params.pothole);
-    std::vector<std::uint8_t> again(k, 0);
-    for (std::size_t c = 0; c < k; ++c)
-      if (into[c] >= 0) {
-        auto& g = groups[static_cast<std::size_t>(into[c])];
-        g.insert(g.end(), groups[c].begin(), groups[c].end());
-        groups[c].clear();
-        again[static_cast<std::size_t>(into[c])] = 1;
-      }
-    for (std::size_t c = 0; c < k; ++c)
-      if (again[c]) std::sort(groups[c].begin(), groups[c].end());
-    measureAll(again);
-    std::fill(again.begin(), again.end(), 0);
-    for (std::size_t c = 0; c < k; ++c) {
-      if (groups[c].empty() || measured[c].cls != DistressClass::Pothole) continue;
-      std::vector<std::uint32_t> own = potholePoints(scene, groups[c], measured[c]);
-      if (own.size() < groups[c].size() && !own.empty()) groups[c] = std::move(own), again[c] = 1;
-    }
-    measureAll(again);
-    // Each rut to where it ends, at the extent depth.
-    std::fill(again.begin(), again.end(), 0);
-    for (std::size_t c = 0; c < k; ++c) {
-      if (groups[c].empty() || measured[c].cls != DistressClass::Rut) continue;
-      std::vector<std::uint32_t> own = rutPoints(scene, groups[c], params.rut.extentReach);
-      if (own.size() > groups[c].size()) groups[c] = std::move(own), again[c] = 1;
-    }
-    // Its points grow to the extent depth; its length stays where its middle's depth ends (rutLength),
-    // which the few centimetres of taper the growth reaches at its ends would lengthen.
-    std::vector<double> length(k);
-    for (std::size_t c = 0; c < k; ++c) length[c] = measured[c].length;
-    measureAll(again);
-    for (std::size_t c = 0; c < k; ++c)
-      if (again[c] && measured[c].cls == DistressClass::Rut) {
-        Distress& d = measured[c];
-        d.length = std::min(d.length, length[c]);
-        d.width = d.length > 0 ? d.area / d.length : 0.0;
-      }
   }
+};
 
-  // Crack pieces: each chain is measured as one crack, reported where its first piece was.
-  std::vector<int> chainOf(k, -1);
-  const std::vector<std::vector<std::size_t>> chains = crackChains(measured, scene, params.crack);
-  std::vector<Distress> linked(chains.size());
-  std::vector<std::vector<std::uint32_t>> linkedMembers(chains.size());
+// Pieces of one pothole joined (potholeFragments), measured again.
+void joinPotholePieces(ClusterSet& set) {
+  const std::size_t k = set.size();
+  const std::vector<int> into =
+      potholeFragments(*set.scene.raster, set.groups, set.measured, set.params.pothole);
+  std::vector<std::uint8_t> again(k, 0);
+  for (std::size_t c = 0; c < k; ++c)
+    if (into[c] >= 0) {
+      auto& g = set.groups[static_cast<std::size_t>(into[c])];
+      g.insert(g.end(), set.groups[c].begin(), set.groups[c].end());
+      set.groups[c].clear();
+      again[static_cast<std::size_t>(into[c])] = 1;
+    }
+  for (std::size_t c = 0; c < k; ++c)
+    if (again[c]) std::sort(set.groups[c].begin(), set.groups[c].end());
+  set.measure(again);
+}
+
+// Each pothole keeps its own points: the hole and its walls, not the shallower ground DBSCAN joined
+// to it (ravelled, settled).
+void keepPotholesOwnPoints(ClusterSet& set) {
+  std::vector<std::uint8_t> again(set.size(), 0);
+  for (std::size_t c = 0; c < set.size(); ++c) {
+    if (set.groups[c].empty() || set.measured[c].cls != DistressClass::Pothole) continue;
+    std::vector<std::uint32_t> own = potholePoints(set.scene, set.groups[c], set.measured[c]);
+    if (own.size() < set.groups[c].size() && !own.empty()) set.groups[c] = std::move(own), again[c] = 1;
+  }
+  set.measure(again);
+}
+
+// Each rut to where it ends, at the extent depth. Its points grow to the extent depth; its length
+// stays where its middle's depth ends (rutLength), which the few centimetres of taper the growth
+// reaches at its ends would lengthen.
+void growRuts(ClusterSet& set) {
+  const std::size_t k = set.size();
+  std::vector<std::uint8_t> again(k, 0);
+  for (std::size_t c = 0; c < k; ++c) {
+    if (set.groups[c].empty() || set.measured[c].cls != DistressClass::Rut) continue;
+    std::vector<std::uint32_t> own = rutPoints(set.scene, set.groups[c], set.params.rut.extentReach);
+    if (own.size() > set.groups[c].size()) set.groups[c] = std::move(own), again[c] = 1;
+  }
+  std::vector<double> length(k);
+  for (std::size_t c = 0; c < k; ++c) length[c] = set.measured[c].length;
+  set.measure(again);
+  for (std::size_t c = 0; c < k; ++c)
+    if (again[c] && set.measured[c].cls == DistressClass::Rut) {
+      Distress& d = set.measured[c];
+      d.length = std::min(d.length, length[c]);
+      d.width = d.length > 0 ? d.area / d.length : 0.0;
+    }
+}
+
+// Crack pieces: each chain measured as one crack (linkCrack).
+struct LinkedCracks {
+  std::vector<int> chainOf;                        // per cluster: its chain, or −1
+  std::vector<Distress> cracks;                    // per chain
+  std::vector<std::vector<std::uint32_t>> members; // per chain: its pieces' points, ascending
+};
+
+LinkedCracks linkCracks(const ClusterSet& set) {
+  const std::vector<std::vector<std::size_t>> chains = crackChains(set.measured, set.scene, set.params.crack);
+  LinkedCracks out{.chainOf = std::vector<int>(set.size(), -1),
+                   .cracks = std::vector<Distress>(chains.size()),
+                   .members = std::vector<std::vector<std::uint32_t>>(chains.size())};
   for (std::size_t q = 0; q < chains.size(); ++q) {
     std::vector<Distress> pieces;
     for (const std::size_t c : chains[q]) {
-      chainOf[c] = static_cast<int>(q);
-      pieces.push_back(measured[c]);
-      linkedMembers[q].insert(linkedMembers[q].end(), groups[c].begin(), groups[c].end());
+      out.chainOf[c] = static_cast<int>(q);
+      pieces.push_back(set.measured[c]);
+      out.members[q].insert(out.members[q].end(), set.groups[c].begin(), set.groups[c].end());
     }
-    std::sort(linkedMembers[q].begin(), linkedMembers[q].end());
-    linked[q] = linkCrack(scene, pieces, linkedMembers[q], params);
+    std::sort(out.members[q].begin(), out.members[q].end());
+    out.cracks[q] = linkCrack(set.scene, pieces, out.members[q], set.params);
   }
-  std::vector<std::uint8_t> reported(chains.size(), 0);
+  return out;
+}
+
+// In cluster order, each distress is reported (numbered, its points labelled) or, classed intact,
+// kept as rejected; a linked crack where its first piece was.
+void reportAll(ClusterSet& set, LinkedCracks& linked, RutSegmentation& seg) {
+  std::vector<std::uint8_t> reported(linked.cracks.size(), 0);
   int id = 0;
-  // A distress is reported (numbered, its points labelled) or, classed intact, kept as rejected.
   const auto report = [&](Distress& d, std::span<const std::uint32_t> pts) {
     if (d.cls == DistressClass::Intact) {
       seg.rejected.push_back(std::move(d));
@@ -189,15 +210,37 @@ void measureClusters(const DistressScene& scene, std::span<const std::uint32_t> 
     for (const std::uint32_t i : pts) seg.pointClass[i] = d.cls, seg.pointDistress[i] = d.id;
     seg.distresses.push_back(std::move(d));
   };
-  for (std::size_t c = 0; c < k; ++c) {
-    if (groups[c].empty()) continue;
-    if (chainOf[c] < 0) {
-      report(measured[c], groups[c]);
+  for (std::size_t c = 0; c < set.size(); ++c) {
+    if (set.groups[c].empty()) continue;
+    if (linked.chainOf[c] < 0) {
+      report(set.measured[c], set.groups[c]);
       continue;
     }
-    const auto q = static_cast<std::size_t>(chainOf[c]);
-    if (!reported[q]) reported[q] = 1, report(linked[q], linkedMembers[q]);
+    const auto q = static_cast<std::size_t>(linked.chainOf[c]);
+    if (!reported[q]) reported[q] = 1, report(linked.cracks[q], linked.members[q]);
   }
+}
+
+} // namespace
+
+void measureClusters(const DistressScene& scene, std::span<const std::uint32_t> candidates,
+                     std::span<const int> rawLabels, int clusters, const MeasureParams& params,
+                     RutSegmentation& seg) {
+  const std::vector<int> labels =
+      joinAcrossHoles(*scene.raster, candidates, rawLabels, clusters, params.maxHole);
+  const auto k = static_cast<std::size_t>(clusters);
+  ClusterSet set{.scene = scene,
+                 .params = params,
+                 .groups = std::vector<std::vector<std::uint32_t>>(k),
+                 .measured = std::vector<Distress>(k)};
+  for (std::size_t j = 0; j < candidates.size(); ++j)
+    if (labels[j] >= 0) set.groups[static_cast<std::size_t>(labels[j])].push_back(candidates[j]);
+  set.measure(std::vector<std::uint8_t>(k, 1));
+  joinPotholePieces(set);
+  keepPotholesOwnPoints(set);
+  growRuts(set);
+  LinkedCracks linked = linkCracks(set);
+  reportAll(set, linked, seg);
 }
 
 } // namespace pave::detail
