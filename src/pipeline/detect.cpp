@@ -3,10 +3,11 @@
 
 #include "pave/raster.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdio>
 #include <numbers>
 #include <string>
 
@@ -48,13 +49,16 @@ Eigen::Matrix3d axisToZ(UpAxis a) {
 
 void refuseWall(const DominantPlane& plane, const DetectParams& p, const char* why) {
   if (plane.tilt <= p.maxRoadTilt) return;
-  char buf[256];
-  std::snprintf(
-      buf, sizeof buf,
-      "no dominant road surface: the largest plane (%.0f %% of the points) is %.0f° from level with "
-      "z up (%s), a wall or a facade rather than a road",
-      100 * plane.inlierFraction, degrees(plane.tilt), why);
-  fail(buf);
+  fail(fmt::format(
+      "no dominant road surface: the largest plane ({:.0f} % of the points) is {:.0f}° from level "
+      "with z up ({}), a wall or a facade rather than a road",
+      100 * plane.inlierFraction, degrees(plane.tilt), why));
+}
+
+void requireRoadPlane(const DominantPlane& plane, const DetectParams& p) {
+  if (plane.inlierFraction >= p.minRoadFraction) return;
+  fail(fmt::format("no dominant road surface: the largest plane holds {:.0f} % of the points (need {:.0f} %)",
+                   100 * plane.inlierFraction, 100 * p.minRoadFraction));
 }
 
 // Up for a plane tilted from every axis's level: the side of a sensor at the origin when it stands
@@ -67,6 +71,109 @@ Eigen::Vector3d upOf(const DominantPlane& plane, bool& fromOrigin) {
   Eigen::Index axis = 0;
   n.cwiseAbs().maxCoeff(&axis);
   return n[axis] < 0 ? Eigen::Vector3d(-n) : n;
+}
+
+// The cloud on its way to the levelled frame: the input until the first transform, then its own
+// transformed copy; every transform is also composed into `toLevelled`.
+class WorkingCloud {
+public:
+  WorkingCloud(const PointCloud& input, Eigen::Affine3d& toLevelled)
+      : cloud_(&input), toLevelled_(toLevelled) {}
+  WorkingCloud(const WorkingCloud&) = delete;
+  WorkingCloud& operator=(const WorkingCloud&) = delete;
+
+  const PointCloud& cloud() const { return *cloud_; }
+  void apply(const Eigen::Affine3d& T) { replace(transformed(*cloud_, T), T); }
+  // `moved` is the cloud taken by T (in a frame of its own choosing, as the camera frame's levelling).
+  void replace(PointCloud moved, const Eigen::Affine3d& T) {
+    copy_ = std::move(moved);
+    cloud_ = &copy_;
+    toLevelled_ = T * toLevelled_;
+  }
+
+private:
+  const PointCloud* cloud_;
+  PointCloud copy_;
+  Eigen::Affine3d& toLevelled_;
+};
+
+// The dominant plane of a turned cloud is the plane turned (normal kept n_z ≥ 0).
+void turnPlane(DominantPlane& plane, const Eigen::Matrix3d& R) {
+  plane.point = R * plane.point;
+  plane.normal = R * plane.normal;
+  if (plane.normal.z() < 0) plane.normal = -plane.normal;
+  plane.tilt = std::acos(std::clamp(plane.normal.z(), -1.0, 1.0));
+}
+
+// A camera frame levelled in the sensor's own frame (the sensor at the origin), its side up.
+std::string levelCameraFrame(WorkingCloud& w, const DetectParams& p, Detection& out) {
+  out.orientation = Orientation::CameraFrame;
+  PointCloud sensor = w.cloud();
+  sensor.setOrigin(Eigen::Vector3d::Zero());
+  const Levelling lv = levelPlane(sensor, p.level);
+  w.replace(levelled(sensor, lv), Eigen::Affine3d(lv.transform));
+  return fmt::format(
+      "camera frame (sensor at the origin, road {:.3f} m away, tilt {:.1f}°): levelled, the sensor's side up",
+      std::abs(out.plane.normal.dot(out.plane.point)), degrees(lv.tilt));
+}
+
+// Turned so that the plane's up side is +z, then levelled by regression (LevelParams).
+std::string levelTiltedScan(WorkingCloud& w, const DetectParams& p, Detection& out) {
+  out.orientation = Orientation::Levelled;
+  bool fromOrigin = false;
+  const Eigen::Vector3d up = upOf(out.plane, fromOrigin);
+  const Eigen::Matrix3d R =
+      Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  w.apply(Eigen::Affine3d(R));
+  LevelParams level = p.level;
+  level.viewpoint = R * out.plane.point + Eigen::Vector3d(0, 0, 1e3); // far above: up stays up
+  const Levelling lv = levelPlane(w.cloud(), level);
+  w.apply(Eigen::Affine3d(lv.transform));
+  return fmt::format(
+      "levelled: the road plane was {:.1f}° from level with z up; up taken as ({:.3f}, {:.3f}, "
+      "{:.3f}), {}",
+      degrees(out.plane.tilt), up.x(), up.y(), up.z(),
+      fromOrigin ? "the side of a sensor at the origin" : "the side of the axis nearest the normal");
+}
+
+// Up as named, or z by a CRS, or found from the dominant plane (a camera frame, a tilted scan): the
+// cloud turned or levelled accordingly; returns the orientation note. `units`: the note's suffix on
+// the CRS's units.
+std::string orient(WorkingCloud& w, bool hasCrs, const std::string& units, const DetectParams& p,
+                   Detection& out) {
+  if (p.up != UpAxis::Auto) {
+    const Eigen::Matrix3d R = axisToZ(p.up);
+    if (p.up != UpAxis::PlusZ) {
+      out.orientation = Orientation::AxisUp;
+      w.apply(Eigen::Affine3d(R));
+      turnPlane(out.plane, R);
+    }
+    return fmt::format("{} up as given (road plane {:.1f}° from level){}", upAxisName(p.up),
+                       degrees(out.plane.tilt), units);
+  }
+  if (hasCrs)
+    return fmt::format("z up by its CRS (road plane {:.1f}° from level): used as it is{}",
+                       degrees(out.plane.tilt), units);
+  if (looksLikeCameraFrame(w.cloud(), out.plane, p)) return levelCameraFrame(w, p, out);
+  if (out.plane.tilt <= p.levelAbove)
+    return fmt::format("z up (road plane {:.1f}° from level): used as it is", degrees(out.plane.tilt));
+  return levelTiltedScan(w, p, out);
+}
+
+// Transverse profiles on the height raster (Detection::grid): rut depth by straightedge and wire per
+// wheel path, and the per-interval summaries.
+void measureProfiles(const PointCloud& cloud, const DetectParams& p, Detection& out) {
+  const HeightGrid grid = profileGrid(cloud, p.profileCell, out.segmentation.spacing);
+  ProfileParams profiles = p.profiles;
+  if (p.ruts.measure.laneAxis) profiles.along = *p.ruts.measure.laneAxis;
+  if (!profiles.origin) profiles.origin = Eigen::Vector2d(grid.x0, grid.y0);
+  const std::vector<TransverseProfile> lines = transverseProfiles(grid, profiles);
+  out.profiles = profileRuts(lines, p.rutDepth);
+  profiles.along.normalize();
+  out.lane = profiles;
+  out.grid = grid;
+  out.transverse = lines;
+  out.intervals = rutSummaries(out.profiles, p.summary);
 }
 
 } // namespace
@@ -103,128 +210,51 @@ Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   input.validate();
   Detection out;
   Stopwatch t;
-  char buf[512];
 
   // Into metres: a CRS in feet is scaled, its world coordinates with it.
   const Eigen::Vector3d unit(input.crs.horizontalUnit, input.crs.horizontalUnit, input.crs.verticalUnit);
-  PointCloud work;
-  const PointCloud* cloud = &input;
-  auto apply = [&](const Eigen::Affine3d& T) {
-    work = transformed(*cloud, T);
-    cloud = &work;
-    out.toLevelled = T * out.toLevelled;
-  };
+  WorkingCloud w(input, out.toLevelled);
   std::string units;
   if (!unit.isApproxToConstant(1.0, 1e-12)) {
-    apply(Eigen::Affine3d(unit.asDiagonal()));
-    std::snprintf(buf, sizeof buf, "; the CRS's units taken to metres (× %.10g horizontal, × %.10g vertical)",
-                  unit.x(), unit.z());
-    units = buf;
+    w.apply(Eigen::Affine3d(unit.asDiagonal()));
+    units = fmt::format("; the CRS's units taken to metres (× {:.10g} horizontal, × {:.10g} vertical)",
+                        unit.x(), unit.z());
   }
 
-  out.plane = dominantPlane(*cloud, p.plane);
-  auto requireRoadPlane = [&] {
-    if (out.plane.inlierFraction >= p.minRoadFraction) return;
-    std::snprintf(buf, sizeof buf,
-                  "no dominant road surface: the largest plane holds %.0f %% of the points (need %.0f %%)",
-                  100 * out.plane.inlierFraction, 100 * p.minRoadFraction);
-    fail(buf);
-  };
+  out.plane = dominantPlane(w.cloud(), p.plane);
   // Up is known (named, or z by a CRS), or found from the dominant plane, which must then be one.
   const bool upKnown = p.up != UpAxis::Auto || input.crs.known();
-  if (!upKnown) requireRoadPlane();
-  // The dominant plane of a turned cloud is the plane turned (normal kept n_z ≥ 0).
-  auto turnPlane = [&](const Eigen::Matrix3d& R) {
-    out.plane.point = R * out.plane.point;
-    out.plane.normal = R * out.plane.normal;
-    if (out.plane.normal.z() < 0) out.plane.normal = -out.plane.normal;
-    out.plane.tilt = std::acos(std::clamp(out.plane.normal.z(), -1.0, 1.0));
-  };
-  if (p.up != UpAxis::Auto) {
-    const Eigen::Matrix3d R = axisToZ(p.up);
-    if (p.up != UpAxis::PlusZ) {
-      out.orientation = Orientation::AxisUp;
-      apply(Eigen::Affine3d(R));
-      turnPlane(R);
-    }
-    std::snprintf(buf, sizeof buf, "%s up as given (road plane %.1f° from level)%s",
-                  std::string(upAxisName(p.up)).c_str(), degrees(out.plane.tilt), units.c_str());
-  } else if (input.crs.known()) {
-    std::snprintf(buf, sizeof buf, "z up by its CRS (road plane %.1f° from level): used as it is%s",
-                  degrees(out.plane.tilt), units.c_str());
-  } else if (looksLikeCameraFrame(*cloud, out.plane, p)) {
-    out.orientation = Orientation::CameraFrame;
-    PointCloud sensor = *cloud;
-    sensor.setOrigin(Eigen::Vector3d::Zero()); // the sensor at the origin: levelling in its frame
-    const Levelling lv = levelPlane(sensor, p.level);
-    work = levelled(sensor, lv);
-    cloud = &work;
-    out.toLevelled = Eigen::Affine3d(lv.transform) * out.toLevelled;
-    std::snprintf(buf, sizeof buf,
-                  "camera frame (sensor at the origin, road %.3f m away, tilt %.1f°): levelled, the sensor's "
-                  "side up",
-                  std::abs(out.plane.normal.dot(out.plane.point)), degrees(lv.tilt));
-  } else if (out.plane.tilt <= p.levelAbove) {
-    std::snprintf(buf, sizeof buf, "z up (road plane %.1f° from level): used as it is",
-                  degrees(out.plane.tilt));
-  } else {
-    // Turned so that the plane's up side is +z, then levelled by regression (LevelParams).
-    out.orientation = Orientation::Levelled;
-    bool fromOrigin = false;
-    const Eigen::Vector3d up = upOf(out.plane, fromOrigin);
-    const Eigen::Matrix3d R =
-        Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    const double tilt = out.plane.tilt;
-    apply(Eigen::Affine3d(R));
-    LevelParams level = p.level;
-    level.viewpoint = R * out.plane.point + Eigen::Vector3d(0, 0, 1e3); // far above: up stays up
-    const Levelling lv = levelPlane(*cloud, level);
-    apply(Eigen::Affine3d(lv.transform));
-    std::snprintf(
-        buf, sizeof buf,
-        "levelled: the road plane was %.1f° from level with z up; up taken as (%.3f, %.3f, %.3f), %s",
-        degrees(tilt), up.x(), up.y(), up.z(),
-        fromOrigin ? "the side of a sensor at the origin" : "the side of the axis nearest the normal");
-  }
-  out.orientationNote = buf;
+  if (!upKnown) requireRoadPlane(out.plane, p);
+  out.orientationNote = orient(w, input.crs.known(), units, p, out);
   out.timings.orient = t.seconds();
 
   // The method: the UAV paper's for a survey with more than road in it, the structured-light paper's
   // for a patch or section of road.
   t.restart();
+  const PointCloud& cloud = w.cloud();
   out.method = p.method != DetectMethod::Auto ? p.method
-               : looksLikeUavCloud(*cloud)    ? DetectMethod::Verticality
+               : looksLikeUavCloud(cloud)     ? DetectMethod::Verticality
                                               : DetectMethod::RansacDbscan;
-  out.origin = cloud->origin;
+  out.origin = cloud.origin;
   if (out.method == DetectMethod::RansacDbscan && upKnown) {
     // The verticality method finds its road among walls and verges; this one needs the road to be it.
-    requireRoadPlane();
+    requireRoadPlane(out.plane, p);
     refuseWall(out.plane, p, p.up != UpAxis::Auto ? "--up" : "a CRS");
   }
   if (out.method == DetectMethod::Verticality) {
-    UavDetection uav = detectByVerticality(*cloud, p.uav);
+    UavDetection uav = detectByVerticality(cloud, p.uav);
     out.segmentation = std::move(uav.detection.segmentation);
     out.severity = std::move(uav.detection.severity);
     out.orientationNote += "; " + uav.detection.orientationNote;
     out.timings.segment = t.seconds();
     return out;
   }
-  out.segmentation = segmentRuts(*cloud, p.ruts);
+  out.segmentation = segmentRuts(cloud, p.ruts);
   for (const Distress& d : out.segmentation.distresses) out.severity.push_back(distressSeverity(d));
   out.timings.segment = t.seconds();
 
   t.restart();
-  const HeightGrid grid = profileGrid(*cloud, p.profileCell, out.segmentation.spacing);
-  ProfileParams profiles = p.profiles;
-  if (p.ruts.measure.laneAxis) profiles.along = *p.ruts.measure.laneAxis;
-  if (!profiles.origin) profiles.origin = Eigen::Vector2d(grid.x0, grid.y0);
-  const std::vector<TransverseProfile> lines = transverseProfiles(grid, profiles);
-  out.profiles = profileRuts(lines, p.rutDepth);
-  profiles.along.normalize();
-  out.lane = profiles;
-  out.grid = grid;
-  out.transverse = lines;
-  out.intervals = rutSummaries(out.profiles, p.summary);
+  measureProfiles(cloud, p, out);
   out.timings.profiles = t.seconds();
   return out;
 }
