@@ -366,36 +366,25 @@ void setDepths(Distress& d, const DepthMeasures& m) {
   d.gapFlank = m.gapFlank;
 }
 
-} // namespace detail
+namespace {
 
-double intactSlopeNoise(const DepthRaster& R, double band) {
-  std::vector<float> g;
-  const std::size_t step = std::max<std::size_t>(1, R.cells() / 200000);
-  for (std::size_t k = 0; k < R.cells(); k += step) {
-    const std::int64_t i = static_cast<std::int64_t>(k) % R.cols, j = static_cast<std::int64_t>(k) / R.cols;
-    if (i < 1 || j < 1 || i + 1 >= R.cols || j + 1 >= R.rows) continue;
-    const float c = R.filtered[k];
-    if (std::isnan(c) || std::abs(c) > band) continue;
-    const float l = R.filtered[R.index(i - 1, j)], r = R.filtered[R.index(i + 1, j)];
-    const float d = R.filtered[R.index(i, j - 1)], u = R.filtered[R.index(i, j + 1)];
-    if (std::isnan(l) || std::isnan(r) || std::isnan(d) || std::isnan(u)) continue;
-    g.push_back(static_cast<float>(std::hypot(r - l, u - d) / (2 * R.cell)));
-  }
-  if (g.empty()) return 0.0;
-  return static_cast<double>(detail::quantile(g, 0.9));
+// The reference surface itself as a rim plane (no offset): the depths every rule first looks at.
+RobustPlane referencePlane() {
+  RobustPlane p;
+  p.valid = true;
+  return p;
 }
 
-Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> members,
-                         const MeasureParams& P) {
-  using namespace detail;
-  const DepthRaster& R = *s.raster;
-  const PointsView& p = s.points;
-  const std::size_t count = members.size();
-  Distress d;
-  d.points = count;
-  if (count == 0) return d;
+// The members' spread across the axis, from the centroid: their 2nd and 98th percentile (m).
+struct Spread {
+  double lo = 0, hi = 0;
+};
 
-  // Centroid and principal axis.
+// Centroid and principal axis (the major eigenvector of the xy covariance, pointing +y), the axis
+// the measures run along (the lane's where given), and the extents along and across it.
+Spread placeAxis(Distress& d, const PointsView& p, std::span<const std::uint32_t> members,
+                 const MeasureParams& P) {
+  const std::size_t count = members.size();
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const std::uint32_t i : members) sum += Eigen::Vector3d(p.x[i], p.y[i], p.z[i]);
   d.centroid = sum / static_cast<double>(count);
@@ -420,103 +409,163 @@ Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> 
     sAcross[j] = static_cast<float>(across.dot(q - d.centroid.head<2>()));
   }
   d.extentAlong = tHi - tLo;
-  const double sLo = count > 1 ? quantile(sAcross, 0.02) : 0.0,
-               sHi = count > 1 ? quantile(sAcross, 0.98) : 0.0;
-  d.extentAcross = sHi - sLo;
+  const Spread s{.lo = count > 1 ? quantile(sAcross, 0.02) : 0.0,
+                 .hi = count > 1 ? quantile(sAcross, 0.98) : 0.0};
+  d.extentAcross = s.hi - s.lo;
+  return s;
+}
 
-  // The footprint: the members' cells, and empty cells between two of them along a row or a column
-  // (where the spacing is near the cell, whole rows of cells fall between the points).
-  const std::vector<std::uint32_t> own = cellsOf(R, members);
-  Footprint f = footprintOf(R, own);
-  const std::vector<std::uint32_t>& foot = f.cells;
+// One cluster as it is measured: what it reads, its own cells and its footprint.
+struct Measuring {
+  const DistressScene& s;
+  const MeasureParams& P;
+  Spread across;
+  std::vector<std::uint32_t> own; // the members' cells, sorted
+  // The members' cells, and empty cells between two of them along a row or a column (where the
+  // spacing is near the cell, whole rows of cells fall between the points).
+  Footprint f;
+  double tolerance = 0; // m, the outlines' simplification
+};
 
+// The footprint's measures against the reference surface: holes, area, depths, walls, its share in
+// one piece, how deep it is at its rim, its contact with the cloud's border.
+void measureFootprint(Distress& d, const Measuring& m) {
+  const DepthRaster& R = *m.s.raster;
   // Holes: inside the footprint's outer rings and not in it (before the outline fills them).
-  for (const CellRing& ring : traceCellBoundary(f.occupied, f.w, f.h))
+  for (const CellRing& ring : traceCellBoundary(m.f.occupied, m.f.w, m.f.h))
     if (ring.area < 0) d.holes -= ring.area * R.cell * R.cell;
-
-  // Depths against the reference surface: what the rules look at.
-  const RobustPlane flat = [] {
-    RobustPlane p;
-    p.valid = true;
-    return p;
-  }();
-  d.area = static_cast<double>(foot.size()) * R.cell * R.cell;
-  setDepths(d, depthMeasures(R, f, d, sLo, sHi, flat, P));
-
-  d.wallSlope = wallSlope(R, f);
-  d.connected = connectedShare(f);
-  d.deepAtRim = deepAtRim(R, f, 0.5 * d.maxDepth);
-  const auto [truncated, edge] = borderContact(R, foot, std::max(2.0, P.crack.edgeBand / R.cell));
+  d.area = static_cast<double>(m.f.cells.size()) * R.cell * R.cell;
+  setDepths(d, depthMeasures(R, m.f, d, m.across.lo, m.across.hi, referencePlane(), m.P));
+  d.wallSlope = wallSlope(R, m.f);
+  d.connected = connectedShare(m.f);
+  d.deepAtRim = deepAtRim(R, m.f, 0.5 * d.maxDepth);
+  const auto [truncated, edge] = borderContact(R, m.f.cells, std::max(2.0, m.P.crack.edgeBand / R.cell));
   d.truncated = truncated;
   d.edgeFraction = edge;
+}
 
-  // The outline at the candidate depth.
-  const double tolerance = P.outlineTolerance > 0 ? P.outlineTolerance : R.cell / 2;
-  Outline o = outlineAt(s, own, s.candidateDepth, tolerance);
-  if (o.polygon.empty()) { // too small for a contour: the hull of the cells' centres
+// The outline's polygon and measures; the elongation `otherwise` where it has no width.
+void takeOutline(Distress& d, const Outline& o, double otherwise) {
+  d.polygon = o.polygon;
+  d.perimeter = o.perimeter;
+  d.diameter = o.diameter;
+  d.caliperWidth = o.caliper;
+  d.elongation = o.caliper > 0 ? o.diameter / o.caliper : otherwise;
+}
+
+// The outline at the candidate depth; too small for a contour, the hull of its cells' centres.
+void outlineAtCandidateDepth(Distress& d, const Measuring& m) {
+  const DepthRaster& R = *m.s.raster;
+  Outline o = outlineAt(m.s, m.own, m.s.candidateDepth, m.tolerance);
+  if (o.polygon.empty()) {
     std::vector<Eigen::Vector2d> centres;
-    for (const std::uint32_t k : own) centres.push_back(R.centre(k % R.cols, k / R.cols));
+    for (const std::uint32_t k : m.own) centres.push_back(R.centre(k % R.cols, k / R.cols));
     o.polygon = convexHull(centres);
     o.perimeter = polygonPerimeter(o.polygon);
     o.diameter = feretDiameter(o.polygon);
     o.caliper = minimumWidth(o.polygon);
   }
-  d.outlineLevel = s.candidateDepth;
-  d.polygon = o.polygon;
-  d.perimeter = o.perimeter;
-  d.diameter = o.diameter;
-  d.caliperWidth = o.caliper;
-  d.elongation = o.caliper > 0 ? o.diameter / o.caliper : std::numeric_limits<double>::infinity();
+  d.outlineLevel = m.s.candidateDepth;
+  takeOutline(d, o, std::numeric_limits<double>::infinity());
+}
 
-  classify(d, s, P, flat, foot, sLo, sHi);
-  // A pothole's and a crack's depth and volume against the intact road at their own rim (UAV paper
-  // Figs. 12–13), where the reference surface may sit a little off; a rut's against the reference,
-  // which its heave and the other wheel path's rut would pull a rim plane off. No longer deeper than
-  // the noise allows against its rim, it is none.
-  RobustPlane rim = flat;
+// A pothole's and a crack's depth and volume against the intact road at their own rim (UAV paper
+// Figs. 12–13), where the reference surface may sit a little off; a rut's against the reference,
+// which its heave and the other wheel path's rut would pull a rim plane off. No longer deeper than
+// the noise allows against its rim, it is none. Returns the plane the depths are measured against.
+RobustPlane measureAgainstRim(Distress& d, Measuring& m) {
+  const DepthRaster& R = *m.s.raster;
   if (d.cls == DistressClass::Pothole) {
-    addDarkFloor(R, f);
-    d.area = static_cast<double>(foot.size()) * R.cell * R.cell;
+    addDarkFloor(R, m.f);
+    d.area = static_cast<double>(m.f.cells.size()) * R.cell * R.cell;
   }
-  if (d.cls == DistressClass::Pothole || d.cls == DistressClass::Crack) {
-    rim = rimPlane(s, foot, P);
-    d.rimPoints = rim.points;
-    d.rimSigma = rim.scale;
-    d.rimOffset = rim.height(d.centroid.x(), d.centroid.y());
-    const double bowl = d.bowl;
-    setDepths(d, depthMeasures(R, f, d, sLo, sHi, rim, P));
-    d.bowl = bowl;
-    if (!(d.maxDepth >= s.candidateDepth || d.maxCellDepth >= s.strongDepth)) d.cls = DistressClass::Intact;
+  if (d.cls != DistressClass::Pothole && d.cls != DistressClass::Crack) return referencePlane();
+  const RobustPlane rim = rimPlane(m.s, m.f.cells, m.P);
+  d.rimPoints = rim.points;
+  d.rimSigma = rim.scale;
+  d.rimOffset = rim.height(d.centroid.x(), d.centroid.y());
+  const double bowl = d.bowl;
+  setDepths(d, depthMeasures(R, m.f, d, m.across.lo, m.across.hi, rim, m.P));
+  d.bowl = bowl;
+  if (!(d.maxDepth >= m.s.candidateDepth || d.maxCellDepth >= m.s.strongDepth)) d.cls = DistressClass::Intact;
+  return rim;
+}
+
+// A pothole's walls are steep: the contour at the threshold runs outside them by up to half a cell
+// (a cell's mean mixes the wall's top and foot); at a fraction of the depth it runs on them. (The
+// field is the depth below the reference; the rim lies rimOffset above it.)
+void potholeShape(Distress& d, const Measuring& m, const RobustPlane& rim) {
+  const double level = std::max(m.s.candidateDepth, m.P.pothole.outlineLevel * d.maxDepth - d.rimOffset);
+  const Outline w = outlineAt(m.s, m.own, level, m.tolerance);
+  d.outlineLevel = level;
+  if (!w.polygon.empty()) takeOutline(d, w, d.elongation);
+  d.length = d.diameter;
+  d.width = d.caliperWidth;
+  d.volume += marginVolume(*m.s.raster, m.f.cells, rim, kPotholeMargin);
+}
+
+// A crack's cells are those deeper than the strong depth (which the median would flatten): its
+// outline is at that depth.
+void crackShape(Distress& d, const Measuring& m) {
+  if (d.maxCellDepth > m.s.strongDepth + d.rimOffset) {
+    d.outlineLevel = std::max(m.s.candidateDepth, m.s.strongDepth);
+    const Outline w = outlineAt(m.s, m.own, d.outlineLevel, m.tolerance);
+    if (!w.polygon.empty()) d.polygon = w.polygon, d.perimeter = w.perimeter, d.area = w.area;
   }
+  d.length = d.perimeter / 2;
+  d.width = d.perimeter > 0 ? 2 * d.area / d.perimeter : 0.0;
+  d.maxDepth = d.maxCellDepth; // narrower than the median filter, which would flatten it
+}
+
+} // namespace
+
+} // namespace detail
+
+double intactSlopeNoise(const DepthRaster& R, double band) {
+  std::vector<float> g;
+  const std::size_t step = std::max<std::size_t>(1, R.cells() / 200000);
+  for (std::size_t k = 0; k < R.cells(); k += step) {
+    const std::int64_t i = static_cast<std::int64_t>(k) % R.cols, j = static_cast<std::int64_t>(k) / R.cols;
+    if (i < 1 || j < 1 || i + 1 >= R.cols || j + 1 >= R.rows) continue;
+    const float c = R.filtered[k];
+    if (std::isnan(c) || std::abs(c) > band) continue;
+    const float l = R.filtered[R.index(i - 1, j)], r = R.filtered[R.index(i + 1, j)];
+    const float d = R.filtered[R.index(i, j - 1)], u = R.filtered[R.index(i, j + 1)];
+    if (std::isnan(l) || std::isnan(r) || std::isnan(d) || std::isnan(u)) continue;
+    g.push_back(static_cast<float>(std::hypot(r - l, u - d) / (2 * R.cell)));
+  }
+  if (g.empty()) return 0.0;
+  return static_cast<double>(detail::quantile(g, 0.9));
+}
+
+Distress measureDistress(const DistressScene& s, std::span<const std::uint32_t> members,
+                         const MeasureParams& P) {
+  using namespace detail;
+  const DepthRaster& R = *s.raster;
+  Distress d;
+  d.points = members.size();
+  if (members.empty()) return d;
+
+  Measuring m{.s = s,
+              .P = P,
+              .across = placeAxis(d, s.points, members, P),
+              .own = cellsOf(R, members),
+              .f = {},
+              .tolerance = P.outlineTolerance > 0 ? P.outlineTolerance : R.cell / 2};
+  m.f = footprintOf(R, m.own);
+  measureFootprint(d, m);
+  outlineAtCandidateDepth(d, m);
+  classify(d, s, P, referencePlane(), m.f.cells, m.across.lo, m.across.hi);
+  const RobustPlane rim = measureAgainstRim(d, m);
   if (d.cls == DistressClass::Pothole) {
-    // A pothole's walls are steep: the contour at the threshold runs outside them by up to half a
-    // cell (a cell's mean mixes the wall's top and foot); at a fraction of the depth it runs on them.
-    // (The field is the depth below the reference; the rim lies rimOffset above it.)
-    const double level = std::max(s.candidateDepth, P.pothole.outlineLevel * d.maxDepth - d.rimOffset);
-    Outline w = outlineAt(s, own, level, tolerance);
-    d.outlineLevel = level;
-    if (!w.polygon.empty()) {
-      d.polygon = w.polygon, d.perimeter = w.perimeter, d.diameter = w.diameter, d.caliperWidth = w.caliper;
-      d.elongation = w.caliper > 0 ? w.diameter / w.caliper : d.elongation;
-    }
-    d.length = d.diameter;
-    d.width = d.caliperWidth;
-    d.volume += marginVolume(R, foot, rim, kPotholeMargin);
+    potholeShape(d, m, rim);
   } else if (d.cls == DistressClass::Rut) {
     const double endDepth = std::max(P.rut.endDepth, 0.25 * s.candidateDepth);
-    d.length = std::max(d.extentAlong, rutLength(R, foot, d.axis, endDepth, P.rut.endReach, flat));
+    d.length =
+        std::max(d.extentAlong, rutLength(R, m.f.cells, d.axis, endDepth, P.rut.endReach, referencePlane()));
     d.width = d.length > 0 ? d.area / d.length : 0.0;
   } else if (d.cls == DistressClass::Crack) {
-    // A crack's cells are those deeper than the strong depth (which the median would flatten):
-    // its outline is at that depth.
-    if (d.maxCellDepth > s.strongDepth + d.rimOffset) {
-      d.outlineLevel = std::max(s.candidateDepth, s.strongDepth);
-      Outline w = outlineAt(s, own, d.outlineLevel, tolerance);
-      if (!w.polygon.empty()) d.polygon = w.polygon, d.perimeter = w.perimeter, d.area = w.area;
-    }
-    d.length = d.perimeter / 2;
-    d.width = d.perimeter > 0 ? 2 * d.area / d.perimeter : 0.0;
-    d.maxDepth = d.maxCellDepth; // narrower than the median filter, which would flatten it
+    crackShape(d, m);
   } else {
     d.length = d.extentAlong;
     d.width = d.extentAcross;
