@@ -44,6 +44,11 @@ target_include_directories(pavecloud
 target_link_libraries(pavecloud PUBLIC Eigen3::Eigen PRIVATE nanoflann::nanoflann TBB::tbb nlohmann_json::nlohmann_json GDAL::GDAL fmt::fmt)
 target_compile_options(pavecloud PRIVATE ${PAVE_WARNINGS})
 set_target_properties(pavecloud PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# Eigen, TBB and the standard library parsed once per target, not again in every file (they took up
+# to half of a file's compile time, and `make demo` compiles the library on a fresh machine).
+set(PAVE_PRECOMPILED <Eigen/Dense> <Eigen/Geometry> <tbb/parallel_for.h> <algorithm> <array> <cmath> <cstddef>
+    <cstdint> <functional> <limits> <map> <memory> <numeric> <optional> <span> <string> <string_view> <vector>)
+target_precompile_headers(pavecloud PRIVATE ${PAVE_PRECOMPILED})
 add_subdirectory(src/synth)
 add_subdirectory(src/eval)
 
@@ -64,6 +69,7 @@ target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pave
 target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_definitions(pavecloud-cli PRIVATE PAVE_VERSION="${PROJECT_VERSION}")
 target_compile_options(pavecloud-cli PRIVATE ${PAVE_WARNINGS})
+target_precompile_headers(pavecloud-cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> ${PAVE_PRECOMPILED})
 
 include(GNUInstallDirs)
 install(TARGETS pavecloud EXPORT pavecloudTargets)

@@ -35,6 +35,7 @@ add_executable(pavecloud-tests
 target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud pave::synth pave::eval GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
 target_compile_options(pavecloud-tests PRIVATE ${PAVE_WARNINGS})
+target_precompile_headers(pavecloud-tests PRIVATE <gtest/gtest.h> ${PAVE_PRECOMPILED})
 add_dependencies(pavecloud-tests pavecloud-cli)
 # The command the CLI tests run, the committed reference outputs (tests/data) and the source tree
 # (fuzz seeds, docs/report.schema.json), in a header only the tests that use them include (so the
