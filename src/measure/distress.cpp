@@ -284,6 +284,34 @@ double marginVolume(const DepthRaster& R, std::span<const std::uint32_t> foot, c
   return std::max(0.0, volume * R.cell * R.cell);
 }
 
+namespace {
+
+// Continuity (the rut rules' §2.3): the longest run of bins (of `bin` m along the axis) narrower
+// than the rut width `minWidth`, between wide-enough bins, and the rut on either side of it (bins wide
+// enough before and after); no bin wide enough: a gap the whole `extentAlong`.
+void continuity(std::span<const double> binArea, double bin, double minWidth, double extentAlong,
+                DepthMeasures& m) {
+  const std::size_t bins = binArea.size();
+  std::size_t first = bins, last = 0;
+  for (std::size_t b = 0; b < bins; ++b)
+    if (binArea[b] / bin >= minWidth) first = std::min(first, b), last = b;
+  if (first == bins) {
+    m.maxGap = extentAlong;
+    return;
+  }
+  std::size_t run = 0, longest = 0, wide = 0, wideBefore = 0;
+  for (std::size_t b = first; b <= last; ++b) {
+    const bool narrow = binArea[b] / bin < minWidth;
+    run = narrow ? run + 1 : 0;
+    if (run > longest) longest = run, wideBefore = wide;
+    wide += !narrow;
+  }
+  m.maxGap = static_cast<double>(longest) * bin;
+  m.gapFlank = longest ? static_cast<double>(std::min(wideBefore, wide - wideBefore)) * bin : 0.0;
+}
+
+} // namespace
+
 // The depth measures of a footprint below the reference surface raised by the rim plane `rim`
 // (its heights above the reference), and the shape the rut rules look at.
 DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Distress& d, double sLo,
@@ -339,24 +367,7 @@ DepthMeasures depthMeasures(const DepthRaster& R, const Footprint& f, const Dist
   for (const double v : binDeepest)
     if (std::isfinite(v)) total += v, ++n;
   m.rutDepth = n ? std::max(0.0, total / static_cast<double>(n)) : 0.0;
-  // Continuity: the longest run of bins narrower than the rut width, between wide-enough bins.
-  std::size_t first = bins, last = 0;
-  for (std::size_t b = 0; b < bins; ++b)
-    if (binArea[b] / bin >= P.rut.minWidth) first = std::min(first, b), last = b;
-  if (first == bins) {
-    m.maxGap = d.extentAlong;
-  } else {
-    // The longest gap, and the rut on either side of it (bins wide enough before and after).
-    std::size_t run = 0, longest = 0, wide = 0, wideBefore = 0;
-    for (std::size_t b = first; b <= last; ++b) {
-      const bool narrow = binArea[b] / bin < P.rut.minWidth;
-      run = narrow ? run + 1 : 0;
-      if (run > longest) longest = run, wideBefore = wide;
-      wide += !narrow;
-    }
-    m.maxGap = static_cast<double>(longest) * bin;
-    m.gapFlank = longest ? static_cast<double>(std::min(wideBefore, wide - wideBefore)) * bin : 0.0;
-  }
+  continuity(binArea, bin, P.rut.minWidth, d.extentAlong, m);
   return m;
 }
 
