@@ -7,6 +7,8 @@
 #include "pave/report.hpp"
 #include "pave/report_set.hpp"
 
+#include <fmt/format.h>
+
 #include <iostream>
 #include <map>
 #include <memory>
@@ -62,8 +64,9 @@ void addMethodOptions(CLI::App& cmd, DetectOptions& opt) {
          "--cdf-probability", p.uav.cdfProbability,
          "verticality-cdf: the cumulative probability of the threshold (the intact share of the road)")
       ->capture_default_str();
-  cmd.add_option("--normal-radius", p.uav.normalRadius,
-                 "m, verticality: normal radius (default 15 spacings)");
+  cmd.add_option(
+      "--normal-radius", p.uav.normalRadius,
+      fmt::format("m, verticality: normal radius (default {} spacings)", p.uav.normalRadiusSpacings));
   cmd.add_option("--straightedge", p.rutDepth.straightedge, "m, straightedge length")->capture_default_str();
   cmd.add_option("--interval", p.summary.interval, "m, length of the rut-depth summaries")
       ->capture_default_str();

@@ -35,12 +35,13 @@ enum class CandidateRule : std::uint8_t {
 std::string_view candidateRuleName(CandidateRule r); // "depth", "verticality-cdf"
 
 struct VerticalityParams {
-  double normalRadius = 0;   // m; 0: 15 point spacings (paper Table 5: 75 mm at 5 mm … 300 mm at 20 mm)
-  int normalReach = 8;       // cells, gridNormals' reach
-  double minNeighbours = 20; // expected points within the radius, at least (else too sparse)
-  double maxSpacing = 0.05;  // m, a sparser cloud cannot show a 0.1 m wide distress
-  RoadExtractionParams road; // road.grow is replaced by the normal radius
-  ReferenceParams reference; // of the road points: RANSAC and the intact surface
+  double normalRadius = 0;          // m; 0: normalRadiusSpacings point spacings
+  double normalRadiusSpacings = 15; // paper Table 5: 75 mm at 5 mm … 300 mm at 20 mm spacing
+  int normalReach = 8;              // cells, gridNormals' reach
+  double minNeighbours = 20;        // expected points within the radius, at least (else too sparse)
+  double maxSpacing = 0.05;         // m, a sparser cloud cannot show a 0.1 m wide distress
+  RoadExtractionParams road;        // road.grow is replaced by the normal radius
+  ReferenceParams reference;        // of the road points: RANSAC and the intact surface
   CandidateRule rule = CandidateRule::Depth;
   double cdfProbability = 0.90; // paper §3.3: 90 % of the road intact
   // Depth rule: deeper than depthSigmas robust σ of the intact road's filtered cells

@@ -49,7 +49,7 @@ double normalRadiusFor(const CloudStats& st, const VerticalityParams& p) {
         "too sparse: mean point spacing {:.1f} mm, more than the {:.0f} mm at which distress 0.1 m "
         "wide can be found",
         1e3 * st.spacing, 1e3 * p.maxSpacing));
-  const double radius = p.normalRadius > 0 ? p.normalRadius : 15 * st.spacing;
+  const double radius = p.normalRadius > 0 ? p.normalRadius : p.normalRadiusSpacings * st.spacing;
   const double expected = st.density * std::numbers::pi * radius * radius;
   if (expected < p.minNeighbours)
     fail(fmt::format("too sparse for the normal radius: {:.0f} mm holds {:.1f} points on average at {:.0f} "
