@@ -39,12 +39,12 @@
 //
 // Built as its own executable with a plain main(): the table is the result, not a counter.
 #include "bench_common.hpp"
-#include "pave/baselines.hpp"
 #include "pave/cluster.hpp"
 #include "pave/eval.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/raster.hpp"
-#include "pave/stitch.hpp"
+#include "pave/registration.hpp"
+#include "pave/segment.hpp"
 #include "pave/synth.hpp"
 
 #ifdef PAVE_HAVE_OPEN3D

@@ -11,7 +11,7 @@
 //   paper per-cell     features only with MatchParams::descriptor = Descriptor::Cell: the paper's
 //                      literal matching of each cell's own 1 × 9 wavelet level vector
 //   pavecloud FPFH     RegistrationMethod::Fpfh: pavecloud's own FPFH (descriptors as Open3D 0.16's,
-//                      its tutorial's parameters: pave/fpfh.hpp) + RANSAC + ICP on the height grids
+//                      its tutorial's parameters: pave/registration.hpp) + RANSAC + ICP on the height grids
 //   pavecloud ICP      RegistrationMethod::Icp: point-to-plane ICP on the height grids from the identity
 //   Open3D FPFH        Open3D 0.16 FPFH + RANSAC (registration_ransac_based_on_feature_matching) +
 //                      point-to-plane ICP, on the levelled frames (pave::levelPlane), voxel-downsampled
@@ -26,7 +26,7 @@
 #include "bench_common.hpp"
 #include "pave/eval.hpp"
 #include "pave/level.hpp"
-#include "pave/stitch.hpp"
+#include "pave/registration.hpp"
 #include "pave/synth.hpp"
 
 #ifdef PAVE_HAVE_OPEN3D

@@ -21,8 +21,8 @@
 #include "bench_common.hpp"
 #include "pave/cluster.hpp"
 #include "pave/eval.hpp"
+#include "pave/pipeline.hpp"
 #include "pave/synth.hpp"
-#include "pave/uav.hpp"
 
 #ifdef PAVE_HAVE_OPEN3D
 #include <open3d/geometry/PointCloud.h>

@@ -63,3 +63,16 @@ add_test(NAME package.find_package
 add_test(NAME Layers.EveryIncludeReachesDown
   COMMAND ${CMAKE_COMMAND} -DSOURCE=${PROJECT_SOURCE_DIR} -DDOC=docs/architecture.md
           -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+# The check can fail: on three small trees, an include reaching up, a second header of a module and
+# a module without its header.
+foreach(fixture IN ITEMS upward stray headless)
+  add_test(NAME Layers.Refuses.${fixture}
+    COMMAND ${CMAKE_COMMAND} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/data/layers/${fixture}
+            -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+endforeach()
+set_tests_properties(Layers.Refuses.upward PROPERTIES
+  PASS_REGULAR_EXPRESSION "bad.cpp: includes pave/pipeline.hpp \\(pipeline\\), a layer above core")
+set_tests_properties(Layers.Refuses.stray PROPERTIES
+  PASS_REGULAR_EXPRESSION "public header pave/rut.hpp names no module")
+set_tests_properties(Layers.Refuses.headless PROPERTIES
+  PASS_REGULAR_EXPRESSION "src/io: a module without its public header")

@@ -2,7 +2,7 @@
 // made by tests/data/make_fpfh_reference.cpp), normals, downsampling and matching against brute
 // force, and registration of a bumpy surface under a known motion.
 #include "paths.hpp"
-#include "pave/fpfh.hpp"
+#include "pave/registration.hpp"
 
 #include "motion.hpp"
 

@@ -1,4 +1,4 @@
-#include "pave/profile.hpp"
+#include "pave/measure.hpp"
 
 #include <gtest/gtest.h>
 

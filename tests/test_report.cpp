@@ -4,7 +4,6 @@
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"
-#include "pave/report_set.hpp"
 
 #include "report_patch.hpp"
 #include "scratch.hpp"

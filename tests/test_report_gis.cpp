@@ -2,7 +2,7 @@
 // UTM zone 33N with a known pothole, and finds them in the right CRS, place and units.
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include "cli_run.hpp"
 #include "report_patch.hpp"

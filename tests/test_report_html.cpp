@@ -3,7 +3,7 @@
 // progress bar only on a terminal.
 #include "paths.hpp"
 #include "pave/pipeline.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include "cli_run.hpp"
 #include "report_patch.hpp"

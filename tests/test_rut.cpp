@@ -3,7 +3,7 @@
 // against the truth of synthetic lanes (per-point precision, recall and F1 as in §3.3.1).
 #include "measure/distress_detail.hpp"
 #include "pave/geometry.hpp"
-#include "pave/rut.hpp"
+#include "pave/pipeline.hpp"
 #include "pave/synth.hpp"
 
 #include <gtest/gtest.h>

@@ -1,10 +1,10 @@
 // Segmentation scores and the baselines of issue 5 (structured-light paper §3.3.1–3.3.2): the
 // per-point scores against a brute-force count, the command against the library, and the two
 // baselines (RANSAC plane deviation, region growing) on shapes of known geometry.
-#include "pave/baselines.hpp"
 #include "pave/eval.hpp"
 #include "pave/io.hpp"
-#include "pave/rut.hpp"
+#include "pave/pipeline.hpp"
+#include "pave/segment.hpp"
 #include "pave/synth.hpp"
 
 #include "cli_run.hpp"

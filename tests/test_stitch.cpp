@@ -2,7 +2,7 @@
 // pave::registrationErrors, a frame from elsewhere refused and split off with its reason, and
 // `pavecloud stitch` with each --method as users script it.
 #include "pave/eval.hpp"
-#include "pave/stitch.hpp"
+#include "pave/registration.hpp"
 #include "pave/synth.hpp"
 
 #include "cli_run.hpp"

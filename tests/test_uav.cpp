@@ -4,8 +4,8 @@
 #include "pave/eval.hpp"
 #include "pave/geometry.hpp"
 #include "pave/io.hpp"
+#include "pave/pipeline.hpp"
 #include "pave/synth.hpp"
-#include "pave/uav.hpp"
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>

@@ -3,9 +3,9 @@
 // one-line reason on stderr and exits non-zero.
 #pragma once
 
-#include "pave/distress.hpp"
 #include "pave/io.hpp"
-#include "pave/stitch.hpp"
+#include "pave/measure.hpp"
+#include "pave/registration.hpp"
 
 #include <CLI/CLI.hpp>
 

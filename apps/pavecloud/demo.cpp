@@ -5,9 +5,8 @@
 
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
+#include "pave/registration.hpp"
 #include "pave/report.hpp"
-#include "pave/report_set.hpp"
-#include "pave/stitch.hpp"
 #include "pave/synth.hpp"
 
 #include <fmt/format.h>

@@ -5,7 +5,6 @@
 #include "pave/io.hpp"
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"
-#include "pave/report_set.hpp"
 
 #include <fmt/format.h>
 

@@ -6,8 +6,8 @@
 
 #include "pave/eval.hpp"
 #include "pave/io.hpp"
+#include "pave/pipeline.hpp"
 #include "pave/report.hpp"
-#include "pave/rut.hpp"
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>

@@ -2,8 +2,8 @@
 #include "commands.hpp"
 
 #include "pave/io.hpp"
+#include "pave/registration.hpp"
 #include "pave/report.hpp"
-#include "pave/stitch.hpp"
 
 #include <iostream>
 #include <memory>

@@ -3,9 +3,8 @@
 #include "progress.hpp"
 
 #include "pave/io.hpp"
+#include "pave/registration.hpp"
 #include "pave/report.hpp"
-#include "pave/report_set.hpp"
-#include "pave/stitch.hpp"
 
 #include <fmt/format.h>
 

@@ -1,16 +1,18 @@
-// Frame registration (structured-light paper §2.2): matched cell pairs from wavelet texture
-// features, the rigid motion by SVD (Kabsch, §2.2.3) made robust by RANSAC, refined by
-// point-to-plane ICP on the height grids.
+// The registration module (structured-light paper §2.1–2.2): structured-light frames registered
+// pair by pair and stitched into one full-lane section.
 //
-// Frames are levelled (z up, metres) before registration; a transform maps source (frame i)
-// coordinates into target (frame i − 1) coordinates. Thread-safety: pure functions; internal
-// TBB loops give results independent of the thread count.
+// In the order data flows: pair registration (wavelet texture matches, RANSAC/Kabsch, point-to-plane
+// ICP); the FPFH + RANSAC baseline (as Open3D 0.16); the sweep stitched into one section.
 #pragma once
 
 #include "pave/core.hpp"
+#include "pave/level.hpp"
+#include "pave/raster.hpp"
 #include "pave/wavelet.hpp"
 
+#include <cstddef>
 #include <cstdint>
+#include <numbers>
 #include <optional>
 #include <span>
 #include <string>
@@ -18,6 +20,15 @@
 #include <vector>
 
 namespace pave {
+
+// ==== Pair registration ==========================================================================
+// Frame registration (structured-light paper §2.2): matched cell pairs from wavelet texture
+// features, the rigid motion by SVD (Kabsch, §2.2.3) made robust by RANSAC, refined by
+// point-to-plane ICP on the height grids.
+//
+// Frames are levelled (z up, metres) before registration; a transform maps source (frame i)
+// coordinates into target (frame i − 1) coordinates. Thread-safety: pure functions; internal
+// TBB loops give results independent of the thread count.
 
 // §2.2.3 steps (1)–(5): the least-squares rotation and translation taking source[i] onto target[i].
 // A reflection is never returned. Needs at least 3 non-collinear pairs (throws pave::Error otherwise).
@@ -193,5 +204,232 @@ std::optional<CoverRim> findCoverRim(const HeightGrid& grid, const CoverRimParam
 
 // A grid of block means, `factor` cells per block side (NaN cells ignored).
 HeightGrid coarsen(const HeightGrid& grid, int factor);
+
+// ==== FPFH + RANSAC baseline =====================================================================
+// FPFH registration baseline: Fast Point Feature Histograms (Rusu, Blodow & Beetz, "Fast Point
+// Feature Histograms (FPFH) for 3D registration", ICRA 2009) matched between frames and made
+// robust by RANSAC, computed as Open3D 0.16 does (pipelines/registration/Feature.cpp), so that
+// `pavecloud stitch --method fpfh` runs the benchmark's Open3D baseline without Open3D.
+//
+// Pipeline (registerFpfh): voxel-grid downsampling; normals by PCA of a hybrid neighbourhood,
+// oriented up; FPFH on a wider hybrid neighbourhood; mutual nearest neighbours in the 33-D feature
+// space; 3-point RANSAC (ransacRigid with planarHypotheses = false). No ICP refinement: the
+// caller refines (icpPointToPlane on the height grids).
+//
+// Units: metres. Frames are levelled (z up) before registration; a transform maps source world
+// coordinates into target world coordinates. Descriptors are translation-invariant and computed
+// on a cloud's local coordinates. Thread-safety: pure functions; internal TBB loops give results
+// independent of the thread count.
+
+// A neighbourhood as Open3D's KDTreeSearchParamHybrid: the `maxNeighbours` nearest points, the
+// query point itself included, of those closer than `radius`.
+struct NeighbourSearch {
+  double radius = 0.0;   // m, strictly closer than this
+  int maxNeighbours = 0; // at most this many, nearest first
+};
+
+// One point per occupied voxel, the centroid of its points. The grid is Open3D's (VoxelDownSample):
+// cubes of side `voxel` from the cloud's minimum corner less half a voxel. Output order: voxels
+// sorted by index (x, then y, then z), so the result is deterministic. Keeps the origin, CRS and
+// coordinate type; attributes are not carried (a mean class label means nothing). An empty cloud
+// gives an empty one. Throws pave::Error when voxel is not a positive finite length, or so small
+// that a voxel index overflows.
+PointCloud voxelDownsample(const PointCloud& cloud, double voxel);
+
+struct NormalParams {
+  // Open3D EstimateNormals(KDTreeSearchParamHybrid(radius, max_nn)), as bench/bench_stitch.cpp
+  // calls it at its 3 mm voxel: 2.5 voxels, at most 30 neighbours.
+  NeighbourSearch search{0.0075, 30};
+  // Normals are flipped toward this direction (OrientNormalsToAlignWithDirection): levelled
+  // frames are z up. A point with fewer than 3 neighbours gets this direction as its normal.
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+};
+
+// Unit normals, one per point: the direction of least spread (PCA) of the hybrid neighbourhood.
+// Throws pave::Error when the search radius is not positive or maxNeighbours < 3.
+std::vector<Eigen::Vector3d> estimateNormals(const PointCloud& cloud, const NormalParams& params = {});
+
+struct FpfhFeatureParams {
+  // Open3D ComputeFPFHFeature(KDTreeSearchParamHybrid(radius, max_nn)) as the benchmark calls
+  // it: 5 voxels, at most 100 neighbours.
+  NeighbourSearch search{0.015, 100};
+};
+
+// FPFH descriptors, one 33-bin histogram per point: 3 sub-histograms of 11 bins over the pair
+// features (α: atan2 angle in [−π, π], φ: v·n₂ in [−1, 1], θ: n₁·d/‖d‖ in [−1, 1]). Each
+// sub-histogram of a point with neighbours sums to 200 (its SPFH sums to 100, and the weighted
+// neighbour SPFHs are normalised to 100); a point without neighbours has all zeros.
+struct FpfhDescriptors {
+  static constexpr int kBins = 11; // per sub-histogram
+  static constexpr int kDims = 33; // 3 sub-histograms
+  std::vector<double> values;      // size()·33, row-major: point i's histogram at [33 i, 33 i + 33)
+  std::size_t size() const { return values.size() / kDims; }
+  std::span<const double> at(std::size_t i) const { return {values.data() + i * kDims, std::size_t{kDims}}; }
+};
+
+// FPFH of every point of `cloud` with the given normals (used as given: unit length expected).
+// As Open3D 0.16: SPFH over the hybrid neighbourhood less the point itself, each pair adding
+// 100/(k − 1) to a bin; then FPFH = own SPFH + the neighbours' SPFHs weighted by 1/d² (Open3D
+// weights by the squared distance, where the paper writes 1/ω_k, ω_k the distance), normalised to
+// 100 per sub-histogram. Throws pave::Error when normals and points differ in number or the search
+// is invalid (radius ≤ 0, maxNeighbours < 2).
+FpfhDescriptors computeFpfh(const PointCloud& cloud, std::span<const Eigen::Vector3d> normals,
+                            const FpfhFeatureParams& params = {});
+
+// Nearest neighbours in feature space (L2, exact: a nanoflann k-d tree on the descriptors turned
+// onto their principal axes), source → target; with `mutual`, only the pairs that are each other's
+// nearest, unless fewer than 9 are (Open3D's fallback to all one-way pairs). Of equal descriptors
+// (smooth flat patches all give the same one) an arbitrary one is taken. Match::distance is the L2
+// feature distance.
+std::vector<Match> matchFpfh(const FpfhDescriptors& source, const FpfhDescriptors& target,
+                             bool mutual = true);
+
+struct FpfhParams {
+  // The defaults are the Open3D baseline's of bench/bench_stitch.cpp (Open3dParams, after Open3D's
+  // global-registration tutorial): 3 mm voxel, normals at 7.5 mm / 30, FPFH at 15 mm / 100, mutual
+  // filter, RANSAC inlier distance 4.5 mm (1.5 voxels), 100 000 iterations, no rotation prior.
+  double voxel = 0.003; // m, voxel-grid downsampling
+  NormalParams normals;
+  FpfhFeatureParams feature;
+  bool mutual = true; // keep mutual feature matches only
+  // Open3D's edge-length checker (0.9) is ransacRigid's own pair-distance test (within 2 inlier
+  // distances); its confidence stop (0.999) has no counterpart: all iterations run. Open3D scores a
+  // hypothesis by the source points landing near any target point, which on near-flat pavement any
+  // in-plane motion does (it returns wrong motions with fitness 0.5); ransacRigid counts agreeing
+  // matches instead, so a wrong motion is "not found". Open3D accepts 3 agreeing matches; here 30:
+  // among ~20 000 mutual matches of two frames a chance consensus of 9 was seen in 10⁵ samples,
+  // where true motions gather 45–180 (`pavecloud synth frames`, smooth and manhole, seed 1).
+  // Samples are cheap (most fail the pair-distance test before any fit): with 10⁷ iterations, ~2 s
+  // a pair, 6 of 7 adjacent pairs of that sweep register within 1 mm, against 0 of 7 with 10⁵.
+  RansacRigidParams ransac{.iterations = 100000,
+                           .inlierDistance = 0.0045,
+                           .minInliers = 30,
+                           .maxRotation = std::numbers::pi,
+                           .planarHypotheses = false,
+                           .seed = 1};
+};
+
+// A frame ready for FPFH registration: downsampled, with normals and descriptors.
+struct FpfhFrame {
+  PointCloud points;                    // the downsampled cloud (origin of the input)
+  std::vector<Eigen::Vector3d> normals; // unit, one per point, toward NormalParams::up
+  FpfhDescriptors descriptors;          // one per point
+};
+
+// Downsamples, estimates normals and computes FPFH. Throws pave::Error on an empty cloud or invalid
+// parameters. Describe each frame of a sweep once and register the frames pairwise.
+FpfhFrame describeFpfh(const PointCloud& cloud, const FpfhParams& params = {});
+
+// Matches the frames' descriptors and runs RANSAC on the matched points. RigidEstimate::inliers
+// index matchFpfh(source.descriptors, target.descriptors, params.mutual).
+RigidEstimate registerFpfh(const FpfhFrame& source, const FpfhFrame& target, const FpfhParams& params = {});
+
+// describeFpfh of both clouds, then registerFpfh: the motion taking source onto target.
+RigidEstimate registerFpfh(const PointCloud& source, const PointCloud& target, const FpfhParams& params = {});
+
+// ==== Stitching a sweep ==========================================================================
+// Full-section stitching of structured-light frames (structured-light paper §2.1–2.2): every frame
+// is levelled, rasterised and described by wavelet texture features; frame i is registered to
+// frame i − 1 along the sweep; the motions are composed into one section, whose overlapping cells
+// are merged, each taken from one frame only.
+//
+// Frames come as the sensor delivers them: camera coordinates, z = range toward the road, metres.
+// The section is z up, in the levelled frame of its first frame. A frame that cannot be registered
+// (too little overlap or texture) is reported with the reason, and a new section starts there:
+// frames are never silently misplaced. Thread-safety: a pure function (TBB inside).
+
+enum class RegistrationMethod : std::uint8_t {
+  Wavelet, // wavelet texture matching + RANSAC/Kabsch + point-to-plane ICP (pavecloud)
+  Icp,     // baseline: point-to-plane ICP from the identity
+  Fpfh,    // baseline: FPFH + RANSAC (above, as Open3D 0.16) + point-to-plane ICP
+};
+
+struct StitchParams {
+  RegistrationMethod method = RegistrationMethod::Wavelet;
+  LevelParams level;
+  RasterParams raster;
+  TextureParams texture;
+  MatchParams match;
+  RansacRigidParams ransac;
+  FpfhParams fpfh; // RegistrationMethod::Fpfh
+  IcpParams icp;
+  // Where feature matching fails, the dense correlation of the band images (correlateFrames) gives
+  // the coarse hypotheses instead.
+  bool denseFallback = true;
+  CorrelationParams correlation;
+  double minOverlap = 0.1; // fraction of a frame's cells over its predecessor after ICP, at least
+  // m, point-to-plane RMS after ICP, at most: correct pairs of the 0.1 mm-noise camera give
+  // 0.14 mm (0.2–0.27 mm over a manhole's edges); a smooth surface laid flat on another at a wrong
+  // place 0.3 mm and more, a wrong alignment on repetitive texture 0.4–1.7 mm.
+  double maxIcpRms = 0.0003;
+  double acceptIcpRms = 0.0002; // m, a hypothesis refined to this RMS is taken without trying the next
+  // More coarse hypotheses than this (dense correlation gives 24) are screened by ICP at the
+  // pyramid's coarsest level alone, at most screenIterations; the best refineHypotheses distinct
+  // fits of the screen, best first, are refined through the finer levels. The right fit settles
+  // in 5–15 iterations of the screen and screens best or nearly, and the finer levels cost about
+  // 10 times the coarsest.
+  int refineHypotheses = 4;
+  int screenIterations = 15;
+  // A fit up to maxDistinctIcpRms is also accepted when it is a distinct optimum: at most
+  // distinctRatio of the RMS of the best other fit, one that ends more than distinctDistance away
+  // (a frame corner). Over a manhole cover's rib lattice the right fit gives 0.32–0.37 mm (the ring
+  // gap is seen differently from each side) and the lattice's other periods 0.34–1.7 mm: where the
+  // runner-up is as good, the pair is ambiguous and refused rather than guessed.
+  double maxDistinctIcpRms = 0.0004; // m
+  double distinctRatio = 0.8;
+  double distinctDistance = 0.005; // m
+  double maxCoarseToFine = 0.02;   // m, ICP may move a frame corner this far from the coarse estimate
+  // A pair whose frames both see a manhole cover's rim (findCoverRim; radii within rimTolerance)
+  // is registered first from the rims' centres (its coarse estimate "cover rim"), and the fit must
+  // keep them within rimTolerance: a rim seen over 60–200° of arc gives its centre within 2–6 mm,
+  // and a cover's rib lattice repeats every 40 mm, so fits a period apart, which the surfaces alone
+  // cannot tell apart, are told apart by the rim.
+  bool coverRims = true;
+  CoverRimParams rim;
+  double rimTolerance = 0.01; // m
+};
+
+// How a pair's coarse estimate was found (POSES.json "coarse").
+enum class CoarseMethod : std::uint8_t { None, CoverRim, Features, Correlation, Fpfh };
+std::string_view coarseMethodName(CoarseMethod m); // "", "cover rim", "features", "correlation", "fpfh"
+
+struct PairRegistration {
+  bool registered = false;
+  std::string reason;                                     // why not, when not registered
+  CoarseMethod coarse = CoarseMethod::None;               // the last tried
+  std::size_t matches = 0;                                // feature matches
+  std::size_t inliers = 0;                                // RANSAC-consistent matches
+  double coarseRms = 0;                                   // m, RANSAC inlier RMS
+  double correlation = 0;                                 // best band-image correlation, when tried
+  double icpRms = 0;                                      // m, point-to-plane RMS after ICP
+  double overlap = 0;                                     // fraction of the frame over its predecessor
+  RigidTransform toPrevious = RigidTransform::Identity(); // levelled frame i → levelled frame i − 1
+};
+
+struct StageTimes {
+  double level = 0, raster = 0, features = 0, match = 0, ransac = 0, correlation = 0, icp = 0, merge = 0; // s
+  double total() const { return level + raster + features + match + ransac + correlation + icp + merge; }
+};
+
+struct Section {
+  std::vector<int> frames; // indices of its frames, in sweep order
+  PointCloud cloud;        // merged points, z up, each point from one frame only
+  HeightGrid grid;         // merged heights
+  Attribute frameOfPoint{"frame", ScalarType::Int32, {}}; // which frame each point of `cloud` came from
+  Attribute pointOfFrame{"point", ScalarType::Int32, {}}; // and its index in that frame's input
+};
+
+struct Stitched {
+  std::vector<RigidTransform> poses;   // per frame: raw frame coordinates → its section's coordinates
+  std::vector<int> sectionOf;          // per frame: index into `sections`
+  std::vector<Levelling> levelling;    // per frame
+  std::vector<PairRegistration> pairs; // pairs[i]: frame i onto frame i − 1 (pairs[0] unused)
+  std::vector<std::string> notes;      // e.g. fewer wavelet levels than asked
+  std::vector<Section> sections;
+  StageTimes times;
+};
+
+// Throws pave::Error when `frames` is empty or a frame has fewer than 3 points.
+Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
 
 } // namespace pave

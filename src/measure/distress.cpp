@@ -1,6 +1,6 @@
 // One cluster of candidates measured against the intact surface at its rim, outlined and classed
-// (see distress.hpp): the one measurement every detection path uses.
-#include "pave/distress.hpp"
+// (see measure.hpp): the one measurement every detection path uses.
+#include "pave/measure.hpp"
 
 #include "core/outline.hpp"
 #include "distress_detail.hpp"

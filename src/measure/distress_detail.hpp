@@ -2,8 +2,8 @@
 // walls and border, and the rules.
 #pragma once
 
-#include "pave/distress.hpp"
 #include "pave/geometry.hpp"
+#include "pave/measure.hpp"
 
 #include "core/cell_grid.hpp"
 

@@ -1,7 +1,7 @@
 // The footprint's walls and border, the classes (LTPP, ASTM D6433), crack pieces linked, severity.
 #include "distress_detail.hpp"
 #include "pave/geometry.hpp"
-#include "pave/profile.hpp"
+#include "pave/measure.hpp"
 
 #include <Eigen/Eigenvalues>
 

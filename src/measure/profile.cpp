@@ -14,7 +14,7 @@
 // O(n log² n), exact up to rounding.
 //
 // Wire. The upper hull of all samples by the monotone chain, O(n).
-#include "pave/profile.hpp"
+#include "pave/measure.hpp"
 
 #include <tbb/parallel_for.h>
 

@@ -1,4 +1,4 @@
-#include "pave/severity.hpp"
+#include "pave/measure.hpp"
 
 namespace pave {
 

@@ -2,8 +2,8 @@
 // DBSCAN: every cluster measured and classed, crack pieces linked, the points labelled.
 #pragma once
 
-#include "pave/distress.hpp"
-#include "pave/rut.hpp"
+#include "pave/measure.hpp"
+#include "pave/pipeline.hpp"
 
 #include <cstdint>
 #include <span>

@@ -1,9 +1,9 @@
 // Rut segmentation (structured-light paper §2.3), what `pavecloud detect --method ransac-dbscan`
 // runs: the reference surface (RANSAC, then the intact surface), the depth raster and its noise, the
 // candidates deeper than the noise allows, DBSCAN with Eps and MinPts by the silhouette (§2.3.2),
-// every cluster measured and classed (distress.hpp), the points labelled.
+// every cluster measured and classed (measure.hpp), the points labelled.
 #include "clusters.hpp"
-#include "pave/rut.hpp"
+#include "pave/pipeline.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -174,7 +174,7 @@ RutSegmentation segmentRuts(const PointCloud& cloud, const RutParams& params) {
   out.clusters = clusters.count;
   out.timings.dbscan = t.seconds();
 
-  // 3–4. Measure, class and label (distress.hpp).
+  // 3–4. Measure, class and label (measure.hpp).
   t.restart();
   const DistressScene scene{
       .points = points,

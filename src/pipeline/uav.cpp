@@ -1,6 +1,6 @@
 // The UAV method (paper Fig. 7): normals → road → distress points → DBSCAN → measure → classes.
-#include "pave/uav.hpp"
 #include "clusters.hpp"
+#include "pave/pipeline.hpp"
 
 #include "pave/geometry.hpp"
 
@@ -135,7 +135,7 @@ Clusters clusterDistressPoints(const PointCloud& cloud, const CloudStats& st, co
   return dbscan(PointsView{cx, cy, {}}, out.dbscan);
 }
 
-// Every cluster measured and classed (distress.hpp), in parallel, with its severity (LTPP, and ASTM
+// Every cluster measured and classed (measure.hpp), in parallel, with its severity (LTPP, and ASTM
 // D6433 for potholes); the points off the road NotRoad, the rest Intact where no distress takes them.
 void measureDistresses(const PointCloud& cloud, const RoadDepths& road,
                        std::span<const std::uint8_t> isCandidate, const DepthThresholds& depth,

@@ -1,6 +1,6 @@
 // FPFH registration baseline (Rusu et al. 2009) as Open3D 0.16 computes it.
-#include "pave/fpfh.hpp"
 #include "../core/cloud_tree.hpp"
+#include "pave/registration.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>

@@ -1,9 +1,9 @@
-// Pair registration inside the stitch (pave/stitch.hpp): a frame of the sweep as the stages see it,
+// Pair registration inside the stitch (pave/registration.hpp): a frame of the sweep as the stages see it,
 // and the registration of one frame onto its predecessor (pair.cpp). The sweep and the section
 // merge are stitch.cpp's.
 #pragma once
 
-#include "pave/stitch.hpp"
+#include "pave/registration.hpp"
 
 #include <optional>
 

@@ -1,6 +1,6 @@
 // The tables of the report set: distresses, transverse profiles, interval summaries (CSV).
 #include "frame.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <fmt/format.h>
 

@@ -2,7 +2,7 @@
 // (/vsimem, a unique name per call) and returned as bytes, so that the caller writes it atomically.
 #include "frame.hpp"
 #include "image.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <cpl_conv.h>
 #include <cpl_error.h>

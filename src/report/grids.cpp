@@ -1,5 +1,5 @@
 // The height raster and the depth below the reference surface, in the input's coordinates.
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <tbb/parallel_for.h>
 

@@ -1,6 +1,6 @@
 // The self-contained HTML report: the run, the pictures as data URIs, the tables; no network.
 #include "frame.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <fmt/format.h>
 

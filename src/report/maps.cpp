@@ -2,7 +2,7 @@
 // map with its colour bar; both with a scale bar and a north arrow.
 #include "frame.hpp"
 #include "map_view.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <fmt/format.h>
 

@@ -2,7 +2,7 @@
 // them), each with its wire line and, per wheel path, the straightedge resting on the profile and the
 // rut depth it measures.
 #include "image.hpp"
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <fmt/format.h>
 

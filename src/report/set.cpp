@@ -1,7 +1,6 @@
 // The whole report set: every file made in memory, then each written atomically.
 #include "pave/io.hpp"
 #include "pave/report.hpp"
-#include "pave/report_set.hpp"
 
 #include <algorithm>
 

@@ -1,5 +1,5 @@
 // Per-interval summaries along the lane: rut depths of the profiles and the distresses by centroid.
-#include "pave/report_set.hpp"
+#include "pave/report.hpp"
 
 #include <cmath>
 #include <map>

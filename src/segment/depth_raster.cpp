@@ -1,6 +1,6 @@
 // The depth raster of a road below its reference surface, and the intact surface's noise and
-// texture measured on it (see reference.hpp).
-#include "pave/reference.hpp"
+// texture measured on it (see segment.hpp).
+#include "pave/segment.hpp"
 
 #include "core/cell_grid.hpp"
 #include "pave/geometry.hpp"

@@ -1,7 +1,7 @@
 // The intact surface: a thin-plate smoothing correction to the RANSAC model on a lattice, fitted to
 // the cells' mean residuals by iteratively reweighted least squares (bisquare), stiff rounds first
-// (see reference.hpp).
-#include "pave/reference.hpp"
+// (see segment.hpp).
+#include "pave/segment.hpp"
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>

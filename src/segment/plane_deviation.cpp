@@ -1,7 +1,7 @@
 // Standard RANSAC plane deviation, the first baseline of the structured-light paper §3.3.2: "fits a
 // dominant plane to the pavement point cloud and detects rutting regions as deviations from the
 // fitted surface".
-#include "pave/baselines.hpp"
+#include "pave/segment.hpp"
 
 #include <cmath>
 

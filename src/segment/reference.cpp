@@ -1,7 +1,7 @@
 // The reference surface of the intact pavement (structured-light paper §2.3.1, Algorithm 1): RANSAC
 // hypotheses scored on a seeded sample, the consensus refit by least squares on its inliers
 // (fit–reject–refit, as the levelling of §2.1), then the depth of every point below it.
-#include "pave/reference.hpp"
+#include "pave/segment.hpp"
 
 #include "pave/geometry.hpp"
 

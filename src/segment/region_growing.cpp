@@ -3,7 +3,7 @@
 // second baseline of the structured-light paper §3.3.2: k-NN normals and curvature, regions grown
 // from the flattest unassigned point, the largest region the road, the regions below it the ruts.
 #include "../core/cloud_tree.hpp"
-#include "pave/baselines.hpp"
+#include "pave/segment.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <tbb/blocked_range.h>

@@ -1,0 +1,2 @@
+// core.hpp of the fixture.
+#pragma once
