@@ -295,11 +295,6 @@ struct DetectParams {
   RutSummaryParams summary;
 };
 
-// The height raster transverse profiles are taken from (Detection::grid): median heights in cells of
-// `cell`, or 1.5 point spacings where the points are sparser (`spacing`, m: the cloud's mean point
-// spacing where known, else 0 and found); the cloud z up, the grid in its world xy.
-HeightGrid profileGrid(const PointCloud& cloud, double cell = 0.002, double spacing = 0);
-
 // Throws pave::Error for an empty cloud, non-finite coordinates, or a cloud without a dominant road
 // surface (the message says what was found instead).
 Detection detectDistresses(const PointCloud& cloud, const DetectParams& params = {});

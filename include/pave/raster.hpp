@@ -45,4 +45,9 @@ struct Raster {
 // Throws pave::Error when the cloud is empty or the grid would exceed 2^31 cells.
 Raster rasterize(const PointCloud& cloud, const RasterParams& params = {});
 
+// The height raster transverse profiles are taken from (pave::Detection::grid): median heights in cells of
+// `cell`, or 1.5 point spacings where the points are sparser (`spacing`, m: the cloud's mean point
+// spacing where known, else 0 and found); the cloud z up, the grid in its world xy.
+HeightGrid profileGrid(const PointCloud& cloud, double cell = 0.002, double spacing = 0);
+
 } // namespace pave

@@ -197,14 +197,6 @@ std::string_view orientationName(Orientation o) {
   return names[static_cast<std::size_t>(o)];
 }
 
-HeightGrid profileGrid(const PointCloud& cloud, double cell, double spacing) {
-  RasterParams raster;
-  // A cell finer than the points leaves whole rows and columns empty, which no fill along rows or
-  // columns reaches: at least 1.5 point spacings.
-  raster.cell = std::max(cell, 1.5 * (spacing > 0 ? spacing : cloudStats(cloud).spacing));
-  return rasterize(cloud, raster).grid;
-}
-
 Detection detectDistresses(const PointCloud& input, const DetectParams& p) {
   if (input.size() == 0) fail("the cloud has no points");
   input.validate();

@@ -242,4 +242,12 @@ Raster rasterize(const PointCloud& cloud, const RasterParams& p) {
   return r;
 }
 
+HeightGrid profileGrid(const PointCloud& cloud, double cell, double spacing) {
+  RasterParams raster;
+  // A cell finer than the points leaves whole rows and columns empty, which no fill along rows or
+  // columns reaches: at least 1.5 point spacings.
+  raster.cell = std::max(cell, 1.5 * (spacing > 0 ? spacing : cloudStats(cloud).spacing));
+  return rasterize(cloud, raster).grid;
+}
+
 } // namespace pave
