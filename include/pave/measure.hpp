@@ -21,8 +21,8 @@ namespace pave {
 // ==== Severity ===================================================================================
 // Distress severity as pavement engineers rate it.
 //
-// Ruts: ASTM D6433 (PCI) rutting bands on the mean rut depth (pave::rutSeverity, below,
-// None below 6 mm).
+// Ruts: ASTM D6433 (PCI) rutting bands on the mean rut depth (pave::rutSeverity, None
+// below 6 mm).
 // Potholes: LTPP Distress Identification Manual (FHWA-HRT-13-092), by maximum depth: low ≤ 25 mm,
 // moderate > 25–50 mm, high > 50 mm. Cracks: LTPP, by mean width: low ≤ 6 mm, moderate > 6–19 mm,
 // high > 19 mm. Units: metres. Thread-safe: pure functions.
@@ -47,6 +47,17 @@ Severity crackSeverity(double width, const CrackSeverityBands& bands = {});
 // diameter 100–200, 200–450, 450–750 mm). A pothole wider than 750 mm rates medium up to 25 mm deep
 // and high beyond; None below 13 mm deep or 100 mm across (not a pothole by D6433).
 Severity potholeSeverityAstm(double maxDepth, double diameter);
+
+// PCI rutting severity (ASTM D6433, distress "rutting"; the US Army TM 5-623 alike), rated by the
+// mean rut depth under a straightedge: L 6–13 mm (1/4–1/2 in), M > 13–25 mm, H > 25 mm. Below
+// 6 mm the PCI records no rutting.
+struct RutSeverityBands {
+  double low = 0.006;      // m, least mean depth rated low
+  double moderate = 0.013; // m, mean depths above this are moderate
+  double high = 0.025;     // m, mean depths above this are high
+};
+
+Severity rutSeverity(double meanDepth, const RutSeverityBands& bands = {});
 
 // ==== Transverse profiles and rut depth ==========================================================
 // Transverse profiles and rut depth (issue 5 item 4): profiles across the lane taken from a
@@ -143,17 +154,6 @@ struct ProfileRuts {
 // straightedgeRuts and wireRuts of every profile, in parallel.
 std::vector<ProfileRuts> profileRuts(std::span<const TransverseProfile> profiles,
                                      const RutDepthParams& params = {});
-
-// PCI rutting severity (ASTM D6433, distress "rutting"; the US Army TM 5-623 alike), rated by the
-// mean rut depth under a straightedge: L 6–13 mm (1/4–1/2 in), M > 13–25 mm, H > 25 mm. Below
-// 6 mm the PCI records no rutting.
-struct RutSeverityBands {
-  double low = 0.006;      // m, least mean depth rated low
-  double moderate = 0.013; // m, mean depths above this are moderate
-  double high = 0.025;     // m, mean depths above this are high
-};
-
-Severity rutSeverity(double meanDepth, const RutSeverityBands& bands = {});
 
 enum class RutMethod : std::uint8_t { Straightedge, Wire };
 

@@ -338,13 +338,6 @@ std::vector<ProfileRuts> profileRuts(std::span<const TransverseProfile> profiles
   return out;
 }
 
-Severity rutSeverity(double meanDepth, const RutSeverityBands& bands) {
-  if (!(meanDepth >= bands.low)) return Severity::None;
-  if (meanDepth <= bands.moderate) return Severity::Low;
-  if (meanDepth <= bands.high) return Severity::Moderate;
-  return Severity::High;
-}
-
 std::vector<RutInterval> rutSummaries(std::span<const ProfileRuts> ruts, const RutSummaryParams& params) {
   if (!(params.interval > 0) || !std::isfinite(params.interval))
     throw rutError("summary interval must be positive, not " + std::to_string(params.interval));

@@ -31,4 +31,11 @@ Severity potholeSeverityAstm(double d, double diameter) {
   return table[row][col];
 }
 
+Severity rutSeverity(double meanDepth, const RutSeverityBands& bands) {
+  if (!(meanDepth >= bands.low)) return Severity::None;
+  if (meanDepth <= bands.moderate) return Severity::Low;
+  if (meanDepth <= bands.high) return Severity::Moderate;
+  return Severity::High;
+}
+
 } // namespace pave
