@@ -69,7 +69,10 @@ target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pave
 target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
 target_compile_definitions(pavecloud-cli PRIVATE PAVE_VERSION="${PROJECT_VERSION}")
 target_compile_options(pavecloud-cli PRIVATE ${PAVE_WARNINGS})
-target_precompile_headers(pavecloud-cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> ${PAVE_PRECOMPILED})
+# CLI11 2.1 is header-only with inline virtual functions: every file that builds a CLI::App compiles
+# all of them again (8 s a file at -O3). Two unity batches compile them twice instead of ten times,
+# and no precompiled header is worth its build for two files.
+set_target_properties(pavecloud-cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 5)
 
 include(GNUInstallDirs)
 install(TARGETS pavecloud EXPORT pavecloudTargets)
