@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <numbers>
 #include <random>
 
@@ -148,3 +149,26 @@ TEST(RansacPlane, RejectionBandIsTheScaledMedianAboveItsFloor) {
 }
 
 } // namespace
+
+// The levelling rotation against its definition: it takes the direction onto +z, is a proper
+// rotation, and is the least one (it turns about up × z, by the angle between them).
+TEST(RotationToZ, TakesTheDirectionOntoZAboutTheirCommonPerpendicular) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> g;
+  for (int k = 0; k < 200; ++k) {
+    Eigen::Vector3d up(g(rng), g(rng), g(rng));
+    if (k % 4 == 0) up = Eigen::Vector3d(1e-3 * g(rng), 1e-3 * g(rng), 1.0); // near level
+    if (k == 1) up = -Eigen::Vector3d::UnitZ();                              // upside down
+    const Eigen::Vector3d u = up.normalized();
+    const Eigen::Matrix3d R = pave::rotationToZ(up);
+    EXPECT_NEAR((R * u - Eigen::Vector3d::UnitZ()).norm(), 0, 1e-12) << k;
+    EXPECT_NEAR((R.transpose() * R - Eigen::Matrix3d::Identity()).norm(), 0, 1e-12) << k;
+    EXPECT_NEAR(R.determinant(), 1, 1e-12) << k;
+    const Eigen::Vector3d axis = u.cross(Eigen::Vector3d::UnitZ());
+    if (axis.norm() > 1e-6) {
+      EXPECT_NEAR((R * axis - axis).norm(), 0, 1e-12) << k;
+      const double angle = std::acos(std::clamp(R.trace() * 0.5 - 0.5, -1.0, 1.0));
+      EXPECT_NEAR(angle, std::acos(std::clamp(u.z(), -1.0, 1.0)), 1e-7) << k;
+    }
+  }
+}

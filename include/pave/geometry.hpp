@@ -1,7 +1,7 @@
 // Plane geometry every layer needs: polygons and their measures (area, perimeter, Feret diameter,
 // least width, smoothing and simplification of rings), convex and concave (alpha-shape) hulls, and
 // the bisquare-robust plane (UAV paper §3.3, refs. [68, 69]), and the RANSAC plane (Fischler &
-// Bolles 1981) with the fit–reject–refit band of its consensus.
+// Bolles 1981) with the fit–reject–refit band of its consensus, and the rotation that levels a normal.
 //
 // Units: metres, m². Frame: whatever the caller's points are in (local coordinates, z up).
 // Thread-safety: pure functions, safe to call concurrently.
@@ -49,6 +49,14 @@ struct AlphaShapeParams {
 // Returns the outer boundaries, counter-clockwise, the largest first. Empty for no points.
 std::vector<std::vector<Eigen::Vector2d>> alphaShape(std::span<const Eigen::Vector2d> points,
                                                      const AlphaShapeParams& params = {});
+
+// ---------------------------------------------------------------------------------------------
+// Levelling rotation
+
+// The least rotation taking the direction `up` onto +z (Eigen's Quaterniond::FromTwoVectors). For a
+// direction opposite to +z the axis is any horizontal one. Its own file: Eigen's version instantiates
+// a JacobiSVD that costs 9 s of compile in every file that calls it.
+Eigen::Matrix3d rotationToZ(const Eigen::Vector3d& up);
 
 // ---------------------------------------------------------------------------------------------
 // The bisquare-robust plane

@@ -97,8 +97,7 @@ Levelling levelPlane(const PointCloud& cloud, const LevelParams& params) {
   const Eigen::Matrix3d flip =
       n.z() < 0 ? Eigen::Matrix3d(Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()))
                 : Eigen::Matrix3d::Identity();
-  const Eigen::Matrix3d R =
-      Eigen::Quaterniond::FromTwoVectors(flip * n, Eigen::Vector3d::UnitZ()).toRotationMatrix() * flip;
+  const Eigen::Matrix3d R = rotationToZ(flip * n) * flip;
   out.transform = RigidTransform::Identity();
   out.transform.linear() = R;
   out.transform.translation() = -R * (cloud.origin + foot); // acts on world coordinates

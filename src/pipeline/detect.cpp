@@ -1,6 +1,7 @@
 // Units → orientation → method → profiles: what `pavecloud detect` runs.
 #include "pave/pipeline.hpp"
 
+#include "pave/geometry.hpp"
 #include "pave/raster.hpp"
 
 #include <fmt/format.h>
@@ -44,7 +45,7 @@ Eigen::Matrix3d axisToZ(UpAxis a) {
     return Eigen::AngleAxisd(std::numbers::pi, Eigen::Vector3d::UnitX()).toRotationMatrix();
   default: return Eigen::Matrix3d::Identity();
   }
-  return Eigen::Quaterniond::FromTwoVectors(v, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  return rotationToZ(v);
 }
 
 void refuseWall(const DominantPlane& plane, const DetectParams& p, const char* why) {
@@ -122,8 +123,7 @@ std::string levelTiltedScan(WorkingCloud& w, const DetectParams& p, Detection& o
   out.orientation = Orientation::Levelled;
   bool fromOrigin = false;
   const Eigen::Vector3d up = upOf(out.plane, fromOrigin);
-  const Eigen::Matrix3d R =
-      Eigen::Quaterniond::FromTwoVectors(up, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Matrix3d R = rotationToZ(up);
   w.apply(Eigen::Affine3d(R));
   LevelParams level = p.level;
   level.viewpoint = R * out.plane.point + Eigen::Vector3d(0, 0, 1e3); // far above: up stays up
