@@ -4,7 +4,7 @@ JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
 # Debian packages the library, the command and the tests need.
-DEPS       := cmake g++ make libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
+DEPS       := cmake g++ make ninja-build libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
               libgtest-dev libbenchmark-dev libgdal-dev libfmt-dev
 # For `make test` only: headless Chromium loads the HTML report (that test skips, saying why, when the
 # package cannot be installed).
@@ -34,8 +34,11 @@ endef
 deps:
 	$(call install_missing,$(DEPS))
 
+# Ninja keeps both cores busy across targets (make waits for a library before its users start).
+GENERATOR  ?= Ninja
+
 $(BUILD)/CMakeCache.txt: | deps
-	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
+	cmake -S . -B $(BUILD) -G "$(GENERATOR)" -DCMAKE_BUILD_TYPE=Release $(CMAKE_ARGS)
 
 build: deps $(BUILD)/CMakeCache.txt
 	cmake --build $(BUILD) -j $(JOBS)
