@@ -32,7 +32,8 @@ inline std::vector<pave::synth::Scenario> scenariosFromEnvironment() {
   const std::string list = s;
   for (std::size_t start = 0; start <= list.size();) {
     const std::size_t end = std::min(list.find(',', start), list.size());
-    if (end > start) out.push_back(pave::synth::parseScenario(list.substr(start, end - start)));
+    if (end > start && list.substr(start, end - start) != "none") // "none": no scenario
+      out.push_back(pave::synth::parseScenario(list.substr(start, end - start)));
     start = end + 1;
   }
   return out;

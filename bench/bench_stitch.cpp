@@ -2,7 +2,10 @@
 // sweeps with exact truth (issue 4): 8 frames of 640 × 512 with about 40 % overlap, the paper's three
 // scenarios (smooth, manhole, marking) × seeds 1..N (N = 10, or PAVE_BENCH_SEEDS; PAVE_BENCH_SCENARIOS
 // =smooth,manhole runs only those; PAVE_BENCH_METHODS=pavecloud,Open3D ICP only the rows whose
-// name contains one of those words).
+// name contains one of those words); and the variety sweeps of `synth frames --variety`
+// (synth::drawFrameSweep: scenario, texture, cover or grating, markings, camera tilt and height,
+// overlap and frame count drawn per sweep): PAVE_BENCH_VARIETY sweeps (default 30) from seed
+// PAVE_BENCH_VARIETY_FIRST (default 5001, a range never looked at while developing; 0 sweeps: none).
 //
 // Methods:
 //   pavecloud          stitchFrames with the default StitchParams (what `pavecloud stitch` ships)
@@ -28,6 +31,8 @@
 #include "pave/level.hpp"
 #include "pave/registration.hpp"
 #include "pave/synth.hpp"
+
+#include <optional>
 
 #ifdef PAVE_HAVE_OPEN3D
 #include <open3d/geometry/KDTreeSearchParam.h>
@@ -304,12 +309,35 @@ Run runOrNothing(const Method& method, const std::vector<pave::PointCloud>& fram
   return run;
 }
 
-// Every method on the sweep of one scenario (the si-th) and seed.
-void scoreSweep(const std::vector<Method>& methods, synth::Scenario scenario, std::size_t si, int seed,
+// A row of the table: sweeps of one scenario, or the variety sweeps.
+struct Row {
+  std::string name;
+  std::optional<synth::Scenario> scenario; // none: the variety sweeps
+  int firstSeed = 1, seeds = 0;
+};
+
+std::vector<Row> rowsFromEnvironment() {
+  std::vector<Row> rows;
+  const int seeds = seedsFromEnvironment();
+  for (synth::Scenario sc : scenariosFromEnvironment())
+    rows.push_back({std::string(synth::scenarioName(sc)), sc, 1, seeds});
+  const char* n = std::getenv("PAVE_BENCH_VARIETY");
+  const char* first = std::getenv("PAVE_BENCH_VARIETY_FIRST");
+  const int variety = n && *n ? std::atoi(n) : 30;
+  if (variety > 0)
+    rows.push_back({"variety", std::nullopt, first && *first ? std::atoi(first) : 5001, variety});
+  return rows;
+}
+
+// Every method on the sweep of one row (the si-th) and seed.
+void scoreSweep(const std::vector<Method>& methods, const Row& row, std::size_t si, int seed,
                 Tallies& tallies) {
   synth::FrameSweepParams sp;
   sp.seed = static_cast<std::uint64_t>(seed);
-  sp.lane.scenario = scenario;
+  if (row.scenario)
+    sp.lane.scenario = *row.scenario;
+  else
+    sp = synth::drawFrameSweep(sp);
   const pave::Stopwatch t;
   const synth::FrameSweep sweep = synth::makeFrameSweep(sp);
   std::vector<pave::PointCloud> frames;
@@ -318,8 +346,11 @@ void scoreSweep(const std::vector<Method>& methods, synth::Scenario scenario, st
     frames.push_back(f.cloud);
     truth.push_back(f.cameraToLane);
   }
-  std::fprintf(stderr, "%s seed %d: sweep made in %.1f s;",
-               std::string(synth::scenarioName(scenario)).c_str(), seed, t.seconds());
+  std::fprintf(
+      stderr, "%s seed %d (%s, %s, %zu frames, overlap %.2f): sweep made in %.1f s;", row.name.c_str(), seed,
+      std::string(synth::scenarioName(sp.lane.scenario)).c_str(),
+      std::string(synth::texturePresetName(sp.lane.texture.value_or(synth::TexturePreset::Dense))).c_str(),
+      sweep.frames.size(), sp.sweep.overlap, t.seconds());
   for (std::size_t m = 0; m < methods.size(); ++m) {
     const Run run = runOrNothing(methods[m], frames, truth);
     const pave::RegistrationErrors e = pave::registrationErrors(frames, run.poses, truth);
@@ -330,12 +361,11 @@ void scoreSweep(const std::vector<Method>& methods, synth::Scenario scenario, st
   std::fprintf(stderr, "\n");
 }
 
-void printTable2(int seeds, const std::vector<synth::Scenario>& scenarios, const std::vector<Method>& methods,
-                 const Tallies& tallies) {
-  std::printf(
-      "\nTable 2 (structured-light paper §3.2) on synthetic sweeps: 8 frames of 640 × 512, ~40 %% overlap, "
-      "seeds 1..%d per scenario\n",
-      seeds);
+void printTable2(const std::vector<Row>& rows, const std::vector<Method>& methods, const Tallies& tallies) {
+  std::printf("\nTable 2 (structured-light paper §3.2) on synthetic sweeps: frames of 640 × 512;");
+  for (const Row& r : rows)
+    std::printf(" %s seeds %d..%d", r.name.c_str(), r.firstSeed, r.firstSeed + r.seeds - 1);
+  std::printf(" (the scenarios: 8 frames, ~40 %% overlap; variety: drawn per sweep)\n");
   std::printf(
       "success: registered and mean P-P ≤ 2 mm against the truth; P-P, P-Pl: means over registered pairs "
       "(mm);\nP-Pl floor: P-Pl with the true motion (noise + texture); section: Kabsch-aligned section error "
@@ -343,28 +373,27 @@ void printTable2(int seeds, const std::vector<synth::Scenario>& scenarios, const
   std::printf("%-9s %-26s %6s %10s %9s %9s %9s %9s %9s %9s %9s %10s\n", "scenario", "method", "pairs",
               "registered", "success", "P-P", "P-P succ", "P-P worst", "P-Pl", "P-Pl flr", "section",
               "s/section");
-  for (std::size_t si = 0; si < scenarios.size(); ++si) {
+  for (std::size_t si = 0; si < rows.size(); ++si) {
     for (std::size_t m = 0; m < methods.size(); ++m) {
       const Tally& t = tallies.at({static_cast<int>(si), m});
-      std::printf("%-9s %-26s %6zu %10s %9s %s %s %s %s %s %s %10.3f\n",
-                  std::string(synth::scenarioName(scenarios[si])).c_str(), methods[m].name.c_str(), t.pairs,
-                  percent(t.registered, t.pairs).c_str(), percent(t.succeeded, t.pairs).c_str(),
-                  mm(t.pp, t.registered).c_str(), mm(t.ppSuccess, t.successCount).c_str(),
-                  mm(t.worst, t.registered ? 1 : 0).c_str(), mm(t.ppl, t.planeCount).c_str(),
-                  mm(t.floor, t.pairs).c_str(), mm(t.section, t.sectionCount).c_str(),
+      std::printf("%-9s %-26s %6zu %10s %9s %s %s %s %s %s %s %10.3f\n", rows[si].name.c_str(),
+                  methods[m].name.c_str(), t.pairs, percent(t.registered, t.pairs).c_str(),
+                  percent(t.succeeded, t.pairs).c_str(), mm(t.pp, t.registered).c_str(),
+                  mm(t.ppSuccess, t.successCount).c_str(), mm(t.worst, t.registered ? 1 : 0).c_str(),
+                  mm(t.ppl, t.planeCount).c_str(), mm(t.floor, t.pairs).c_str(),
+                  mm(t.section, t.sectionCount).c_str(),
                   t.sweeps ? t.seconds / static_cast<double>(t.sweeps) : 0.0);
     }
   }
 }
 
-void printStageTimes(const std::vector<synth::Scenario>& scenarios, const std::vector<Method>& methods,
+void printStageTimes(const std::vector<Row>& rows, const std::vector<Method>& methods,
                      const Tallies& tallies) {
   std::printf("\nStage times, mean per section (s)\n");
   for (std::size_t m = 0; m < methods.size(); ++m) {
-    for (std::size_t si = 0; si < scenarios.size(); ++si) {
+    for (std::size_t si = 0; si < rows.size(); ++si) {
       const Tally& t = tallies.at({static_cast<int>(si), m});
-      std::printf("%-9s %-26s", std::string(synth::scenarioName(scenarios[si])).c_str(),
-                  methods[m].name.c_str());
+      std::printf("%-9s %-26s", rows[si].name.c_str(), methods[m].name.c_str());
       for (const std::string& name : t.stageOrder)
         std::printf("  %s %.3f", name.c_str(), t.stages.at(name) / static_cast<double>(t.sweeps));
       std::printf("  | total %.3f\n", t.seconds / static_cast<double>(t.sweeps));
@@ -372,11 +401,22 @@ void printStageTimes(const std::vector<synth::Scenario>& scenarios, const std::v
   }
 }
 
-// Issue 4's acceptance for the shipped method (the first row), reported, not assumed.
-void printAcceptance(std::size_t scenarios, const Tallies& tallies) {
+// Issue 4's acceptance for the shipped method (the first method) on the scenarios, and issue 16's on
+// the variety sweeps, reported, not assumed.
+void printAcceptance(const std::vector<Row>& rows, const Tallies& tallies) {
   std::size_t pairs = 0, succeeded = 0, registered = 0, sweeps = 0;
   double pp = 0, seconds = 0;
-  for (std::size_t si = 0; si < scenarios; ++si) {
+  for (std::size_t si = 0; si < rows.size(); ++si) {
+    if (!rows[si].scenario) {
+      const Tally& t = tallies.at({static_cast<int>(si), 0});
+      const double mean = t.registered ? t.pp / static_cast<double>(t.registered) : NAN;
+      std::printf(
+          "\nacceptance (issue 16), pavecloud (shipped) on %zu variety pairs: misplaced (> 2 mm) %zu, "
+          "refused %zu, mean P-P %.3f mm (≥ 200 pairs, 0, 0, ≤ 0.05 mm: %s)\n",
+          t.pairs, t.registered - t.succeeded, t.pairs - t.registered, 1e3 * mean,
+          t.pairs >= 200 && t.succeeded == t.pairs && mean <= 0.00005 ? "yes" : "NO");
+      continue;
+    }
     const Tally& t = tallies.at({static_cast<int>(si), 0});
     pairs += t.pairs;
     succeeded += t.succeeded;
@@ -395,15 +435,15 @@ void printAcceptance(std::size_t scenarios, const Tallies& tallies) {
 }
 
 int run() {
-  const int seeds = seedsFromEnvironment();
   const std::vector<Method> methods = methodsFromEnvironment();
-  const std::vector<synth::Scenario> scenarios = scenariosFromEnvironment();
+  const std::vector<Row> rows = rowsFromEnvironment();
   Tallies tallies;
-  for (std::size_t si = 0; si < scenarios.size(); ++si)
-    for (int seed = 1; seed <= seeds; ++seed) scoreSweep(methods, scenarios[si], si, seed, tallies);
-  printTable2(seeds, scenarios, methods, tallies);
-  printStageTimes(scenarios, methods, tallies);
-  printAcceptance(scenarios.size(), tallies);
+  for (std::size_t si = 0; si < rows.size(); ++si)
+    for (int seed = rows[si].firstSeed; seed < rows[si].firstSeed + rows[si].seeds; ++seed)
+      scoreSweep(methods, rows[si], si, seed, tallies);
+  printTable2(rows, methods, tallies);
+  printStageTimes(rows, methods, tallies);
+  printAcceptance(rows, tallies);
 #ifndef PAVE_HAVE_OPEN3D
   std::printf("(built without Open3D: install libopen3d-dev and reconfigure for the Open3D baselines)\n");
 #endif

@@ -819,3 +819,121 @@ TEST(SynthRoad, VarietyDrawsGradesSurfacesSidesAndCounts) {
     EXPECT_EQ(building > 0, wall);
   }
 }
+
+// A gully grating: bars at the cover's top every period, slots open down to gapDepth between them;
+// the ray march's height agrees with the full evaluation and the index bounds hold the slots.
+TEST(SynthSurface, GratingSlotsAreOpenBetweenItsBars) {
+  SurfaceParams p = flatLane(1.0, 1.0);
+  Manhole g;
+  g.centre = {0.5, 0.5};
+  g.shape = CoverShape::Square;
+  g.pattern = CoverPattern::Grating;
+  g.coverDiameter = 0.4;
+  g.patternPeriod = 0.04;
+  g.patternLine = 0.012;
+  g.patternHeight = 0;
+  g.gapDepth = 0.08;
+  g.patternAngle = 0.0;
+  p.manholes = {g};
+  const Surface s = makeSurface(p);
+  const detail::SurfaceData& d = s.data();
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.2, 0.8);
+  for (int k = 0; k < 50000; ++k) {
+    const double x = u(rng), y = u(rng);
+    ASSERT_EQ(s.height(x, y), s.sample(x, y).z);
+    const int b = d.binOf(x, y);
+    ASSERT_GE(b, 0);
+    ASSERT_GE(s.height(x, y), d.binLo[static_cast<std::size_t>(b)]) << x << ", " << y;
+    ASSERT_LE(s.height(x, y), d.binHi[static_cast<std::size_t>(b)]) << x << ", " << y;
+  }
+  // Across the bars (u = x − centre): a bar where u mod P < line, a slot elsewhere.
+  int bars = 0, slots = 0;
+  for (double dx = -0.19; dx < 0.19; dx += 0.001) {
+    const double x = 0.5 + dx, rel = s.height(x, 0.5) - s.baseHeight(x, 0.5);
+    const double m = dx / g.patternPeriod - std::floor(dx / g.patternPeriod);
+    if (m * g.patternPeriod < g.patternLine - 1e-9) {
+      EXPECT_NEAR(rel, g.coverOffset, 1e-9) << dx;
+      ++bars;
+    } else if (m * g.patternPeriod > g.patternLine + 1e-9) {
+      EXPECT_NEAR(rel, -g.gapDepth, 1e-9) << dx;
+      ++slots;
+    }
+  }
+  EXPECT_GT(bars, 80);
+  EXPECT_GT(slots, 200);
+}
+
+// drawFrameSweep varies every sweep within its stated ranges, and every scenario and texture occurs.
+TEST(SynthFrames, VarietyDrawsEveryScenarioAndTextureWithinTheStatedRanges) {
+  std::set<Scenario> scenarios;
+  std::set<TexturePreset> textures;
+  std::set<CoverShape> shapes;
+  std::set<CoverPattern> patterns;
+  for (std::uint64_t seed = 1; seed <= 200; ++seed) {
+    FrameSweepParams base;
+    base.seed = seed;
+    const FrameSweepParams p = drawFrameSweep(base);
+    ASSERT_TRUE(p.lane.variety);
+    scenarios.insert(p.lane.scenario);
+    textures.insert(p.lane.texture.value());
+    EXPECT_LE(std::abs(p.lane.crossSlope), 0.04);
+    EXPECT_LE(std::abs(p.lane.grade), 0.06);
+    EXPECT_LE(std::hypot(p.sweep.roll, p.sweep.pitch), 6 * std::numbers::pi / 180 + 1e-12);
+    EXPECT_LE(std::abs(p.camera.workingDistance - 0.6), 0.05 + 1e-12);
+    EXPECT_GE(p.sweep.overlap, 0.25);
+    EXPECT_LE(p.sweep.overlap, 0.60);
+    // The frames span the lane.
+    const double footprint = 2 * p.camera.workingDistance * std::tan(p.camera.fovX / 2);
+    EXPECT_GE((p.sweep.frames - 1) * footprint * (1 - p.sweep.overlap) + footprint, p.lane.width) << seed;
+    const SurfaceParams sp = laneSurface(p.lane, p.seed);
+    for (const Manhole& m : sp.manholes) {
+      shapes.insert(m.shape);
+      patterns.insert(m.pattern);
+      if (m.pattern == CoverPattern::Grating) {
+        EXPECT_EQ(p.lane.scenario, Scenario::Grating);
+        EXPECT_GE(m.coverDiameter, 0.3);
+        EXPECT_LE(m.coverDiameter, 0.6);
+      } else {
+        EXPECT_GE(m.coverDiameter, 0.5);
+        EXPECT_LE(m.coverDiameter, 0.9);
+        EXPECT_GE(m.gap, 0.003);
+        EXPECT_LE(m.gap, 0.020);
+        EXPECT_GE(m.gapDepth, 0.005);
+        EXPECT_LE(m.gapDepth, 0.030);
+      }
+    }
+    for (const Marking& m : sp.markings) {
+      EXPECT_GE(m.width, 0.10);
+      EXPECT_LE(m.width, 0.30);
+      EXPECT_GE(m.thickness, 0.0005);
+      EXPECT_LE(m.thickness, 0.003);
+      EXPECT_LE(m.edge, 0.008);
+    }
+  }
+  EXPECT_EQ(scenarios.size(), 4u);
+  EXPECT_EQ(textures.size(), kTexturePresets.size());
+  EXPECT_EQ(shapes.size(), 2u);
+  EXPECT_EQ(patterns.size(), 4u);
+}
+
+// `synth frames --variety`: the draw is in truth.json, and an option given explicitly wins.
+TEST(SynthCli, FramesVarietyWritesItsDrawAndKeepsAnOptionGiven) {
+  test::Scratch dir;
+  const std::string cmd = std::string(PAVE_CLI) +
+                          " -q synth frames --variety --seed 4 --frames 2 --columns 64 --rows 52 "
+                          "--texture-cell 0.002 -o " +
+                          (dir / "v").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream in(dir / "v" / "truth.json");
+  const nlohmann::json truth = nlohmann::json::parse(in);
+  FrameSweepParams base;
+  base.seed = 4;
+  const FrameSweepParams drawn = drawFrameSweep(base);
+  EXPECT_EQ(truth.at("variety"), true);
+  EXPECT_EQ(truth.at("scenario"), std::string(scenarioName(drawn.lane.scenario)));
+  EXPECT_EQ(truth.at("sweep").at("frames"), 2); // given, not drawn
+  EXPECT_DOUBLE_EQ(truth.at("sweep").at("overlap").get<double>(), drawn.sweep.overlap);
+  EXPECT_DOUBLE_EQ(truth.at("sweep").at("roll_rad").get<double>(), drawn.sweep.roll);
+  EXPECT_TRUE(fs::exists(dir / "v" / "frame_001.ply"));
+}

@@ -16,6 +16,7 @@ namespace {
 struct FramesOptions {
   synth::FrameSweepParams params;
   std::string output, scenario = std::string(synth::scenarioName(params.lane.scenario)), texture;
+  bool variety = false;
 };
 
 struct RoadOptions {
@@ -52,8 +53,9 @@ void addFrames(CLI::App& synthCmd, const Globals& globals) {
                 "frame_NNN_labels.ply, poses.json, truth.json");
   c->add_option("-o,--output", o->output, "output directory (created)")->required();
   c->add_option("--seed", p.seed, "random seed; the same seed gives the same bytes")->capture_default_str();
-  c->add_option("--scenario", o->scenario, "smooth | manhole | marking (the first paper's three scenes)")
-      ->check(CLI::IsMember({"smooth", "manhole", "marking"}))
+  c->add_option("--scenario", o->scenario,
+                "smooth | manhole | marking (the first paper's three scenes) | grating (a gully grating)")
+      ->check(CLI::IsMember({"smooth", "manhole", "marking", "grating"}))
       ->capture_default_str();
   c->add_option("--texture", o->texture, kTextures + " (default: smooth for the smooth scenario, else dense)")
       ->check(CLI::IsMember(synth::texturePresetNames()));
@@ -97,18 +99,31 @@ void addFrames(CLI::App& synthCmd, const Globals& globals) {
   c->add_option("--dropout", p.camera.dropout, "pixels lost at random (fraction)")->capture_default_str();
   c->add_option("--outliers", p.camera.outliers, "pixels returned as spikes (fraction)")
       ->capture_default_str();
-  c->callback([o, &globals] {
+  c->add_flag("--variety", o->variety,
+              "draw the sweep from the seed: scenario, texture, slopes, the cover, grating or markings, the "
+              "camera's tilt (up to 6°) and height (±50 mm), the overlap (25–60 %) and the frames that span "
+              "the lane (options given explicitly still win)");
+  c->callback([o, c, &globals] {
     const Stopwatch start;
     synth::FrameSweepParams params = o->params;
-    params.lane.scenario = synth::parseScenario(o->scenario);
+    if (o->variety) { // every drawn value, except where an option was given
+      synth::FrameSweepParams drawn = synth::drawFrameSweep(params);
+      if (c->count("--frames") > 0) drawn.sweep.frames = params.sweep.frames;
+      if (c->count("--overlap") > 0) drawn.sweep.overlap = params.sweep.overlap;
+      if (c->count("--distance") > 0) drawn.camera.workingDistance = params.camera.workingDistance;
+      if (c->count("--cross-slope") > 0) drawn.lane.crossSlope = params.lane.crossSlope;
+      if (c->count("--grade") > 0) drawn.lane.grade = params.lane.grade;
+      params = drawn;
+    }
+    if (!o->variety || c->count("--scenario") > 0) params.lane.scenario = synth::parseScenario(o->scenario);
     if (!o->texture.empty()) params.lane.texture = synth::parseTexturePreset(o->texture);
     const synth::FrameSweep sweep = synth::makeFrameSweep(params);
     synth::writeFrameSweep(sweep, o->output);
     std::size_t points = 0;
     for (const auto& f : sweep.frames) points += f.cloud.size();
     globals.log() << "synth frames: " << sweep.frames.size() << " frames, " << points << " points, "
-                  << sweep.distresses.size() << " distresses (" << o->scenario << ") -> " << o->output
-                  << " in " << start.seconds() << " s\n";
+                  << sweep.distresses.size() << " distresses (" << synth::scenarioName(params.lane.scenario)
+                  << ") -> " << o->output << " in " << start.seconds() << " s\n";
   });
 }
 

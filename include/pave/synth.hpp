@@ -137,9 +137,11 @@ struct Crack {
 };
 
 // A manhole cover's outline (a square one's sides along the pattern's axes) and its anti-slip pattern:
-// a grid of ribs, raised squares of half the period in a chequerboard, or none.
+// a grid of ribs, raised squares of half the period in a chequerboard, or none. A gully grating is a
+// cover of parallel bars (patternLine wide, one per patternPeriod, along the pattern's v axis) over
+// slots open down to gapDepth.
 enum class CoverShape : std::uint8_t { Round, Square };
-enum class CoverPattern : std::uint8_t { Ribbed, Chequered, Plain };
+enum class CoverPattern : std::uint8_t { Ribbed, Chequered, Plain, Grating };
 
 // A manhole: a cover with a raised anti-slip pattern, a deep gap ring, a steel frame (sharp edges).
 struct Manhole {
@@ -284,9 +286,10 @@ struct DistressRanges {
   double branchChance = 0.5;                                  // probability a crack branches
 };
 
-// The first paper's three scenarios (§3.2): smooth low-texture pavement, a manhole cover, a marked section.
-enum class Scenario { Smooth, Manhole, Marking };
-std::string_view scenarioName(Scenario s);     // "smooth", "manhole", "marking"
+// The first paper's three scenarios (§3.2): smooth low-texture pavement, a manhole cover, a marked
+// section; and a gully grating in the lane.
+enum class Scenario { Smooth, Manhole, Marking, Grating };
+std::string_view scenarioName(Scenario s);     // "smooth", "manhole", "marking", "grating"
 Scenario parseScenario(std::string_view name); // throws pave::Error on an unknown name
 
 // A lane for a frame sweep: ruts along both wheel paths spanning the lane, potholes and cracks nearby
@@ -305,6 +308,10 @@ struct LaneParams {
   double trackWidth = 1.8;                // m, between the two wheel paths' centres
   DistressRanges ranges{
       .potholeDiameterMin = 0.15, .potholeDiameterMax = 0.4, .crackLengthMin = 0.15, .crackLengthMax = 0.5};
+  // Covers and markings drawn from the wide ranges of drawFrameSweep (round or square covers of
+  // 0.5–0.9 m, gaps 3–20 mm wide and 5–30 mm deep, ribbed, chequered or plain; markings 0.1–0.3 m
+  // wide, raised 0.5–3 mm, with edges of 1–8 mm) instead of the paper-like ones.
+  bool variety = false;
 };
 SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed);
 
@@ -335,6 +342,7 @@ struct SweepParams {
   double heightJitter = 0.01;   // m, σ of the working distance
   double tiltJitter = 0.0175;   // rad, σ of roll and of pitch (1°)
   double yawJitter = 0.035;     // rad, σ of the rotation about the vertical (2°)
+  double roll = 0, pitch = 0;   // rad, the camera's mean tilt about the lane's y and x axes, every frame
 };
 
 // One frame as the sensor delivers it, plus its truth (not in the frame file).
@@ -411,6 +419,13 @@ struct FrameSweep {
   std::vector<DistressTruth> distresses; // lane frame
 };
 FrameSweep makeFrameSweep(const FrameSweepParams& params = {});
+
+// `params` with the sweep drawn from params.seed (lane.variety set), varied more than roads are: the
+// scenario (smooth, manhole, marking, grating), the texture (all six presets), cross slope 0–4 % either
+// way, grade ±6 %, the cover or grating and the markings from LaneParams::variety's ranges, a camera
+// tilted up to 6° in any direction, its working distance ±50 mm, overlap 25–60 % and as many frames
+// as span the lane at that overlap. The camera model, noise and truth settings are kept.
+FrameSweepParams drawFrameSweep(const FrameSweepParams& params);
 
 // The truth document (schema "pavecloud.synth.frames/1", see docs/synth.md).
 std::string frameSweepTruthJson(const FrameSweep& sweep);

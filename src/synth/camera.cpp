@@ -5,8 +5,10 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 namespace pave::synth {
 
@@ -220,7 +222,8 @@ std::vector<RigidTransform> sweepPoses(const Surface& surface, const CameraParam
         p.width / 2 + (i - (sweep.frames - 1) / 2.0) * step + sweep.positionJitter * rng.normal();
     const double y = p.length / 2 + sweep.positionJitter * rng.normal();
     const double z = surface.baseHeight(x, y) + camera.workingDistance + sweep.heightJitter * rng.normal();
-    const double roll = sweep.tiltJitter * rng.normal(), pitch = sweep.tiltJitter * rng.normal();
+    const double roll = sweep.roll + sweep.tiltJitter * rng.normal();
+    const double pitch = sweep.pitch + sweep.tiltJitter * rng.normal();
     const double yaw = sweep.yawJitter * rng.normal();
     RigidTransform T = RigidTransform::Identity();
     T.linear() = (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) *
@@ -384,6 +387,28 @@ FrameSweep makeFrameSweep(const FrameSweepParams& params) {
     s.frames.push_back(renderFrame(s.surface, poses[i], params.camera, key(params.seed, 100 + i)));
   s.distresses = measureDistresses(s.surface, params.truth);
   return s;
+}
+
+FrameSweepParams drawFrameSweep(const FrameSweepParams& params) {
+  FrameSweepParams p = params;
+  Rng rng(key(params.seed, 0x7a51e7));
+  LaneParams& lane = p.lane;
+  lane.variety = true;
+  constexpr std::array scenarios{Scenario::Smooth, Scenario::Manhole, Scenario::Marking, Scenario::Grating};
+  lane.scenario = scenarios[rng.below(scenarios.size())];
+  lane.texture = kTexturePresets[rng.below(kTexturePresets.size())];
+  lane.crossSlope = rng.uniform(0, 0.04) * (rng.chance(0.5) ? 1 : -1);
+  lane.grade = rng.uniform(-0.06, 0.06);
+  p.camera.workingDistance += rng.uniform(-0.05, 0.05);
+  const double tilt = rng.uniform(0, 6 * std::numbers::pi / 180),
+               toward = rng.uniform(0, 2 * std::numbers::pi);
+  p.sweep.roll = tilt * std::cos(toward);
+  p.sweep.pitch = tilt * std::sin(toward);
+  p.sweep.overlap = rng.uniform(0.25, 0.60);
+  const double footprint = 2 * p.camera.workingDistance * std::tan(p.camera.fovX / 2);
+  const double step = footprint * (1 - p.sweep.overlap);
+  p.sweep.frames = std::max(2, static_cast<int>(std::ceil((lane.width - footprint) / step)) + 1);
+  return p;
 }
 
 } // namespace pave::synth

@@ -190,6 +190,10 @@ struct CoverRanges {
   double frameWidthMin = 0.04, frameWidthMax = 0.07;    // m
 };
 Manhole drawManhole(Rng& rng, const CoverRanges& r);
+// A cover from the wide ranges of LaneParams::variety: round or square, any pattern, gap 3–20 mm wide.
+Manhole drawVarietyCover(Rng& rng);
+// A square gully grating of 0.3–0.6 m: bars 8–15 mm wide every 30–50 mm over slots 50–100 mm deep.
+Manhole drawGrating(Rng& rng);
 // A pothole centred at the origin.
 Pothole drawPothole(Rng& rng, const DistressRanges& r, int id);
 // A crack whose main branch starts at the origin, straight or meandering, branching with the chance.

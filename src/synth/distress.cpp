@@ -11,14 +11,16 @@ std::string_view scenarioName(Scenario s) {
   case Scenario::Smooth: return "smooth";
   case Scenario::Manhole: return "manhole";
   case Scenario::Marking: return "marking";
+  case Scenario::Grating: return "grating";
   }
   return "unknown";
 }
 
 Scenario parseScenario(std::string_view name) {
-  for (auto s : {Scenario::Smooth, Scenario::Manhole, Scenario::Marking})
+  for (auto s : {Scenario::Smooth, Scenario::Manhole, Scenario::Marking, Scenario::Grating})
     if (name == scenarioName(s)) return s;
-  throw Error("synth", {}, {}, "unknown scenario '" + std::string(name) + "' (smooth, manhole or marking)");
+  throw Error("synth", {}, {},
+              "unknown scenario '" + std::string(name) + "' (smooth, manhole, marking or grating)");
 }
 
 namespace detail {
@@ -107,6 +109,33 @@ Manhole drawManhole(Rng& rng, const CoverRanges& r) {
   m.coverOffset = rng.uniform(r.coverOffsetMin, r.coverOffsetMax);
   m.frameOffset = rng.uniform(r.frameOffsetMin, r.frameOffsetMax);
   m.patternAngle = rng.uniform(0, std::numbers::pi / 2);
+  return m;
+}
+
+Manhole drawVarietyCover(Rng& rng) {
+  Manhole m = drawManhole(rng, {.diameterMin = 0.5, .diameterMax = 0.9, .frameWidthMin = 0.03});
+  m.shape = rng.chance(0.5) ? CoverShape::Square : CoverShape::Round;
+  m.pattern = std::array{CoverPattern::Ribbed, CoverPattern::Chequered, CoverPattern::Plain}[rng.below(3)];
+  m.gap = rng.uniform(0.003, 0.020);
+  m.gapDepth = rng.uniform(0.005, 0.030);
+  m.patternPeriod = rng.uniform(0.03, 0.06);
+  m.patternLine = rng.uniform(0.006, 0.012);
+  m.patternHeight = rng.uniform(0.002, 0.005);
+  return m;
+}
+
+Manhole drawGrating(Rng& rng) {
+  Manhole m = drawManhole(
+      rng, {.diameterMin = 0.3, .diameterMax = 0.6, .frameWidthMin = 0.03, .frameWidthMax = 0.06});
+  m.shape = CoverShape::Square;
+  m.pattern = CoverPattern::Grating;
+  m.gap = rng.uniform(0.003, 0.008);
+  m.gapDepth = rng.uniform(0.05, 0.10); // the slots: the gully below
+  m.patternPeriod = rng.uniform(0.03, 0.05);
+  m.patternLine = rng.uniform(0.008, 0.015); // bars
+  m.patternHeight = 0;
+  // Bars along the lane or across it, set a little off square.
+  m.patternAngle = (rng.chance(0.5) ? 0 : std::numbers::pi / 2) + rng.uniform(-0.05, 0.05);
   return m;
 }
 
@@ -276,8 +305,8 @@ SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
     p.ruts.push_back(r);
   }
   if (lane.scenario == Scenario::Manhole) {
-    Manhole m = drawManhole(rng, CoverRanges{});
-    const double outer = m.coverDiameter / 2 + m.gap + m.frameWidth;
+    Manhole m = lane.variety ? drawVarietyCover(rng) : drawManhole(rng, CoverRanges{});
+    const double outer = manholeReach(m);
     const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
     // Between the wheel paths if there is room, else at the lane centre over the ruts' edges.
     const Eigen::AlignedBox2d band(Eigen::Vector2d(0.3, lane.length / 2 - 0.1),
@@ -304,6 +333,26 @@ SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
     hatch.centre = Eigen::Vector2d(rng.uniform(1.3, lane.width - 1.3), lane.length / 2);
     hatch.thickness = rng.uniform(0.001, 0.003);
     p.markings.push_back(hatch);
+    if (lane.variety)
+      for (Marking& m : p.markings) {
+        m.width = rng.uniform(0.10, 0.30);
+        m.thickness = rng.uniform(0.0005, 0.003);
+        m.edge = rng.uniform(0.001, 0.008);
+        m.smoothing = rng.uniform(0.1, 0.6);
+      }
+  }
+  if (lane.scenario == Scenario::Grating) {
+    // A gully grating by one lane edge, where the water runs.
+    Manhole m = drawGrating(rng);
+    const double outer = manholeReach(m);
+    const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
+    const double x = rng.chance(0.5) ? 0.25 + outer : lane.width - 0.25 - outer;
+    const Eigen::AlignedBox2d band(Eigen::Vector2d(x - outer - 0.1, lane.length / 2 - outer - 0.1),
+                                   Eigen::Vector2d(x + outer + 0.1, lane.length / 2 + outer + 0.1));
+    const auto s = findPlace(rng, box, band, taken, 0.02);
+    m.centre = s ? *s : Eigen::Vector2d(x, lane.length / 2);
+    taken.emplace_back(box.min() + m.centre, box.max() + m.centre);
+    p.manholes.push_back(m);
   }
   placePotholesAndCracks(rng, lane.ranges, lane.potholes, lane.cracks, region, 0.03, taken, id, p);
   return p;

@@ -207,6 +207,11 @@ bool manholeAt(const Manhole& m, const Eigen::Vector2d& sinCos, double x, double
     if (P > 0 && m.pattern == CoverPattern::Ribbed) rib = mu * P < m.patternLine || mv * P < m.patternLine;
     if (P > 0 && m.pattern == CoverPattern::Chequered)
       rib = (mu < 0.5) != (mv < 0.5); // raised squares of P/2
+    if (P > 0 && m.pattern == CoverPattern::Grating && mu * P >= m.patternLine) {
+      *rel = -m.gapDepth; // a slot between two bars
+      *reflectance = 0.05;
+      return true;
+    }
     *rel = m.coverOffset + (rib ? m.patternHeight : 0);
     *reflectance = m.reflectance * (rib ? 1.3 : 1.0);
   } else if (r < R + m.gap) {
@@ -278,7 +283,8 @@ std::pair<double, double> boundsIn(const SurfaceData& d, const Primitive& q, con
     // A square's ring distance (the larger axis one) lies in [euclidean/√2, euclidean].
     const double rMin = (near - m.centre).norm() / (m.shape == CoverShape::Square ? std::sqrt(2.0) : 1.0);
     const double R = m.coverDiameter / 2;
-    const bool gap = rMin < R + m.gap && rMax >= R;
+    // A grating's slots are as deep as its gap, anywhere on the cover.
+    const bool gap = (rMin < R + m.gap && rMax >= R) || (m.pattern == CoverPattern::Grating && rMin < R);
     return {gap ? q.lo : std::min({m.coverOffset, m.frameOffset, 0.0}), q.hi};
   }
   return {q.lo, q.hi};

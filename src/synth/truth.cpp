@@ -458,6 +458,7 @@ json featuresJson(const SurfaceParams& p, const Eigen::Affine3d& T, bool every) 
     f[k]["shape"] = m.shape == CoverShape::Square ? "square" : "round";
     f[k]["pattern"] = m.pattern == CoverPattern::Plain       ? "plain"
                       : m.pattern == CoverPattern::Chequered ? "chequered"
+                      : m.pattern == CoverPattern::Grating   ? "grating"
                                                              : "ribbed";
     f[k]["pattern_line_m"] = m.patternLine;
     f[k]["pattern_angle_rad"] = m.patternAngle;
@@ -617,7 +618,12 @@ std::string frameSweepTruthJson(const FrameSweep& sweep) {
                 {"yaw_jitter_rad", P.sweep.yawJitter}}},
               {"frames", frames},
               {"distresses", distresses},
-              {"features", featuresJson(sp, RigidTransform::Identity())}};
+              {"features", featuresJson(sp, RigidTransform::Identity(), P.lane.variety)}};
+  if (P.lane.variety) {
+    doc["variety"] = true; // drawn by drawFrameSweep
+    doc["sweep"]["roll_rad"] = P.sweep.roll;
+    doc["sweep"]["pitch_rad"] = P.sweep.pitch;
+  }
   return doc.dump(1) + "\n";
 }
 
