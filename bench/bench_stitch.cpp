@@ -355,8 +355,9 @@ void scoreSweep(const std::vector<Method>& methods, const Row& row, std::size_t 
     const Run run = runOrNothing(methods[m], frames, truth);
     const pave::RegistrationErrors e = pave::registrationErrors(frames, run.poses, truth);
     add(tallies[{static_cast<int>(si), m}], e, run);
-    std::fprintf(stderr, " %s %zu/%zu ok %.2f s;", methods[m].name.c_str(), e.summary.succeeded,
-                 e.summary.pairs, run.seconds);
+    std::fprintf(stderr, " %s %zu/%zu ok (%zu misplaced, %zu refused) %.2f s;", methods[m].name.c_str(),
+                 e.summary.succeeded, e.summary.pairs, e.summary.registered - e.summary.succeeded,
+                 e.summary.pairs - e.summary.registered, run.seconds);
   }
   std::fprintf(stderr, "\n");
 }
@@ -425,6 +426,7 @@ void printAcceptance(const std::vector<Row>& rows, const Tallies& tallies) {
     seconds += t.seconds;
     sweeps += t.sweeps;
   }
+  if (pairs == 0) return;
   const double meanPp = registered ? pp / static_cast<double>(registered) : NAN;
   const double meanSeconds = sweeps ? seconds / static_cast<double>(sweeps) : NAN;
   std::printf(

@@ -105,6 +105,25 @@ TEST(Registration, GridIcpConvergesFromMillimetresToMicrometres) {
   EXPECT_NEAR(r.overlap, 0.52, 0.1);
 }
 
+// Surfaces that overlap but agree nowhere within maxDistance at any pyramid level (the source 30 mm
+// above the target; the coarsest level takes residuals up to 16 mm):
+// no sample is used, so there is no RMS to speak of (∞, not 0) and no agreement.
+TEST(Registration, GridIcpWithNoSampleAgreeingHasNoRmsAndNoAgreement) {
+  const Texture surface(3);
+  const pave::HeightGrid target = observe(surface, pave::RigidTransform::Identity(), 0.0, 0.2);
+  const pave::HeightGrid source = target;
+  pave::RigidTransform lifted = pave::RigidTransform::Identity();
+  lifted.translation().z() = 0.03;
+  const pave::IcpResult r = pave::icpPointToPlane(source, target, lifted);
+  EXPECT_GT(r.overlap, 0.9);
+  EXPECT_EQ(r.samples, 0u);
+  EXPECT_TRUE(std::isinf(r.rms)) << r.rms;
+  EXPECT_EQ(r.agreement, 0.0);
+  // From the truth, every sample agrees.
+  const pave::IcpResult right = pave::icpPointToPlane(source, target, pave::RigidTransform::Identity());
+  EXPECT_GT(right.agreement, 0.999);
+}
+
 // Oracle: the motion the grids were observed under. Half the frame overlaps, turned by 4°.
 TEST(Registration, BandCorrelationFindsTurnAndShiftOfHalfOverlappingFrames) {
   const Texture surface(5);

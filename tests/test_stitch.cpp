@@ -123,6 +123,25 @@ TEST(Stitch, FramesSeeingTwoCoversOfOneRadiusAreRefusedNotLaidRimOnRim) {
   EXPECT_EQ(st.sections.size(), 2u);
 }
 
+TEST(Stitch, APairWhoseSurfacesAgreeNowhereIsRefusedNotTakenAtZeroRms) {
+  // Variety sweep 2 (worn texture, the camera tilted 4° and more): for frames 6 and 7 the dense
+  // correlation's best peak lays frame 7 where ICP uses no sample; its RMS, then 0, passed every test
+  // and the frame was placed 340 mm from the truth.
+  pave::synth::FrameSweepParams p;
+  p.seed = 2;
+  const pave::synth::FrameSweep s = pave::synth::makeFrameSweep(pave::synth::drawFrameSweep(p));
+  ASSERT_GE(s.frames.size(), 8u);
+  const std::vector<pave::PointCloud> frames{s.frames[6].cloud, s.frames[7].cloud};
+  const std::vector<pave::RigidTransform> truth{s.frames[6].cameraToLane, s.frames[7].cameraToLane};
+  const pave::Stitched st = pave::stitchFrames(frames);
+  const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truth);
+  // Refused, or placed right: never misplaced.
+  EXPECT_EQ(e.summary.registered, e.summary.succeeded) << st.pairs[1].reason;
+  if (st.pairs[1].registered) {
+    EXPECT_GT(st.pairs[1].icpRms, 0);
+  }
+}
+
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
   pave::test::Scratch dir;
   const std::string sw = (dir / "sweep").string();

@@ -128,11 +128,14 @@ struct IcpParams {
 
 struct IcpResult {
   RigidTransform transform = RigidTransform::Identity(); // source → target
-  double rms = 0;            // m, RMS point-to-plane residual of the used samples, finest level
+  double rms = 0;            // m, RMS point-to-plane residual of the used samples, finest level (∞: none)
   double overlap = 0;        // fraction of source samples over target cells (finest level)
   double medianResidual = 0; // m, median |point-to-plane residual| of those samples, untrimmed
   std::size_t samples = 0;   // samples used at the finest level
-  int iterations = 0;        // in all
+  // Fraction of the source samples over the target's planar cells (not steeper than maxSlope) whose
+  // residual is within maxDistance, finest level: near 1 where the surfaces agree.
+  double agreement = 0;
+  int iterations = 0; // in all
 };
 
 // Point-to-plane ICP of a source height grid onto a target height grid from `initial`. The target
@@ -362,6 +365,10 @@ struct StitchParams {
   // 0.14 mm (0.2–0.27 mm over a manhole's edges); a smooth surface laid flat on another at a wrong
   // place 0.3 mm and more, a wrong alignment on repetitive texture 0.4–1.7 mm.
   double maxIcpRms = 0.0003;
+  // Fraction of the overlap on which the frames agree within IcpParams::maxDistance after ICP, at
+  // least: a right pair agrees almost everywhere (0.999 and more where measured); an RMS over the
+  // few samples of a wrong one that happen to agree says nothing, and none agreeing gives no RMS.
+  double minAgreement = 0.5;
   double acceptIcpRms = 0.0002; // m, a hypothesis refined to this RMS is taken without trying the next
   // More coarse hypotheses than this (dense correlation gives 24) are screened by ICP at the
   // pyramid's coarsest level alone, at most screenIterations; the best refineHypotheses distinct

@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <vector>
 
@@ -46,13 +47,14 @@ struct Normal6 {
   Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
   Vector6 b = Vector6::Zero();
   double ss = 0;
-  std::size_t used = 0, over = 0;
+  std::size_t used = 0, over = 0, steep = 0;
   void add(const Normal6& o) {
     A += o.A;
     b += o.b;
     ss += o.ss;
     used += o.used;
     over += o.over;
+    steep += o.steep;
   }
 };
 
@@ -80,7 +82,10 @@ Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGri
           double z, gx, gy;
           if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
           ++acc.over;
-          if (gx * gx + gy * gy > p.maxSlope * p.maxSlope) continue;
+          if (gx * gx + gy * gy > p.maxSlope * p.maxSlope) {
+            ++acc.steep;
+            continue;
+          }
           const Eigen::Vector3d n = Eigen::Vector3d(-gx, -gy, 1.0).normalized();
           const double res = (q.z() - z) * n.z();
           if (std::abs(res) > limit) continue;
@@ -129,9 +134,12 @@ void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, co
     const Normal6 sum = normalEquations(pts, tgt, T, c, limit, p);
     ++result.iterations;
     if (finest) {
-      result.rms = sum.used ? std::sqrt(sum.ss / static_cast<double>(sum.used)) : 0;
+      result.rms = sum.used ? std::sqrt(sum.ss / static_cast<double>(sum.used))
+                            : std::numeric_limits<double>::infinity();
       result.overlap = static_cast<double>(sum.over) / static_cast<double>(pts.size());
       result.samples = sum.used;
+      const std::size_t planar = sum.over - sum.steep;
+      result.agreement = planar ? static_cast<double>(sum.used) / static_cast<double>(planar) : 0;
     }
     if (sum.used < 6) break;
     const Vector6 x = update(sum);

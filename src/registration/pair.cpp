@@ -58,6 +58,10 @@ PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTr
   out.toPrevious = icp.transform;
   if (icp.overlap < p.minOverlap)
     out.reason = fmt::format("overlap {:.0f} % is below {:.0f} %", 100 * icp.overlap, 100 * p.minOverlap);
+  else if (!(icp.agreement >= p.minAgreement))
+    out.reason =
+        fmt::format("surfaces disagree after ICP: {:.0f} % of the overlap within {:.0f} mm (need {:.0f} %)",
+                    100 * icp.agreement, 1e3 * p.icp.maxDistance, 100 * p.minAgreement);
   else if (!(icp.rms <= p.maxIcpRms))
     out.reason = fmt::format("surfaces disagree after ICP: {:.2f} mm RMS (limit {:.2f} mm)", 1e3 * icp.rms,
                              1e3 * p.maxIcpRms);
