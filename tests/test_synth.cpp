@@ -56,6 +56,32 @@ double quantile(std::vector<double> v, double q) {
   return v[k];
 }
 
+// A square cover of `pattern` at `centre`.
+Manhole squareCover(const Eigen::Vector2d& centre, CoverPattern pattern) {
+  Manhole m;
+  m.centre = centre;
+  m.shape = CoverShape::Square;
+  m.pattern = pattern;
+  return m;
+}
+
+// At 50000 random points of `area`: the ray march's lean height is the full evaluation's, and the
+// surface index's bounds hold it.
+void expectIndexBoundsHold(const Surface& s, const Eigen::AlignedBox2d& area, std::uint64_t seed) {
+  const detail::SurfaceData& d = s.data();
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> ux(area.min().x(), area.max().x()),
+      uy(area.min().y(), area.max().y());
+  for (int k = 0; k < 50000; ++k) {
+    const double x = ux(rng), y = uy(rng);
+    ASSERT_EQ(s.height(x, y), s.sample(x, y).z);
+    const int b = d.binOf(x, y);
+    if (b < 0) continue;
+    ASSERT_GE(s.height(x, y), d.binLo[static_cast<std::size_t>(b)]) << x << ", " << y;
+    ASSERT_LE(s.height(x, y), d.binHi[static_cast<std::size_t>(b)]) << x << ", " << y;
+  }
+}
+
 SurfaceParams flatLane(double width = 1.0, double length = 1.0) {
   SurfaceParams p;
   p.width = width;
@@ -637,27 +663,14 @@ TEST(SynthSurface, SwellIsBoundedSmoothAndUnderTheDistressTruth) {
 // the index bounds hold them, and a square cover's gap is where its sides are.
 TEST(SynthSurface, SquareChequeredAndPlainCoversAreConsistent) {
   SurfaceParams p = flatLane(2.0, 1.0);
-  Manhole square;
-  square.centre = {0.5, 0.5};
-  square.shape = CoverShape::Square;
-  square.pattern = CoverPattern::Chequered;
+  Manhole square = squareCover({0.5, 0.5}, CoverPattern::Chequered);
   square.patternAngle = 0.4;
   Manhole plain;
   plain.centre = {1.5, 0.5};
   plain.pattern = CoverPattern::Plain;
   p.manholes = {square, plain};
   const Surface s = makeSurface(p);
-  const detail::SurfaceData& d = s.data();
-  std::mt19937_64 rng(4);
-  std::uniform_real_distribution<double> ux(-0.2, 2.2), uy(-0.2, 1.2);
-  for (int k = 0; k < 50000; ++k) {
-    const double x = ux(rng), y = uy(rng);
-    ASSERT_EQ(s.height(x, y), s.sample(x, y).z);
-    const int b = d.binOf(x, y);
-    if (b < 0) continue;
-    ASSERT_GE(s.height(x, y), d.binLo[static_cast<std::size_t>(b)]) << x << ", " << y;
-    ASSERT_LE(s.height(x, y), d.binHi[static_cast<std::size_t>(b)]) << x << ", " << y;
-  }
+  expectIndexBoundsHold(s, {Eigen::Vector2d(-0.2, -0.2), Eigen::Vector2d(2.2, 1.2)}, 4);
   // Along the square's axis: cover, gap, frame, road at half the side, + gap, + frame.
   const Eigen::Vector2d axis(std::cos(0.4), std::sin(0.4));
   const double half = square.coverDiameter / 2;
@@ -824,10 +837,7 @@ TEST(SynthRoad, VarietyDrawsGradesSurfacesSidesAndCounts) {
 // the ray march's height agrees with the full evaluation and the index bounds hold the slots.
 TEST(SynthSurface, GratingSlotsAreOpenBetweenItsBars) {
   SurfaceParams p = flatLane(1.0, 1.0);
-  Manhole g;
-  g.centre = {0.5, 0.5};
-  g.shape = CoverShape::Square;
-  g.pattern = CoverPattern::Grating;
+  Manhole g = squareCover({0.5, 0.5}, CoverPattern::Grating);
   g.coverDiameter = 0.4;
   g.patternPeriod = 0.04;
   g.patternLine = 0.012;
@@ -836,17 +846,7 @@ TEST(SynthSurface, GratingSlotsAreOpenBetweenItsBars) {
   g.patternAngle = 0.0;
   p.manholes = {g};
   const Surface s = makeSurface(p);
-  const detail::SurfaceData& d = s.data();
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(0.2, 0.8);
-  for (int k = 0; k < 50000; ++k) {
-    const double x = u(rng), y = u(rng);
-    ASSERT_EQ(s.height(x, y), s.sample(x, y).z);
-    const int b = d.binOf(x, y);
-    ASSERT_GE(b, 0);
-    ASSERT_GE(s.height(x, y), d.binLo[static_cast<std::size_t>(b)]) << x << ", " << y;
-    ASSERT_LE(s.height(x, y), d.binHi[static_cast<std::size_t>(b)]) << x << ", " << y;
-  }
+  expectIndexBoundsHold(s, {Eigen::Vector2d(0.2, 0.2), Eigen::Vector2d(0.8, 0.8)}, 5);
   // Across the bars (u = x − centre): a bar where u mod P < line, a slot elsewhere.
   int bars = 0, slots = 0;
   for (double dx = -0.19; dx < 0.19; dx += 0.001) {
