@@ -618,7 +618,8 @@ std::string frameSweepTruthJson(const FrameSweep& sweep) {
                 {"yaw_jitter_rad", P.sweep.yawJitter}}},
               {"frames", frames},
               {"distresses", distresses},
-              {"features", featuresJson(sp, RigidTransform::Identity(), P.lane.variety)}};
+              {"features", featuresJson(sp, RigidTransform::Identity(),
+                                        P.lane.variety || P.lane.scenario == Scenario::Grating)}};
   if (P.lane.variety) {
     doc["variety"] = true; // drawn by drawFrameSweep
     doc["sweep"]["roll_rad"] = P.sweep.roll;
