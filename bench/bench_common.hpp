@@ -16,13 +16,16 @@
 
 namespace bench {
 
-// PAVE_BENCH_SEEDS: the number of seeds (default 10); below `least` (or not a number) the default.
-inline int seedsFromEnvironment(int least = 1) {
-  const char* s = std::getenv("PAVE_BENCH_SEEDS");
-  if (!s || !*s) return 10;
+// The integer in environment variable `name`; unset, empty, not a number or below `least`: `fallback`.
+inline int intFromEnvironment(const char* name, int fallback, int least) {
+  const char* s = std::getenv(name);
+  if (!s || !*s) return fallback;
   const int n = std::atoi(s);
-  return n >= least && (n > 0 || std::string(s) == "0") ? n : 10;
+  return n >= least && (n != 0 || std::string(s) == "0") ? n : fallback;
 }
+
+// PAVE_BENCH_SEEDS: the number of seeds (default 10); below `least` (or not a number) the default.
+inline int seedsFromEnvironment(int least = 1) { return intFromEnvironment("PAVE_BENCH_SEEDS", 10, least); }
 
 inline std::vector<pave::synth::Scenario> scenariosFromEnvironment() {
   using pave::synth::Scenario;

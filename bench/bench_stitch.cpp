@@ -321,11 +321,10 @@ std::vector<Row> rowsFromEnvironment() {
   const int seeds = seedsFromEnvironment();
   for (synth::Scenario sc : scenariosFromEnvironment())
     rows.push_back({std::string(synth::scenarioName(sc)), sc, 1, seeds});
-  const char* n = std::getenv("PAVE_BENCH_VARIETY");
-  const char* first = std::getenv("PAVE_BENCH_VARIETY_FIRST");
-  const int variety = n && *n ? std::atoi(n) : 30;
+  const int variety = bench::intFromEnvironment("PAVE_BENCH_VARIETY", 30, 0);
   if (variety > 0)
-    rows.push_back({"variety", std::nullopt, first && *first ? std::atoi(first) : 5001, variety});
+    rows.push_back(
+        {"variety", std::nullopt, bench::intFromEnvironment("PAVE_BENCH_VARIETY_FIRST", 5001, 1), variety});
   return rows;
 }
 
