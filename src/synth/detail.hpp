@@ -194,6 +194,10 @@ Manhole drawManhole(Rng& rng, const CoverRanges& r);
 Manhole drawVarietyCover(Rng& rng);
 // A square gully grating of 0.3–0.6 m: bars 8–15 mm wide every 30–50 mm over slots 50–100 mm deep.
 Manhole drawGrating(Rng& rng);
+// A cover with its centre in `centres` (its frame may reach beyond), clear of `taken` by 20 mm, else at
+// `fallback`; it joins `taken` and p.manholes.
+void placeCover(Rng& rng, Manhole m, const Eigen::AlignedBox2d& centres, const Eigen::Vector2d& fallback,
+                std::vector<Eigen::AlignedBox2d>& taken, SurfaceParams& p);
 // A pothole centred at the origin.
 Pothole drawPothole(Rng& rng, const DistressRanges& r, int id);
 // A crack whose main branch starts at the origin, straight or meandering, branching with the chance.

@@ -226,6 +226,17 @@ std::optional<Eigen::Vector2d> findPlace(Rng& rng, const Eigen::AlignedBox2d& bo
   return std::nullopt;
 }
 
+void placeCover(Rng& rng, Manhole m, const Eigen::AlignedBox2d& centres, const Eigen::Vector2d& fallback,
+                std::vector<Eigen::AlignedBox2d>& taken, SurfaceParams& p) {
+  const Eigen::Vector2d reach = Eigen::Vector2d::Constant(manholeReach(m));
+  const Eigen::AlignedBox2d box(-reach, reach);
+  const auto s =
+      findPlace(rng, box, Eigen::AlignedBox2d(centres.min() - reach, centres.max() + reach), taken, 0.02);
+  m.centre = s ? *s : fallback;
+  taken.emplace_back(box.min() + m.centre, box.max() + m.centre);
+  p.manholes.push_back(m);
+}
+
 void placePotholesAndCracks(Rng& rng, const DistressRanges& r, int potholes, int cracks,
                             const Eigen::AlignedBox2d& region, double gap,
                             std::vector<Eigen::AlignedBox2d>& taken, int& id, SurfaceParams& p) {
@@ -305,18 +316,12 @@ SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
     p.ruts.push_back(r);
   }
   if (lane.scenario == Scenario::Manhole) {
-    Manhole m = lane.variety ? drawVarietyCover(rng) : drawManhole(rng, CoverRanges{});
-    const double outer = manholeReach(m);
-    const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
+    const Manhole m = lane.variety ? drawVarietyCover(rng) : drawManhole(rng, CoverRanges{});
     // Between the wheel paths if there is room, else at the lane centre over the ruts' edges.
-    const Eigen::AlignedBox2d band(Eigen::Vector2d(0.3, lane.length / 2 - 0.1),
-                                   Eigen::Vector2d(lane.width - 0.3, lane.length / 2 + 0.1));
-    const Eigen::AlignedBox2d loose(band.min() - Eigen::Vector2d(outer, outer),
-                                    band.max() + Eigen::Vector2d(outer, outer));
-    const auto s = findPlace(rng, box, loose, taken, 0.02);
-    m.centre = s ? *s : Eigen::Vector2d(lane.width / 2, lane.length / 2);
-    taken.emplace_back(box.min() + m.centre, box.max() + m.centre);
-    p.manholes.push_back(m);
+    placeCover(rng, m,
+               {Eigen::Vector2d(0.3, lane.length / 2 - 0.1),
+                Eigen::Vector2d(lane.width - 0.3, lane.length / 2 + 0.1)},
+               {lane.width / 2, lane.length / 2}, taken, p);
   }
   if (lane.scenario == Scenario::Marking) {
     // An edge line along the lane and a diagonal hatch stripe: both raised 1–3 mm, smooth, bright.
@@ -343,16 +348,13 @@ SurfaceParams laneSurface(const LaneParams& lane, std::uint64_t seed) {
   }
   if (lane.scenario == Scenario::Grating) {
     // A gully grating by one lane edge, where the water runs.
-    Manhole m = drawGrating(rng);
+    const Manhole m = drawGrating(rng);
     const double outer = manholeReach(m);
-    const Eigen::AlignedBox2d box(Eigen::Vector2d::Constant(-outer), Eigen::Vector2d::Constant(outer));
     const double x = rng.chance(0.5) ? 0.25 + outer : lane.width - 0.25 - outer;
-    const Eigen::AlignedBox2d band(Eigen::Vector2d(x - outer - 0.1, lane.length / 2 - outer - 0.1),
-                                   Eigen::Vector2d(x + outer + 0.1, lane.length / 2 + outer + 0.1));
-    const auto s = findPlace(rng, box, band, taken, 0.02);
-    m.centre = s ? *s : Eigen::Vector2d(x, lane.length / 2);
-    taken.emplace_back(box.min() + m.centre, box.max() + m.centre);
-    p.manholes.push_back(m);
+    placeCover(
+        rng, m,
+        {Eigen::Vector2d(x - 0.1, lane.length / 2 - 0.1), Eigen::Vector2d(x + 0.1, lane.length / 2 + 0.1)},
+        {x, lane.length / 2}, taken, p);
   }
   placePotholesAndCracks(rng, lane.ranges, lane.potholes, lane.cracks, region, 0.03, taken, id, p);
   return p;
