@@ -201,6 +201,19 @@ std::optional<Eigen::Vector3d> castRay(const Surface& surface, const Eigen::Vect
   return std::nullopt;
 }
 
+namespace {
+
+// A frame's width across the lane at the working distance (m), and the step between frames.
+struct SweepStep {
+  double footprint, step;
+};
+SweepStep sweepStep(const CameraParams& camera, const SweepParams& sweep) {
+  const double footprint = 2 * camera.workingDistance * std::tan(camera.fovX / 2);
+  return {footprint, footprint * (1 - sweep.overlap)};
+}
+
+} // namespace
+
 std::vector<RigidTransform> sweepPoses(const Surface& surface, const CameraParams& camera,
                                        const SweepParams& sweep, std::uint64_t seed) {
   if (sweep.frames < 1) throw Error("synth", {}, {}, "a sweep needs at least one frame");
@@ -210,8 +223,7 @@ std::vector<RigidTransform> sweepPoses(const Surface& surface, const CameraParam
         camera.fovY < 3))
     throw Error("synth", {}, {}, "camera working distance and field of view must be positive (fov < π)");
   const SurfaceParams& p = surface.params();
-  const double footprint = 2 * camera.workingDistance * std::tan(camera.fovX / 2);
-  const double step = footprint * (1 - sweep.overlap);
+  const double step = sweepStep(camera, sweep).step;
   // Looking straight down: camera x along the lane's x, camera y against the lane's y, camera z down.
   Eigen::Matrix3d down;
   down << 1, 0, 0, 0, -1, 0, 0, 0, -1;
@@ -405,8 +417,7 @@ FrameSweepParams drawFrameSweep(const FrameSweepParams& params) {
   p.sweep.roll = tilt * std::cos(toward);
   p.sweep.pitch = tilt * std::sin(toward);
   p.sweep.overlap = rng.uniform(0.25, 0.60);
-  const double footprint = 2 * p.camera.workingDistance * std::tan(p.camera.fovX / 2);
-  const double step = footprint * (1 - p.sweep.overlap);
+  const auto [footprint, step] = sweepStep(p.camera, p.sweep);
   p.sweep.frames = std::max(2, static_cast<int>(std::ceil((lane.width - footprint) / step)) + 1);
   return p;
 }
