@@ -142,6 +142,56 @@ TEST(Registration, BandCorrelationFindsTurnAndShiftOfHalfOverlappingFrames) {
   EXPECT_LT(maxPointError(r.transform, truth, 0.15), 1e-4);
 }
 
+// Oracle: the correlation's own score. At the peak's motion (its sub-cell shift, nearer the truth
+// than the 4 mm cell and 1° turn the FFT scored) the band images correlate at least as well as the
+// FFT scored them, and at a motion 40 mm away as unrelated texture.
+TEST(Registration, BandCorrelationAtAPeakIsAtLeastThePeaksScore) {
+  const Texture surface(5);
+  const pave::HeightGrid target = observe(surface, pave::RigidTransform::Identity(), 0.0, 0.3);
+  const pave::RigidTransform truth = motion(0.05, 0.0, 0.0, {0.15, 0.03, 0.0});
+  const pave::HeightGrid source = observe(surface, truth, 0.0, 0.3);
+  const pave::HeightGrid bs = pave::correlationBands(source, pave::textureFeatures(source)),
+                         bt = pave::correlationBands(target, pave::textureFeatures(target));
+  const std::vector<pave::CorrelationPeak> peaks = pave::correlateFrames(bs, bt);
+  ASSERT_FALSE(peaks.empty());
+  const double atPeak = pave::bandCorrelation(bs, bt, peaks[0].transform);
+  EXPECT_GE(atPeak, peaks[0].score - 0.01);
+  EXPECT_LE(atPeak, 1.0);
+  const pave::RigidTransform off = motion(0.0, 0.0, 0.0, {0.04, 0.0, 0.0}) * peaks[0].transform;
+  EXPECT_LT(std::abs(pave::bandCorrelation(bs, bt, off)), 0.15);
+  EXPECT_TRUE(std::isnan(pave::bandCorrelation(bs, bt, motion(0.0, 0.0, 0.0, {5.0, 0.0, 0.0}))));
+}
+
+// Oracle: the noise drawn. White noise σ on a tilted plane gives √1.25 σ; ribs over a third of the
+// grid (0.45 mm, 6 mm period: structure that ICP fits, not noise) leave the floor where it was, while
+// they raise the RMS of the whole grid.
+TEST(Registration, NoiseFloorIsTheNoiseOfThePlainestPartOfTheGrid) {
+  constexpr double sigma = 1e-4;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, sigma);
+  pave::HeightGrid plain(0, 0, 0.001, 300, 300);
+  for (int r = 0; r < plain.rows; ++r)
+    for (int c = 0; c < plain.cols; ++c) plain.at(r, c) = static_cast<float>(0.03 * c * 0.001 + noise(rng));
+  pave::HeightGrid ribbed = plain;
+  for (int r = 0; r < ribbed.rows; ++r)
+    for (int c = 0; c < ribbed.cols / 3; ++c)
+      ribbed.at(r, c) += static_cast<float>(0.00045 * std::sin(2 * std::numbers::pi * c / 6.0));
+  const double expected = std::sqrt(1.25) * sigma;
+  EXPECT_NEAR(pave::noiseFloor(plain, 0.5), expected, 0.05 * expected);
+  EXPECT_NEAR(pave::noiseFloor(ribbed, 0.5), expected, 0.05 * expected);
+  double ss = 0;
+  int n = 0;
+  for (int r = 1; r + 1 < ribbed.rows; ++r)
+    for (int c = 1; c + 1 < ribbed.cols; ++c) {
+      const double d = ribbed.at(r, c) - 0.25 * (ribbed.at(r - 1, c) + ribbed.at(r + 1, c) +
+                                                 ribbed.at(r, c - 1) + ribbed.at(r, c + 1));
+      ss += d * d;
+      ++n;
+    }
+  EXPECT_GT(std::sqrt(ss / n), 1.05 * expected); // what a floor over the whole grid would be
+  EXPECT_EQ(pave::noiseFloor(pave::HeightGrid(0, 0, 0.001, 10, 10), 0.5), 0.0); // nothing measured
+}
+
 // Oracle: the circle the gap was drawn on. A cover of radius 0.3 m with a rib lattice, seen over
 // about 110° of its rim from a frame of textured asphalt, with two thirds of the gap's cells hidden.
 TEST(Registration, CoverRimIsFoundFromAPartialArcOfItsGap) {

@@ -142,6 +142,51 @@ TEST(Stitch, APairWhoseSurfacesAgreeNowhereIsRefusedNotTakenAtZeroRms) {
   }
 }
 
+// Frames `first` and first + 1 of variety sweep `seed`, stitched and scored against the truth.
+struct VarietyPair {
+  pave::Stitched stitched;
+  pave::RegistrationErrors errors;
+};
+
+VarietyPair stitchVarietyPair(std::uint64_t seed, std::size_t first) {
+  pave::synth::FrameSweepParams p;
+  p.seed = seed;
+  const pave::synth::FrameSweep s = pave::synth::makeFrameSweep(pave::synth::drawFrameSweep(p));
+  EXPECT_GT(s.frames.size(), first + 1);
+  const std::vector<pave::PointCloud> frames{s.frames[first].cloud, s.frames[first + 1].cloud};
+  const std::vector<pave::RigidTransform> truth{s.frames[first].cameraToLane,
+                                                s.frames[first + 1].cameraToLane};
+  VarietyPair out{pave::stitchFrames(frames), {}};
+  out.errors = pave::registrationErrors(frames, {out.stitched.poses, out.stitched.sectionOf}, truth);
+  return out;
+}
+
+// Tined concrete (3 mm grooves 13–26 mm apart): the correlation's peak is blunt along the grooves and
+// lies 40–70 mm from the truth, from where ICP reaches it; and the grooves' edges leave a right fit
+// 0.35 mm RMS on sweep 19, over the 0.3 mm the limit was before it followed the frames' noise floor.
+// Before, both pairs were refused ("ICP left the coarse estimate by more than 20 mm").
+TEST(Stitch, TinedConcreteRegistersThoughICPSlidesFarAlongTheGrooves) {
+  for (const auto& [seed, first] : {std::pair<std::uint64_t, std::size_t>{5, 0}, {19, 0}}) {
+    const VarietyPair v = stitchVarietyPair(seed, first);
+    EXPECT_TRUE(v.stitched.pairs[1].registered) << "sweep " << seed << ": " << v.stitched.pairs[1].reason;
+    EXPECT_EQ(v.errors.summary.succeeded, 1u) << "sweep " << seed;
+    EXPECT_EQ(v.stitched.pairs[1].coarse, pave::CoarseMethod::Correlation) << "sweep " << seed;
+  }
+}
+
+// A cover's rib lattice on sweep 28 with no rim seen: fits a period apart leave 0.34–0.38 mm and the
+// right one 0.39 mm. With the RMS limit following the frames' noise floor, the better of the two
+// feature consensus sets was taken as a distinct optimum, 130 mm from the truth (two consensus sets
+// are not all the lattice's periods). Such a fit must now be distinct among the dense correlation's
+// fits too, and is refused as ambiguous.
+TEST(Stitch, ACoverLatticeSeenWithoutItsRimIsRefusedNotMisplaced) {
+  const VarietyPair v = stitchVarietyPair(28, 3);
+  EXPECT_EQ(v.errors.summary.registered, v.errors.summary.succeeded) << v.stitched.pairs[1].reason;
+  if (!v.stitched.pairs[1].registered) {
+    EXPECT_NE(v.stitched.pairs[1].reason.find("ambiguous"), std::string::npos) << v.stitched.pairs[1].reason;
+  }
+}
+
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
   pave::test::Scratch dir;
   const std::string sw = (dir / "sweep").string();

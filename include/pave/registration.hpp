@@ -144,6 +144,13 @@ struct IcpResult {
 IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
                           const IcpParams& params = {});
 
+// A height grid's noise floor at the cell scale: the RMS of each cell's height less the mean of its
+// four neighbours, over the cells no steeper than maxSlope (0 with none). Of white noise σ it is
+// √1.25 σ; ICP's residual between two frames of it √2 σ, so a right fit leaves about 1.26 times
+// the pair's floor, whatever the sensor and the texture (measured 0.9–1.7 over seven textures and
+// a cover's ribs).
+double noiseFloor(const HeightGrid& grid, double maxSlope);
+
 // Dense coarse registration, where matching distinctive cells finds too few consistent pairs
 // (smooth pavement, repetitive texture): every cell of both frames takes part. The frames' wavelet
 // band images are compared by masked normalised cross-correlation (Padfield 2012) over all shifts
@@ -180,6 +187,11 @@ HeightGrid correlationBands(const HeightGrid& grid, const TextureFeatures& featu
 // The same from two frames' correlationBands.
 std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceBands, const HeightGrid& targetBands,
                                              const CorrelationParams& params = {});
+// The normalised cross-correlation of two frames' correlationBands at one motion (source → target):
+// each source cell's value against the target's bilinear value under it. NaN where fewer than 16
+// cells compare.
+double bandCorrelation(const HeightGrid& sourceBands, const HeightGrid& targetBands,
+                       const RigidTransform& motion);
 
 // A manhole cover's rim as a landmark (where a cover's regular rib pattern fills the overlap, fits a
 // period apart are equally good, but each frame sees the rim's circle): the deep, narrow gap
@@ -361,31 +373,44 @@ struct StitchParams {
   bool denseFallback = true;
   CorrelationParams correlation;
   double minOverlap = 0.1; // fraction of a frame's cells over its predecessor after ICP, at least
-  // m, point-to-plane RMS after ICP, at most: correct pairs of the 0.1 mm-noise camera give
-  // 0.14 mm (0.2–0.27 mm over a manhole's edges); a smooth surface laid flat on another at a wrong
-  // place 0.3 mm and more, a wrong alignment on repetitive texture 0.4–1.7 mm.
-  double maxIcpRms = 0.0003;
+  // The RMS limits below are multiples of the pair's noise floor (noiseFloor, the RMS of both frames'
+  // floors), so that they follow the sensor and the texture. Right fits measured 1.2–1.9 floors
+  // (0.11–0.35 mm RMS over floors of 0.08–0.21 mm: dense, open-graded, worn, chip seal, tined
+  // concrete, a grating) and 2.3–2.4 over a cover's ribs, where the fits a lattice period apart leave
+  // about as much (2.2–2.3) and only the rim or a distinct optimum can decide. The 0.1 mm-noise camera
+  // over dense asphalt has a floor of 0.11 mm.
+  // At most maxIcpRms floors after ICP: a smooth surface laid flat on another at a wrong place leaves
+  // 0.3 mm and more over a 0.11 mm floor.
+  double maxIcpRms = 2.0;
   // Fraction of the overlap on which the frames agree within IcpParams::maxDistance after ICP, at
   // least: a right pair agrees almost everywhere (0.999 and more where measured); an RMS over the
   // few samples of a wrong one that happen to agree says nothing, and none agreeing gives no RMS.
   double minAgreement = 0.5;
-  double acceptIcpRms = 0.0002; // m, a hypothesis refined to this RMS is taken without trying the next
+  double acceptIcpRms = 1.6; // floors: a hypothesis refined to this RMS is taken without trying the next
+  // The floor is taken as at least this (m): a noise-free grid's is 0, and its right fits leave µm.
+  double minNoiseFloor = 1e-5;
   // More coarse hypotheses than this (dense correlation gives 24) are screened by ICP at the
   // pyramid's coarsest level alone, at most screenIterations; the best refineHypotheses distinct
-  // fits of the screen, best first, are refined through the finer levels. The right fit settles
+  // fits of the screen, best first, are refined through the finer levels, and the rest of the screen's
+  // distinct fits while the best so far must be distinct (over acceptIcpRms). The right fit settles
   // in 5–15 iterations of the screen and screens best or nearly, and the finer levels cost about
   // 10 times the coarsest.
   int refineHypotheses = 4;
   int screenIterations = 15;
-  // A fit up to maxDistinctIcpRms is also accepted when it is a distinct optimum: at most
-  // distinctRatio of the RMS of the best other fit, one that ends more than distinctDistance away
-  // (a frame corner). Over a manhole cover's rib lattice the right fit gives 0.32–0.37 mm (the ring
+  // A fit from the dense correlation up to maxDistinctIcpRms floors is also accepted when it is a
+  // distinct optimum: at most distinctRatio of the RMS of the best other fit, one that ends more than
+  // distinctDistance away (a frame corner); one from the cover rims, up to it always (the rim tells
+  // the periods apart). Over a manhole cover's rib lattice the right fit gives 0.32–0.37 mm (the ring
   // gap is seen differently from each side) and the lattice's other periods 0.34–1.7 mm: where the
   // runner-up is as good, the pair is ambiguous and refused rather than guessed.
-  double maxDistinctIcpRms = 0.0004; // m
+  double maxDistinctIcpRms = 3.5;
   double distinctRatio = 0.8;
   double distinctDistance = 0.005; // m
-  double maxCoarseToFine = 0.02;   // m, ICP may move a frame corner this far from the coarse estimate
+  // m, ICP may move a frame corner this far from the coarse estimate, or farther where the frames'
+  // band images correlate at least as well at the fit as at the estimate (bandCorrelation): a
+  // correlation peak is blunt along a one-dimensional texture (tining, a marking's edge), and ICP
+  // then slides 20–70 mm along it to the right fit, where a fit gone astray correlates near 0.
+  double maxCoarseToFine = 0.02;
   // A pair whose frames both see a manhole cover's rim (findCoverRim; radii within rimTolerance)
   // is registered first from the rims' centres (its coarse estimate "cover rim"), and the fit must
   // keep them within rimTolerance: a rim seen over 60–200° of arc gives its centre within 2–6 mm,
@@ -409,6 +434,7 @@ struct PairRegistration {
   double coarseRms = 0;                                   // m, RANSAC inlier RMS
   double correlation = 0;                                 // best band-image correlation, when tried
   double icpRms = 0;                                      // m, point-to-plane RMS after ICP
+  double noiseFloor = 0;                                  // m, the pair's (StitchParams::maxIcpRms)
   double overlap = 0;                                     // fraction of the frame over its predecessor
   RigidTransform toPrevious = RigidTransform::Identity(); // levelled frame i → levelled frame i − 1
 };

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <limits>
 
 namespace pave {
 namespace {
@@ -299,6 +300,26 @@ std::vector<CorrelationPeak> correlateFrames(const HeightGrid& sourceGrid, const
                                              const HeightGrid& targetGrid, const TextureFeatures& target,
                                              const CorrelationParams& p) {
   return correlateFrames(correlationBands(sourceGrid, source, p), correlationBands(targetGrid, target, p), p);
+}
+
+double bandCorrelation(const HeightGrid& a, const HeightGrid& b, const RigidTransform& T) {
+  double sf = 0, sg = 0, sff = 0, sgg = 0, sfg = 0;
+  std::size_t n = 0;
+  for (int r = 0; r < a.rows; ++r)
+    for (int c = 0; c < a.cols; ++c) {
+      const float f = a.at(r, c);
+      if (std::isnan(f)) continue;
+      const Eigen::Vector2d xy = a.cellCentre(r, c);
+      const Eigen::Vector3d q = T * Eigen::Vector3d(xy.x(), xy.y(), 0);
+      double g = 0;
+      if (!b.bilinear(q.x(), q.y(), g)) continue;
+      sf += f, sg += g, sff += double(f) * f, sgg += g * g, sfg += f * g;
+      ++n;
+    }
+  if (n < 16) return std::numeric_limits<double>::quiet_NaN();
+  const double m = static_cast<double>(n);
+  const double vf = sff - sf * sf / m, vg = sgg - sg * sg / m;
+  return vf > 0 && vg > 0 ? (sfg - sf * sg / m) / std::sqrt(vf * vg) : 0.0;
 }
 
 std::vector<CorrelationPeak> correlateFrames(const HeightGrid& a, const HeightGrid& b,

@@ -168,6 +168,34 @@ std::optional<float> medianResidual(const std::vector<Eigen::Vector3d>& pts, con
 
 } // namespace
 
+double noiseFloor(const HeightGrid& g, double maxSlope) {
+  // Per block of kBlock × kBlock cells with half its cells or more measured, the mean square; the
+  // frame's floor is the lower quartile of the blocks', its plainest quarter: a cover's ribs or a
+  // grating's bars, over part of the frame, are structure, not noise.
+  constexpr int kBlock = 32;
+  const int br = (g.rows + kBlock - 1) / kBlock, bc = (g.cols + kBlock - 1) / kBlock;
+  std::vector<double> ss(static_cast<std::size_t>(br) * bc, 0.0), n(ss.size(), 0.0);
+  for (int r = 1; r + 1 < g.rows; ++r)
+    for (int c = 1; c + 1 < g.cols; ++c) {
+      const float z = g.at(r, c), n0 = g.at(r - 1, c), n1 = g.at(r + 1, c), w = g.at(r, c - 1),
+                  e = g.at(r, c + 1);
+      if (std::isnan(z) || std::isnan(n0) || std::isnan(n1) || std::isnan(w) || std::isnan(e)) continue;
+      const double gx = (e - w) / (2 * g.cell), gy = (n1 - n0) / (2 * g.cell);
+      if (gx * gx + gy * gy > maxSlope * maxSlope) continue;
+      const double d = z - 0.25 * (double(n0) + n1 + w + e);
+      const std::size_t b = static_cast<std::size_t>(r / kBlock) * bc + static_cast<std::size_t>(c / kBlock);
+      ss[b] += d * d;
+      n[b] += 1;
+    }
+  std::vector<double> blocks;
+  for (std::size_t b = 0; b < ss.size(); ++b)
+    if (n[b] >= 0.5 * kBlock * kBlock) blocks.push_back(ss[b] / n[b]);
+  if (blocks.empty()) return 0.0;
+  const auto q = blocks.begin() + static_cast<std::ptrdiff_t>(blocks.size() / 4);
+  std::nth_element(blocks.begin(), q, blocks.end());
+  return std::sqrt(*q);
+}
+
 IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
                           const IcpParams& p) {
   IcpResult result;

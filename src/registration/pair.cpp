@@ -50,40 +50,67 @@ double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, cons
   return worst;
 }
 
-// Accepts or refuses a refined motion, with the reason.
+// The pair's RMS limits (m): StitchParams' multiples of its noise floor.
+struct Limits {
+  double floor, maxRms, acceptRms, maxDistinctRms;
+};
+
+Limits limitsOf(const Frame& source, const Frame& target, const StitchParams& p) {
+  const double floor = std::max(p.minNoiseFloor, std::sqrt(0.5 * (source.noiseFloor * source.noiseFloor +
+                                                                  target.noiseFloor * target.noiseFloor)));
+  return {floor, p.maxIcpRms * floor, p.acceptIcpRms * floor, p.maxDistinctIcpRms * floor};
+}
+
+// Accepts or refuses a refined motion (RMS up to maxRms, m), with the reason.
 PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
-                       const Frame& source, const StitchParams& p) {
+                       const Frame& source, const Frame& target, const StitchParams& p, double maxRms) {
   out.icpRms = icp.rms;
   out.overlap = icp.overlap;
   out.toPrevious = icp.transform;
-  if (icp.overlap < p.minOverlap)
+  if (icp.overlap < p.minOverlap) {
     out.reason = fmt::format("overlap {:.0f} % is below {:.0f} %", 100 * icp.overlap, 100 * p.minOverlap);
-  else if (!(icp.agreement >= p.minAgreement))
+    return out;
+  }
+  if (!(icp.agreement >= p.minAgreement)) {
     out.reason =
         fmt::format("surfaces disagree after ICP: {:.0f} % of the overlap within {:.0f} mm (need {:.0f} %)",
                     100 * icp.agreement, 1e3 * p.icp.maxDistance, 100 * p.minAgreement);
-  else if (!(icp.rms <= p.maxIcpRms))
-    out.reason = fmt::format("surfaces disagree after ICP: {:.2f} mm RMS (limit {:.2f} mm)", 1e3 * icp.rms,
-                             1e3 * p.maxIcpRms);
-  else if (p.method != RegistrationMethod::Icp &&
-           cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine)
-    out.reason = fmt::format("ICP left the coarse estimate by more than {:.0f} mm", 1e3 * p.maxCoarseToFine);
-  else
-    out.registered = true;
+    return out;
+  }
+  if (!(icp.rms <= maxRms)) {
+    out.reason =
+        fmt::format("surfaces disagree after ICP: {:.2f} mm RMS (limit {:.2f} mm, {:.1f} noise floors)",
+                    1e3 * icp.rms, 1e3 * maxRms, maxRms / out.noiseFloor);
+    return out;
+  }
+  if (p.method != RegistrationMethod::Icp &&
+      cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
+    // Far from the estimate, the fit must explain the band images at least as well as it did.
+    const double atFit = bandCorrelation(source.bands, target.bands, icp.transform),
+                 atCoarse = bandCorrelation(source.bands, target.bands, coarse);
+    if (!(atFit >= atCoarse)) {
+      out.reason = fmt::format("ICP left the coarse estimate by more than {:.0f} mm, to where the band "
+                               "images correlate {:.2f} (at the estimate {:.2f})",
+                               1e3 * p.maxCoarseToFine, atFit, atCoarse);
+      return out;
+    }
+  }
+  out.registered = true;
   return out;
 }
 
 struct IcpStart {
   RigidTransform coarse, start; // the coarse estimate ICP is judged against, and where it starts
+  double screenRms = 0;         // m, the screen's (0: not screened)
 };
 
-// Every hypothesis; or, when they are more than refineHypotheses, the best distinct fits of a screen
-// by ICP at the pyramid's coarsest level, with `fine` left holding the finer levels.
+// Every hypothesis; or, when they are more than refineHypotheses, the distinct fits of a screen by
+// ICP at the pyramid's coarsest level, best first, with `fine` left holding the finer levels.
 std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, const Frame& source,
                                 const Frame& target, const StitchParams& p, IcpParams& fine) {
   std::vector<IcpStart> starts;
   if (static_cast<int>(hypotheses.size()) <= p.refineHypotheses || p.icp.pyramid.size() < 2) {
-    for (const RigidTransform& h : hypotheses) starts.push_back({h, h});
+    for (const RigidTransform& h : hypotheses) starts.push_back({h, h, 0.0});
     return starts;
   }
   IcpParams screen = p.icp;
@@ -105,42 +132,64 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
     const auto found = std::find_if(starts.begin(), starts.end(), [&](const IcpStart& s) {
       return cornerDisplacement(s.start, fit, g) <= same;
     });
-    if (found == starts.end() && static_cast<int>(starts.size()) < p.refineHypotheses)
-      starts.push_back({h, icp.transform});
+    if (found == starts.end())
+      starts.push_back({h, icp.transform, icp.rms});
     else if (found != starts.end() &&
              cornerDisplacement(h, found->start, g) < cornerDisplacement(found->coarse, found->start, g))
       found->coarse = h;
   }
-  if (starts.empty()) starts.push_back({screened.front().second, screened.front().first.transform});
+  if (starts.empty())
+    starts.push_back({screened.front().second, screened.front().first.transform, screened.front().first.rms});
   return starts;
 }
 
-// ICP from each coarse hypothesis (or from the best of a screen, StitchParams::refineHypotheses);
-// the best usable fit is judged, against the best fit that ends elsewhere when there is one
-// (StitchParams::distinctRatio). alwaysDistinct: a fit above acceptIcpRms must be distinct too,
-// where the hypotheses are many (dense correlation's peaks) and so are the chances of a smooth
-// surface laid flat on another at a wrong place (0.28 mm over a 14 % overlap).
+// What tells a coarse estimate's optimum from the others a pattern may repeat.
+enum class Evidence {
+  Consensus,   // a RANSAC consensus of matched features: a fit is taken up to maxIcpRms; above it,
+               // its distinctness is for the dense correlation's many fits to show (two consensus
+               // sets over a rib lattice are not all its periods)
+  Correlation, // one of many correlation peaks: above acceptIcpRms only when distinct too, the
+               // screen's fits being refined until one that is as good is found or none is left
+  Landmark,    // both cover rims: the rims tell a rib lattice's periods apart, up to maxDistinctIcpRms
+};
+
+// ICP from each coarse hypothesis (or from the best refineHypotheses of a screen, and for
+// Evidence::Correlation from the rest of it while the best fit so far must be distinct); the best
+// usable fit is judged, against the best fit that ends elsewhere when there is one
+// (StitchParams::distinctRatio). Over a cover's rib lattice the periods' fits tie, and the runner-up
+// may screen fifth or later; among many peaks, a smooth surface laid flat on another at a wrong place
+// can fit within 0.3 mm (over a 14 % overlap).
 PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransform>& hypotheses,
                             const Frame& source, const Frame& target, const StitchParams& p,
-                            StageTimes& times, bool alwaysDistinct = false) {
+                            StageTimes& times, Evidence evidence) {
   const Stopwatch t;
   struct Fit {
     IcpResult icp;
     RigidTransform coarse;
   };
+  const Limits limits = limitsOf(source, target, p);
+  out.noiseFloor = limits.floor;
   IcpParams fine = p.icp;
   const std::vector<IcpStart> starts = icpStarts(hypotheses, source, target, p, fine);
   std::vector<Fit> usable;
   std::optional<Fit> first; // judged when no fit is usable, for its reason
-  for (const auto& [h, start] : starts) {
+  double bestRms = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < starts.size(); ++k) {
+    const auto& [h, start, screenRms] = starts[k];
+    // Past refineHypotheses, only starts that screened about as well as the best may tie with it.
+    const bool undecided = bestRms > limits.acceptRms && bestRms <= limits.maxDistinctRms &&
+                           screenRms * p.distinctRatio <= starts.front().screenRms;
+    if (static_cast<int>(k) >= p.refineHypotheses && !(evidence == Evidence::Correlation && undecided)) break;
     const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, start, fine);
     if (!first) first = Fit{icp, h};
     if (icp.overlap < p.minOverlap) continue;
     usable.push_back({icp, h});
-    if (icp.rms <= p.acceptIcpRms && judge(out, icp, h, source, p).registered) break;
+    bestRms = std::min(bestRms, icp.rms);
+    if (icp.rms <= limits.acceptRms && judge(out, icp, h, source, target, p, limits.maxRms).registered) break;
   }
   times.icp += t.seconds();
-  if (usable.empty()) return first ? judge(out, first->icp, first->coarse, source, p) : out;
+  if (usable.empty())
+    return first ? judge(out, first->icp, first->coarse, source, target, p, limits.maxRms) : out;
   const auto best = std::min_element(usable.begin(), usable.end(),
                                      [](const Fit& a, const Fit& b) { return a.icp.rms < b.icp.rms; });
   // Fits from several starts may reach the best one's optimum: its coarse estimate is the nearest of
@@ -153,15 +202,17 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     else if (cornerDisplacement(f.coarse, best->icp.transform, g) <
              cornerDisplacement(best->coarse, best->icp.transform, g))
       best->coarse = f.coarse;
-  PairRegistration judged = judge(out, best->icp, best->coarse, source, p);
-  const bool distinct = best->icp.rms <= p.distinctRatio * runnerUp;
-  if (judged.registered && (distinct || !alwaysDistinct || best->icp.rms <= p.acceptIcpRms)) return judged;
-  if (distinct && best->icp.rms <= p.maxDistinctIcpRms) {
-    StitchParams relaxed = p;
-    relaxed.maxIcpRms = p.maxDistinctIcpRms;
-    return judge(out, best->icp, best->coarse, source, relaxed);
-  }
-  if (std::isfinite(runnerUp) && best->icp.rms <= p.maxDistinctIcpRms) {
+  if (evidence == Evidence::Landmark)
+    return judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
+  PairRegistration judged = judge(out, best->icp, best->coarse, source, target, p, limits.maxRms);
+  // Distinct: better by distinctRatio than a fit found elsewhere (none found proves nothing).
+  const bool distinct = std::isfinite(runnerUp) && best->icp.rms <= p.distinctRatio * runnerUp;
+  if (judged.registered && (distinct || evidence == Evidence::Consensus || best->icp.rms <= limits.acceptRms))
+    return judged;
+  if (distinct && best->icp.rms <= limits.maxDistinctRms && evidence != Evidence::Consensus)
+    return judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
+  if (evidence == Evidence::Correlation && std::isfinite(runnerUp) &&
+      best->icp.rms <= limits.maxDistinctRms) {
     const std::string ambiguous = fmt::format("ambiguous: {:.2f} mm RMS here, {:.2f} mm at a fit elsewhere",
                                               1e3 * best->icp.rms, 1e3 * runnerUp);
     judged.reason = judged.registered ? ambiguous : judged.reason + "; " + ambiguous;
@@ -170,8 +221,9 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
   return judged;
 }
 
+// `hypotheses`: the consensus motions, for the dense correlation to weigh when their fits are refused.
 PairRegistration byFeatures(const Frame& source, const Frame& target, const StitchParams& p,
-                            StageTimes& times) {
+                            StageTimes& times, std::vector<RigidTransform>& hypotheses) {
   PairRegistration out;
   out.coarse = CoarseMethod::Features;
   Stopwatch t;
@@ -208,13 +260,13 @@ PairRegistration byFeatures(const Frame& source, const Frame& target, const Stit
                  std::to_string(p.ransac.minInliers) + ")";
     return out;
   }
-  std::vector<RigidTransform> hypotheses;
   for (const RigidEstimate& e : consensus) hypotheses.push_back(e.transform);
-  return refineBest(out, hypotheses, source, target, p, times);
+  return refineBest(out, hypotheses, source, target, p, times, Evidence::Consensus);
 }
 
+// `hypotheses`: other coarse motions (the feature consensus), screened with the peaks.
 PairRegistration byCorrelation(const Frame& source, const Frame& target, const StitchParams& p,
-                               StageTimes& times) {
+                               StageTimes& times, std::vector<RigidTransform> hypotheses) {
   PairRegistration out;
   out.coarse = CoarseMethod::Correlation;
   const Stopwatch t;
@@ -226,9 +278,8 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
     return out;
   }
   out.correlation = peaks[0].score;
-  std::vector<RigidTransform> hypotheses;
   for (const CorrelationPeak& q : peaks) hypotheses.push_back(q.transform);
-  return refineBest(out, hypotheses, source, target, p, times, true);
+  return refineBest(out, hypotheses, source, target, p, times, Evidence::Correlation);
 }
 
 // Where both frames see a cover's rim, tried first: over the cover's rib lattice, feature matching
@@ -246,7 +297,7 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
         ontoRim(RigidTransform(Eigen::AngleAxisd(k * c.yawStep, Eigen::Vector3d::UnitZ())), source, target));
   StitchParams anchored = p;
   anchored.refineHypotheses = 1;
-  out = refineBest(out, hypotheses, source, target, anchored, times);
+  out = refineBest(out, hypotheses, source, target, anchored, times, Evidence::Landmark);
   const double offset = rimMisfit(out.toPrevious, source, target).norm();
   if (out.registered && offset > p.rimTolerance) {
     out.reason = fmt::format("ICP left the cover rim by {:.0f} mm", 1e3 * offset);
@@ -268,7 +319,7 @@ PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchPa
                  std::to_string(p.fpfh.ransac.minInliers) + ")";
     return out;
   }
-  return refineBest(out, {e.transform}, source, target, p, times);
+  return refineBest(out, {e.transform}, source, target, p, times, Evidence::Consensus);
 }
 
 } // namespace
@@ -280,7 +331,10 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
     const IcpResult icp =
         icpPointToPlane(source.raster.grid, target.raster.grid, RigidTransform::Identity(), p.icp);
     times.icp += t.seconds();
-    return judge(PairRegistration{}, icp, RigidTransform::Identity(), source, p);
+    const Limits limits = limitsOf(source, target, p);
+    PairRegistration out;
+    out.noiseFloor = limits.floor;
+    return judge(out, icp, RigidTransform::Identity(), source, target, p, limits.maxRms);
   }
   if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
   std::string rims;
@@ -289,11 +343,12 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
     if (r.registered) return r;
     rims = "; cover rims: " + r.reason;
   }
-  PairRegistration out = byFeatures(source, target, p, times);
+  std::vector<RigidTransform> consensus;
+  PairRegistration out = byFeatures(source, target, p, times, consensus);
   if (out.registered) return out;
   out.reason += rims;
   if (!p.denseFallback) return out;
-  PairRegistration dense = byCorrelation(source, target, p, times);
+  PairRegistration dense = byCorrelation(source, target, p, times, std::move(consensus));
   if (dense.registered) return dense;
   out.reason = "too little texture or overlap: " + out.reason + "; dense correlation: " + dense.reason;
   return out;

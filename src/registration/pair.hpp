@@ -14,7 +14,8 @@ struct Frame {
   Levelling levelling;
   PointCloud cloud; // levelled
   Raster raster;
-  HeightGrid bands; // correlationBands of its texture features (these are dropped once described)
+  double noiseFloor = 0; // m, of raster.grid (pave::noiseFloor)
+  HeightGrid bands;      // correlationBands of its texture features (these are dropped once described)
   FrameFeatures features;
   FpfhFrame fpfh;              // RegistrationMethod::Fpfh
   std::optional<CoverRim> rim; // StitchParams::coverRims

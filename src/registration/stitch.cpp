@@ -183,8 +183,10 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   });
   out.times.level = t.seconds();
   t.restart();
-  tbb::parallel_for(std::size_t{0}, n,
-                    [&](std::size_t i) { frames[i].raster = rasterize(frames[i].cloud, p.raster); });
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    frames[i].raster = rasterize(frames[i].cloud, p.raster);
+    frames[i].noiseFloor = noiseFloor(frames[i].raster.grid, p.icp.maxSlope);
+  });
   out.times.raster = t.seconds();
   t.restart();
   std::string note; // the wavelet's, about the levels a grid allows
