@@ -57,6 +57,7 @@ add_executable(pavecloud-cli
   apps/pavecloud/commands.cpp
   apps/pavecloud/info.cpp
   apps/pavecloud/stitch.cpp
+  apps/pavecloud/follow.cpp
   apps/pavecloud/detect.cpp
   apps/pavecloud/survey.cpp
   apps/pavecloud/synth.cpp

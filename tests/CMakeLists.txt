@@ -24,6 +24,7 @@ add_executable(pavecloud-tests
   test_fpfh.cpp
   test_segmentation_eval.cpp
   test_stitch.cpp
+  test_follow.cpp
   test_detect.cpp
   test_detect_sensors.cpp
   test_surface.cpp

@@ -37,6 +37,24 @@ std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const 
                                    const Globals& globals, const std::string& command,
                                    const std::function<void(std::size_t)>& onFrame = {});
 
+// `stitch --follow DIR`: frames taken from DIR as a camera writes them, in the order of their names
+// (files matching `pattern`, hidden ones, a writer's temporaries, left out), each once its size and
+// time of writing have held for `settle` seconds and it reads whole (a frame half written is waited
+// for, and refused once it has not changed for `idle` seconds); each is registered as it comes. The
+// sweep ends `idle` seconds after the last frame, or on SIGINT or SIGTERM, and is then merged.
+struct FollowOptions {
+  std::string dir, pattern = "*";
+  double idle = 2.0, settle = 0.02; // s
+};
+
+struct Followed {
+  std::vector<std::string> files; // the frames taken, in sweep order
+  Stitched stitched;
+};
+
+Followed followSweep(const FollowOptions& options, const StitchParams& params, const ReadOptions& read,
+                     const Globals& globals);
+
 // Where section k (from 0) of a split sweep goes: OUTPUT for the first, then OUTPUT's stem with
 // -2, -3 ... (section.ply, section-2.ply).
 std::string sectionFile(const std::string& output, std::size_t k);

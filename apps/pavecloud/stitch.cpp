@@ -1,4 +1,4 @@
-// pavecloud stitch FRAME... -o SECTION.ply [--poses POSES.json] [--method wavelet|fpfh|icp]
+// pavecloud stitch FRAME... | --follow DIR -o SECTION.ply [--poses POSES.json] [--method wavelet|fpfh|icp]
 #include "commands.hpp"
 
 #include "pave/io.hpp"
@@ -10,18 +10,55 @@
 
 namespace pave::cli {
 
+namespace {
+
+// The sections, their refusals on stderr, POSES.json and the summary line.
+void writeStitched(const Stitched& s, const std::vector<std::string>& frameFiles, const std::string& output,
+                   const std::string& poses, const Globals& globals, bool refusalsSaid) {
+  std::vector<std::string> sectionFiles;
+  for (std::size_t k = 0; k < s.sections.size(); ++k) sectionFiles.push_back(sectionFile(output, k));
+  for (std::size_t i = 1; i < frameFiles.size() && !refusalsSaid; ++i)
+    if (!s.pairs[i].registered)
+      std::cerr << "pavecloud: stitch: " << frameFiles[i] << ": not registered onto " << frameFiles[i - 1]
+                << ": " << s.pairs[i].reason << "; a new section starts here ("
+                << sectionFiles[static_cast<std::size_t>(s.sectionOf[i])] << ")\n";
+  for (std::size_t k = 0; k < s.sections.size(); ++k)
+    writePly(s.sections[k].cloud, sectionFiles[k], {.coordinates = ScalarType::Float32});
+  if (!poses.empty()) writePoses(poses, frameFiles, sectionFiles, s);
+  for (const std::string& note : s.notes) globals.log() << "stitch: " << note << '\n';
+  globals.log() << "stitch: " << frameFiles.size() << " frames → " << s.sections.size() << " section(s), "
+                << s.sections[0].cloud.size() << " points in " << sectionFiles[0] << " (" << s.times.total()
+                << " s)\n";
+}
+
+} // namespace
+
 void addStitch(CLI::App& app, const Globals& globals) {
   struct Options {
     std::vector<std::string> frames;
     std::string output, poses;
     StitchParams params;
     ReadOptions read;
+    FollowOptions follow;
   };
   auto opt = std::make_shared<Options>();
   CLI::App* cmd = app.add_subcommand(
       "stitch", "Register overlapping structured-light frames and stitch them into one section");
-  cmd->add_option("FRAME", opt->frames, "camera frames in sweep order (z = range toward the road)")
-      ->required();
+  CLI::Option* frames =
+      cmd->add_option("FRAME", opt->frames, "camera frames in sweep order (z = range toward the road)");
+  CLI::Option* follow =
+      cmd->add_option("--follow", opt->follow.dir,
+                      "take the frames from DIR as a camera writes them (in name order), registering each "
+                      "as it comes; the sweep ends --idle seconds after the last frame, or on Ctrl-C")
+          ->excludes(frames);
+  frames->excludes(follow);
+  cmd->add_option("--pattern", opt->follow.pattern, "--follow: the frames' file names (a glob)")
+      ->capture_default_str();
+  cmd->add_option("--idle", opt->follow.idle,
+                  "--follow: seconds without a new frame that end the sweep (and after which a frame "
+                  "that does not read whole is refused)")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
   cmd->add_option("-o,--output", opt->output, "the stitched, levelled section (PLY, z up, metres)")
       ->required();
   cmd->add_option("--poses", opt->poses, "write POSES.json: each frame's raw → section transform");
@@ -35,22 +72,14 @@ void addStitch(CLI::App& app, const Globals& globals) {
          "RANSAC samples of --method fpfh (Open3D's tutorial value; 10 000 000 registers more pairs)")
       ->capture_default_str();
   cmd->callback([opt, &globals] {
+    if (!opt->follow.dir.empty()) {
+      const Followed f = followSweep(opt->follow, opt->params, opt->read, globals);
+      writeStitched(f.stitched, f.files, opt->output, opt->poses, globals, true);
+      return;
+    }
+    if (opt->frames.empty()) throw Error("stitch", {}, {}, "no frames: name them, or --follow DIR");
     const std::vector<PointCloud> frames = readFrames(opt->frames, opt->read, globals, "stitch");
-    const Stitched s = stitchFrames(frames, opt->params);
-    std::vector<std::string> sectionFiles;
-    for (std::size_t k = 0; k < s.sections.size(); ++k) sectionFiles.push_back(sectionFile(opt->output, k));
-    for (std::size_t i = 1; i < frames.size(); ++i)
-      if (!s.pairs[i].registered)
-        std::cerr << "pavecloud: stitch: " << opt->frames[i] << ": not registered onto " << opt->frames[i - 1]
-                  << ": " << s.pairs[i].reason << "; a new section starts here ("
-                  << sectionFiles[static_cast<std::size_t>(s.sectionOf[i])] << ")\n";
-    for (std::size_t k = 0; k < s.sections.size(); ++k)
-      writePly(s.sections[k].cloud, sectionFiles[k], {.coordinates = ScalarType::Float32});
-    if (!opt->poses.empty()) writePoses(opt->poses, opt->frames, sectionFiles, s);
-    for (const std::string& note : s.notes) globals.log() << "stitch: " << note << '\n';
-    globals.log() << "stitch: " << frames.size() << " frames → " << s.sections.size() << " section(s), "
-                  << s.sections[0].cloud.size() << " points in " << sectionFiles[0] << " (" << s.times.total()
-                  << " s)\n";
+    writeStitched(stitchFrames(frames, opt->params), opt->frames, opt->output, opt->poses, globals, false);
   });
 }
 

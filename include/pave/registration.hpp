@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <numbers>
 #include <optional>
 #include <span>
@@ -464,5 +465,27 @@ struct Stitched {
 
 // Throws pave::Error when `frames` is empty or a frame has fewer than 3 points.
 Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
+
+// A sweep stitched as its frames arrive (a camera's output, `pavecloud stitch --follow`): add()
+// levels, rasterises and describes a frame and registers it onto the one before, so that only the
+// merge is left for finish(). The same stitch as stitchFrames of the frames added, whose stages run
+// over all frames at once.
+class SweepStitcher {
+public:
+  explicit SweepStitcher(StitchParams params = {});
+  ~SweepStitcher();
+  SweepStitcher(SweepStitcher&&) noexcept;
+  SweepStitcher& operator=(SweepStitcher&&) noexcept;
+
+  // The frame's registration onto the previous one (the first frame's is unused).
+  const PairRegistration& add(const PointCloud& frame);
+  std::size_t size() const; // frames added
+  // The sections of the frames added; the stitcher starts a new sweep. Throws without frames.
+  Stitched finish();
+
+private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
 
 } // namespace pave

@@ -168,48 +168,37 @@ Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTr
   return s;
 }
 
-} // namespace
+// The preparation of a frame for its registration, in three steps that stitchFrames runs as stages
+// over all frames and SweepStitcher one after the other as each frame arrives.
+void levelFrame(Frame& f, const PointCloud& input, const StitchParams& p) {
+  f.levelling = levelPlane(input, p.level);
+  f.cloud = levelled(input, f.levelling);
+}
 
-Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& p) {
-  if (input.empty()) throw Error("stitch", {}, {}, "no frames");
-  if (input.size() > 127) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
-  Stitched out;
-  const std::size_t n = input.size();
-  std::vector<Frame> frames(n);
-  Stopwatch t;
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
-    frames[i].levelling = levelPlane(input[i], p.level);
-    frames[i].cloud = levelled(input[i], frames[i].levelling);
-  });
-  out.times.level = t.seconds();
-  t.restart();
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
-    frames[i].raster = rasterize(frames[i].cloud, p.raster);
-    frames[i].noiseFloor = noiseFloor(frames[i].raster.grid, p.icp.maxSlope);
-  });
-  out.times.raster = t.seconds();
-  t.restart();
-  std::string note; // the wavelet's, about the levels a grid allows
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
-    if (p.method == RegistrationMethod::Fpfh) frames[i].fpfh = describeFpfh(frames[i].cloud, p.fpfh);
-    if (p.method != RegistrationMethod::Wavelet) return;
-    HeightGrid filled = frames[i].raster.grid;
-    for (float& z : filled.z)
-      if (std::isnan(z)) z = 0; // residual holes: level ground, after levelling
-    const TextureFeatures texture = textureFeatures(filled, p.texture);
-    if (i == 0) note = texture.note;
-    frames[i].features = describeFrame(frames[i].raster.grid, texture, p.match);
-    if (p.denseFallback) frames[i].bands = correlationBands(frames[i].raster.grid, texture, p.correlation);
-    if (p.coverRims) frames[i].rim = findCoverRim(frames[i].raster.grid, p.rim);
-  });
-  out.times.features = t.seconds();
-  if (!note.empty()) out.notes.push_back("wavelet: " + note);
+void rasterizeFrame(Frame& f, const StitchParams& p) {
+  f.raster = rasterize(f.cloud, p.raster);
+  f.noiseFloor = noiseFloor(f.raster.grid, p.icp.maxSlope);
+}
 
-  out.pairs.resize(n);
-  for (std::size_t i = 1; i < n; ++i)
-    out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], p, out.times);
+// Returns the wavelet's note about the levels the grid allows.
+std::string describeForRegistration(Frame& f, const StitchParams& p) {
+  if (p.method == RegistrationMethod::Fpfh) f.fpfh = describeFpfh(f.cloud, p.fpfh);
+  if (p.method != RegistrationMethod::Wavelet) return {};
+  HeightGrid filled = f.raster.grid;
+  for (float& z : filled.z)
+    if (std::isnan(z)) z = 0; // residual holes: level ground, after levelling
+  const TextureFeatures texture = textureFeatures(filled, p.texture);
+  f.features = describeFrame(f.raster.grid, texture, p.match);
+  if (p.denseFallback) f.bands = correlationBands(f.raster.grid, texture, p.correlation);
+  if (p.coverRims) f.rim = findCoverRim(f.raster.grid, p.rim);
+  return texture.note;
+}
 
-  t.restart();
+// Composes the registered pairs into sections (a new one where a pair is not registered) and merges
+// them.
+void assemble(Stitched& out, const std::vector<Frame>& frames, const StitchParams& p) {
+  const Stopwatch t;
+  const std::size_t n = frames.size();
   std::vector<RigidTransform> toSection(n, RigidTransform::Identity());
   out.sectionOf.assign(n, 0);
   int first = 0;
@@ -228,7 +217,83 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
     out.poses.push_back(toSection[i] * frames[i].levelling.transform);
     out.levelling.push_back(frames[i].levelling);
   }
-  out.times.merge = t.seconds();
+  out.times.merge += t.seconds();
+}
+
+constexpr std::size_t kMaxFrames = 127; // a section's cell owners are 8-bit
+
+} // namespace
+
+Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& p) {
+  if (input.empty()) throw Error("stitch", {}, {}, "no frames");
+  if (input.size() > kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
+  Stitched out;
+  const std::size_t n = input.size();
+  std::vector<Frame> frames(n);
+  Stopwatch t;
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) { levelFrame(frames[i], input[i], p); });
+  out.times.level = t.seconds();
+  t.restart();
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) { rasterizeFrame(frames[i], p); });
+  out.times.raster = t.seconds();
+  t.restart();
+  std::string note;
+  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
+    std::string ni = describeForRegistration(frames[i], p);
+    if (i == 0) note = std::move(ni);
+  });
+  out.times.features = t.seconds();
+  if (!note.empty()) out.notes.push_back("wavelet: " + note);
+  out.pairs.resize(n);
+  for (std::size_t i = 1; i < n; ++i)
+    out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], p, out.times);
+  assemble(out, frames, p);
+  return out;
+}
+
+struct SweepStitcher::State {
+  StitchParams params;
+  std::vector<Frame> frames;
+  Stitched out; // pairs, notes and times so far
+};
+
+SweepStitcher::SweepStitcher(StitchParams params) : state_(std::make_unique<State>()) {
+  state_->params = std::move(params);
+}
+SweepStitcher::~SweepStitcher() = default;
+SweepStitcher::SweepStitcher(SweepStitcher&&) noexcept = default;
+SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
+
+std::size_t SweepStitcher::size() const { return state_->frames.size(); }
+
+const PairRegistration& SweepStitcher::add(const PointCloud& input) {
+  State& s = *state_;
+  if (s.frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
+  const StitchParams& p = s.params;
+  Frame& f = s.frames.emplace_back();
+  Stopwatch t;
+  levelFrame(f, input, p);
+  s.out.times.level += t.seconds();
+  t.restart();
+  rasterizeFrame(f, p);
+  s.out.times.raster += t.seconds();
+  t.restart();
+  const std::string note = describeForRegistration(f, p);
+  s.out.times.features += t.seconds();
+  if (s.frames.size() == 1 && !note.empty()) s.out.notes.push_back("wavelet: " + note);
+  s.out.pairs.emplace_back();
+  const std::size_t i = s.frames.size() - 1;
+  if (i > 0) s.out.pairs[i] = stitch::registerPair(s.frames[i], s.frames[i - 1], p, s.out.times);
+  return s.out.pairs[i];
+}
+
+Stitched SweepStitcher::finish() {
+  State& s = *state_;
+  if (s.frames.empty()) throw Error("stitch", {}, {}, "no frames");
+  Stitched out = std::move(s.out);
+  assemble(out, s.frames, s.params);
+  s.frames.clear();
+  s.out = {};
   return out;
 }
 
