@@ -5,7 +5,8 @@
 // name contains one of those words); and the variety sweeps of `synth frames --variety`
 // (synth::drawFrameSweep: scenario, texture, cover or grating, markings, camera tilt and height,
 // overlap and frame count drawn per sweep): PAVE_BENCH_VARIETY sweeps (default 30) from seed
-// PAVE_BENCH_VARIETY_FIRST (default 5001, a range never looked at while developing; 0 sweeps: none).
+// PAVE_BENCH_VARIETY_FIRST (default 6001, a range never looked at while developing; 0 sweeps: none).
+// 5001–5030, the range before, decided one choice (the cover rims' trench depth) and is spent.
 //
 // Methods:
 //   pavecloud          stitchFrames with the default StitchParams (what `pavecloud stitch` ships)
@@ -324,7 +325,7 @@ std::vector<Row> rowsFromEnvironment() {
   const int variety = bench::intFromEnvironment("PAVE_BENCH_VARIETY", 30, 0);
   if (variety > 0)
     rows.push_back(
-        {"variety", std::nullopt, bench::intFromEnvironment("PAVE_BENCH_VARIETY_FIRST", 5001, 1), variety});
+        {"variety", std::nullopt, bench::intFromEnvironment("PAVE_BENCH_VARIETY_FIRST", 6001, 1), variety});
   return rows;
 }
 

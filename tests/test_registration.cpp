@@ -228,6 +228,38 @@ TEST(Registration, CoverRimIsFoundFromAPartialArcOfItsGap) {
   EXPECT_FALSE(pave::findCoverRim(g));
 }
 
+// Oracle: the circle the gap was drawn on. The gap of issue 16's cover, 12 mm wide and 8 mm deep
+// (the trench test's cells 6 mm either side fell in the gap, so no rim was found), on a cover with a
+// chequered pattern 4.7 mm high, lines 9 mm wide every 51 mm: a rim within 2 mm. The pattern alone,
+// with no gap, gives none.
+TEST(Registration, CoverRimOfAWideGapIsFoundAndAHighPatternIsNotAGap) {
+  const Texture surface(7);
+  const Eigen::Vector2d centre(0.62, 0.21);
+  const double R = 0.3, gap = 0.012;
+  const auto chequer = [](const Eigen::Vector2d& xy) {
+    return std::fmod(xy.x() + 10, 0.051) < 0.009 || std::fmod(xy.y() + 10, 0.051) < 0.009;
+  };
+  pave::HeightGrid g(0, 0, 0.001, 450, 500), pattern = g;
+  for (int r = 0; r < g.rows; ++r)
+    for (int c = 0; c < g.cols; ++c) {
+      const Eigen::Vector2d xy = g.cellCentre(r, c);
+      const double d = (xy - centre).norm(), plate = -0.006 + (chequer(xy) ? 0.0047 : 0.0);
+      double z = d < R ? plate : surface(xy.x(), xy.y());
+      if (d >= R && d < R + gap) z = -0.008;
+      g.at(r, c) = static_cast<float>(z);
+      pattern.at(r, c) = static_cast<float>(plate);
+    }
+  const std::optional<pave::CoverRim> rim = pave::findCoverRim(g);
+  ASSERT_TRUE(rim);
+  EXPECT_LT((rim->centre - centre).norm(), 0.002);
+  EXPECT_NEAR(rim->radius, R + gap / 2, 0.003);
+  EXPECT_FALSE(pave::findCoverRim(pattern));
+  pave::CoverRimParams old; // the trench test before: one reach of 6 mm, 6 mm deep
+  old.trenchReaches = {0.006};
+  old.trenchDepth = 0.006;
+  EXPECT_FALSE(pave::findCoverRim(g, old));
+}
+
 TEST(Registration, CoarsenAveragesFullBlocks) {
   pave::HeightGrid g(0, 0, 0.001, 4, 4);
   for (int r = 0; r < 4; ++r)

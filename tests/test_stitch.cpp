@@ -174,17 +174,42 @@ TEST(Stitch, TinedConcreteRegistersThoughICPSlidesFarAlongTheGrooves) {
   }
 }
 
-// A cover's rib lattice on sweep 28 with no rim seen: fits a period apart leave 0.34–0.38 mm and the
-// right one 0.39 mm. With the RMS limit following the frames' noise floor, the better of the two
-// feature consensus sets was taken as a distinct optimum, 130 mm from the truth (two consensus sets
-// are not all the lattice's periods). Such a fit must now be distinct among the dense correlation's
-// fits too, and is refused as ambiguous.
-TEST(Stitch, ACoverLatticeSeenWithoutItsRimIsRefusedNotMisplaced) {
-  const VarietyPair v = stitchVarietyPair(28, 3);
+// Square covers' rib lattices (no circle to find), sweeps 4 and 65: on sweep 4 the fits a period apart
+// leave 0.46–0.49 mm and the right one 0.47 mm; with the RMS limit following the frames' noise floor,
+// the best of the four screened fits refined was taken as a distinct optimum, 81 mm from the truth
+// (the fifth, a period away, was as good), and is now refused as ambiguous, the screen refined while a
+// fit may tie. On sweep 65 ICP slid 117 mm from its estimate along the lattice to a fit of 0.31 mm
+// (2.75 noise floors) whose band images correlate as well, distinct among those found, where the right
+// one (0.28 mm) was never found: distinct fits are now taken only up to 2.6 floors.
+TEST(Stitch, ACoverLatticeSeenWithoutARimIsRefusedNotMisplaced) {
+  for (const auto& [seed, first] : {std::pair<std::uint64_t, std::size_t>{4, 2}, {65, 3}}) {
+    const VarietyPair v = stitchVarietyPair(seed, first);
+    EXPECT_EQ(v.errors.summary.registered, v.errors.summary.succeeded)
+        << "sweep " << seed << ": " << v.stitched.pairs[1].reason;
+  }
+}
+
+// Sweep 68's round cover seen by frames 3 and 4: both rims found, and the fit about them good at
+// 0.16 mm RMS, but turned 2° about the rim 0.15 mm: the rim fixes the shift, not the turn, and the
+// pair was misplaced. It is now refused from the rims ("the rim leaves the turn open").
+TEST(Stitch, ARimThatLeavesTheTurnOpenDoesNotRegisterThePair) {
+  const VarietyPair v = stitchVarietyPair(68, 3);
   EXPECT_EQ(v.errors.summary.registered, v.errors.summary.succeeded) << v.stitched.pairs[1].reason;
   if (!v.stitched.pairs[1].registered) {
-    EXPECT_NE(v.stitched.pairs[1].reason.find("ambiguous"), std::string::npos) << v.stitched.pairs[1].reason;
+    EXPECT_NE(v.stitched.pairs[1].reason.find("the rim leaves the turn open"), std::string::npos)
+        << v.stitched.pairs[1].reason;
   }
+}
+
+// Sweep 28's round cover: a gap 12 mm wide and 8 mm deep, a chequered pattern 4.7 mm high. The trench
+// test compared cells 6 mm either side, inside such a gap, and wanted them 6 mm higher: frames 3 and 4
+// saw no rim, their lattice fits tied and the pair was refused (or, with the RMS limit following the
+// noise floor alone, misplaced 130 mm). Now both frames see the rim and it registers the pair.
+TEST(Stitch, AWideGapsRimRegistersACoverLatticePair) {
+  const VarietyPair v = stitchVarietyPair(28, 3);
+  EXPECT_TRUE(v.stitched.pairs[1].registered) << v.stitched.pairs[1].reason;
+  EXPECT_EQ(v.stitched.pairs[1].coarse, pave::CoarseMethod::CoverRim);
+  EXPECT_EQ(v.errors.summary.succeeded, 1u);
 }
 
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {

@@ -198,9 +198,14 @@ double bandCorrelation(const HeightGrid& sourceBands, const HeightGrid& targetBa
 // period apart are equally good, but each frame sees the rim's circle): the deep, narrow gap
 // between cover and frame, as trench cells fitted by a circle.
 struct CoverRimParams {
-  double trenchDepth = 0.006; // m, a gap cell is this much lower than both cells trenchReach away
-  double trenchReach = 0.006; // m, (along the row or the column): deeper than ribs or texture
-  double minRadius = 0.2;     // m, covers 0.4 to 1 m across
+  // m: a gap cell is this much lower than both cells one of trenchReaches away (along the row or the
+  // column): deeper than a cover's raised pattern (EN 124: 2–6 mm), whose flats between lines,
+  // 18 mm wide and more, can pass for a gap where they are narrow, and than asphalt texture or a
+  // concrete's tining (3 mm). At 5 mm a 4.7 mm chequer gave rims of wrong radii, and a pair of the
+  // benchmark's variety sweeps was misplaced from rims.
+  double trenchDepth = 0.006;
+  std::vector<double> trenchReaches = {0.006, 0.009, 0.012};
+  double minRadius = 0.2; // m, covers 0.4 to 1 m across
   double maxRadius = 0.5;
   double tolerance = 0.004; // m, a gap cell's distance from the circle, at most (half a gap)
   double minArc = 1.05;     // rad, arc the gap cells must cover (60°), not a crack or pores
@@ -401,10 +406,13 @@ struct StitchParams {
   // A fit from the dense correlation up to maxDistinctIcpRms floors is also accepted when it is a
   // distinct optimum: at most distinctRatio of the RMS of the best other fit, one that ends more than
   // distinctDistance away (a frame corner); one from the cover rims, up to it always (the rim tells
-  // the periods apart). Over a manhole cover's rib lattice the right fit gives 0.32–0.37 mm (the ring
-  // gap is seen differently from each side) and the lattice's other periods 0.34–1.7 mm: where the
-  // runner-up is as good, the pair is ambiguous and refused rather than guessed.
-  double maxDistinctIcpRms = 3.5;
+  // the periods apart). Over a manhole cover's rib lattice the right fit gives 2.1–2.4 floors (the
+  // ring gap is seen differently from each side) and the lattice's other periods 2.2 and more: where
+  // the runner-up is as good, the pair is ambiguous and refused rather than guessed. Distinct among
+  // the fits found is not distinct among all the lattice's periods, so the limit is kept near the
+  // right fits: at 3.5, a fit 3 periods off at 2.75 floors was taken where the right one, 2.4 floors,
+  // was never found.
+  double maxDistinctIcpRms = 2.6;
   double distinctRatio = 0.8;
   double distinctDistance = 0.005; // m
   // m, ICP may move a frame corner this far from the coarse estimate, or farther where the frames'
@@ -420,6 +428,9 @@ struct StitchParams {
   bool coverRims = true;
   CoverRimParams rim;
   double rimTolerance = 0.01; // m
+  // rad: a fit from the rims must leave at most distinctRatio of the RMS of itself turned this far
+  // about the rim either way (2°: a rib lattice's ribs 0.3 m from the centre move 10 mm).
+  double rimTurnProbe = 0.035;
 };
 
 // How a pair's coarse estimate was found (POSES.json "coarse").

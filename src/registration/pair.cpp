@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 
 namespace pave {
@@ -202,8 +203,16 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     else if (cornerDisplacement(f.coarse, best->icp.transform, g) <
              cornerDisplacement(best->coarse, best->icp.transform, g))
       best->coarse = f.coarse;
-  if (evidence == Evidence::Landmark)
-    return judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
+  if (evidence == Evidence::Landmark) {
+    PairRegistration judged = judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
+    if (judged.registered && std::isfinite(runnerUp) && best->icp.rms > p.distinctRatio * runnerUp) {
+      judged.registered = false;
+      judged.reason =
+          fmt::format("the rim leaves the turn open: {:.2f} mm RMS at one turn, {:.2f} mm at another",
+                      1e3 * best->icp.rms, 1e3 * runnerUp);
+    }
+    return judged;
+  }
   PairRegistration judged = judge(out, best->icp, best->coarse, source, target, p, limits.maxRms);
   // Distinct: better by distinctRatio than a fit found elsewhere (none found proves nothing).
   const bool distinct = std::isfinite(runnerUp) && best->icp.rms <= p.distinctRatio * runnerUp;
@@ -285,7 +294,10 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
 // Where both frames see a cover's rim, tried first: over the cover's rib lattice, feature matching
 // and correlation find fits a period apart that the surfaces cannot tell apart. The rims' centres
 // fix the shift, and the turns within ±CorrelationParams::maxYaw about them are the hypotheses;
-// with the shift anchored, the best fit of the screen alone is refined, and must stay on the rim.
+// with the shift anchored, the best fit of the screen alone is refined, and must stay on the rim. The
+// rim fixes the shift, not the turn: a round cover without a pattern fits at any turn about it (5°
+// off on a variety sweep, at 0.13 mm RMS), so the fit must be distinct from itself turned by
+// rimTurnProbe either way, unrefined.
 PairRegistration byRims(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
   PairRegistration out;
   out.coarse = CoarseMethod::CoverRim;
@@ -302,6 +314,25 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
   if (out.registered && offset > p.rimTolerance) {
     out.reason = fmt::format("ICP left the cover rim by {:.0f} mm", 1e3 * offset);
     out.registered = false;
+  }
+  if (!out.registered) return out;
+  IcpParams residual = p.icp; // the RMS where a motion puts the frame, without moving it
+  residual.pyramid = {1};
+  residual.iterations = 1;
+  const Eigen::Vector2d rc = target.rim->centre;
+  for (double turn : {-p.rimTurnProbe, p.rimTurnProbe}) {
+    const RigidTransform about = Eigen::Translation3d(rc.x(), rc.y(), 0) *
+                                 Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()) *
+                                 Eigen::Translation3d(-rc.x(), -rc.y(), 0);
+    const double rms =
+        icpPointToPlane(source.raster.grid, target.raster.grid, about * out.toPrevious, residual).rms;
+    if (!(out.icpRms <= p.distinctRatio * rms)) {
+      out.reason =
+          fmt::format("the rim leaves the turn open: {:.2f} mm RMS here, {:.2f} mm turned {:.0f}° about it",
+                      1e3 * out.icpRms, 1e3 * rms, turn * 180 / std::numbers::pi);
+      out.registered = false;
+      break;
+    }
   }
   return out;
 }

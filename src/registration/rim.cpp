@@ -11,11 +11,15 @@
 namespace pave {
 namespace {
 
-// Cells lower by at least p.trenchDepth than both cells p.trenchReach away along the row or
-// along the column: a gap a few millimetres wide, not the cover's ribs or the asphalt's texture.
+// Cells lower by at least p.trenchDepth than both cells one of p.trenchReaches away along the row or
+// along the column: a gap up to twice the widest reach across (the cells either side of a gap wider
+// than twice a reach are in the gap too), not a cover pattern's flats between raised lines, wider
+// still, nor the asphalt's texture or a concrete's tining, shallower.
 std::vector<Eigen::Vector2d> trenchCells(const HeightGrid& g, const CoverRimParams& p) {
   std::vector<Eigen::Vector2d> out;
-  const int w = std::max(1, static_cast<int>(std::lround(p.trenchReach / g.cell)));
+  std::vector<int> reaches;
+  for (double reach : p.trenchReaches)
+    reaches.push_back(std::max(1, static_cast<int>(std::lround(reach / g.cell))));
   const auto deeper = [&](float z, int r0, int c0, int r1, int c1) {
     if (!g.inside(r0, c0) || !g.inside(r1, c1) || !g.filled(r0, c0) || !g.filled(r1, c1)) return false;
     return z <= std::min(g.at(r0, c0), g.at(r1, c1)) - p.trenchDepth;
@@ -24,7 +28,9 @@ std::vector<Eigen::Vector2d> trenchCells(const HeightGrid& g, const CoverRimPara
     for (int c = 0; c < g.cols; ++c) {
       if (!g.filled(r, c)) continue;
       const float z = g.at(r, c);
-      if (deeper(z, r, c - w, r, c + w) || deeper(z, r - w, c, r + w, c)) out.push_back(g.cellCentre(r, c));
+      if (std::any_of(reaches.begin(), reaches.end(),
+                      [&](int w) { return deeper(z, r, c - w, r, c + w) || deeper(z, r - w, c, r + w, c); }))
+        out.push_back(g.cellCentre(r, c));
     }
   return out;
 }
@@ -109,7 +115,15 @@ std::optional<CoverRim> findCoverRim(const HeightGrid& grid, const CoverRimParam
     }
   }
   if (bestCount == 0) return std::nullopt;
-  std::vector<int> in = inliersOf(pts, bestCentre, bestRadius, p.tolerance);
+  // Refined on the cells of the whole gap first: over a partial arc, circles that cross a gap wider
+  // than the tolerance's band obliquely hold as many cells as the one along its middle.
+  std::vector<int> in = inliersOf(
+      pts, bestCentre, bestRadius,
+      p.trenchReaches.empty()
+          ? p.tolerance
+          : std::max(p.tolerance, *std::max_element(p.trenchReaches.begin(), p.trenchReaches.end())));
+  refineCircle(pts, in, bestCentre, bestRadius);
+  in = inliersOf(pts, bestCentre, bestRadius, p.tolerance);
   refineCircle(pts, in, bestCentre, bestRadius);
   in = inliersOf(pts, bestCentre, bestRadius, p.tolerance);
   if (bestRadius < p.minRadius || bestRadius > p.maxRadius) return std::nullopt;
