@@ -203,16 +203,8 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     else if (cornerDisplacement(f.coarse, best->icp.transform, g) <
              cornerDisplacement(best->coarse, best->icp.transform, g))
       best->coarse = f.coarse;
-  if (evidence == Evidence::Landmark) {
-    PairRegistration judged = judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
-    if (judged.registered && std::isfinite(runnerUp) && best->icp.rms > p.distinctRatio * runnerUp) {
-      judged.registered = false;
-      judged.reason =
-          fmt::format("the rim leaves the turn open: {:.2f} mm RMS at one turn, {:.2f} mm at another",
-                      1e3 * best->icp.rms, 1e3 * runnerUp);
-    }
-    return judged;
-  }
+  if (evidence == Evidence::Landmark)
+    return judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
   PairRegistration judged = judge(out, best->icp, best->coarse, source, target, p, limits.maxRms);
   // Distinct: better by distinctRatio than a fit found elsewhere (none found proves nothing).
   const bool distinct = std::isfinite(runnerUp) && best->icp.rms <= p.distinctRatio * runnerUp;
