@@ -50,15 +50,18 @@ void addStitch(CLI::App& app, const Globals& globals) {
       cmd->add_option("--follow", opt->follow.dir,
                       "take the frames from DIR as a camera writes them (in name order), registering each "
                       "as it comes; the sweep ends --idle seconds after the last frame, or on Ctrl-C")
-          ->excludes(frames);
+          ->excludes(frames)
+          ->type_name("DIR");
   frames->excludes(follow);
   cmd->add_option("--pattern", opt->follow.pattern, "--follow: the frames' file names (a glob)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->type_name("GLOB");
   cmd->add_option("--idle", opt->follow.idle,
                   "--follow: seconds without a new frame that end the sweep (and after which a frame "
                   "that does not read whole is refused)")
       ->capture_default_str()
-      ->check(CLI::PositiveNumber);
+      ->check(CLI::PositiveNumber)
+      ->type_name("SECONDS");
   cmd->add_option("-o,--output", opt->output, "the stitched, levelled section (PLY, z up, metres)")
       ->required();
   cmd->add_option("--poses", opt->poses, "write POSES.json: each frame's raw → section transform");
