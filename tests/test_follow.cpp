@@ -135,23 +135,25 @@ fs::path madeDirectory(const fs::path& dir) {
   return dir;
 }
 
-// `stitch --follow` of an empty camera directory beside the sweep, started in the background.
+// A sweep, and `stitch --follow` of an empty camera directory beside it, started in the background.
 struct Following {
+  Sweep sweep;
   fs::path camera, out, poses;
   Background run;
-  Following(const Sweep& s, const std::string& idle)
-      : camera(madeDirectory(s.dir / "camera")), out(s.dir / "follow.ply"), poses(s.dir / "follow.json"),
-        run({"stitch", "--follow", camera.string(), "--idle", idle, "-o", out.string(), "--poses",
-             poses.string()},
-            s.dir / "follow.log") {}
+  explicit Following(const std::string& idle)
+      : camera(madeDirectory(sweep.dir / "camera")), out(sweep.dir / "follow.ply"),
+        poses(sweep.dir / "follow.json"), run({"stitch", "--follow", camera.string(), "--idle", idle, "-o",
+                                               out.string(), "--poses", poses.string()},
+                                              sweep.dir / "follow.log") {}
+  // The camera writes frame i, whole.
+  void put(int i) const { fs::copy_file(sweep.frames[i], camera / sweep.frames[i].filename()); }
 };
 
 TEST(StitchFollow, RegistersFramesAsTheyAreWrittenAndWaitsForOneHalfWritten) {
-  Sweep s;
-  Following f(s, "2");
-  auto& [camera, out, poses, run] = f;
+  Following f("2");
+  auto& [s, camera, out, poses, run] = f;
   ASSERT_TRUE(run.started());
-  fs::copy_file(s.frames[0], camera / "frame_000.ply");
+  f.put(0);
   ASSERT_TRUE(run.waitForLog("frame 1 ", 30s)) << run.log();
   // Frame 1 in two parts, 0.5 s apart: pavecloud finds it unreadable meanwhile and waits.
   const std::string bytes = bytesOf(s.frames[1]);
@@ -160,7 +162,7 @@ TEST(StitchFollow, RegistersFramesAsTheyAreWrittenAndWaitsForOneHalfWritten) {
   EXPECT_EQ(run.log().find("frame 2 "), std::string::npos) << run.log();
   writeBytes(camera / "frame_001.ply", bytes.substr(bytes.size() / 2), std::ios::app);
   ASSERT_TRUE(run.waitForLog("frame 2 ", 30s)) << run.log();
-  fs::copy_file(s.frames[2], camera / "frame_002.ply");
+  f.put(2);
   EXPECT_EQ(run.wait(), 0) << run.log(); // the sweep ends 2 s after its last frame
   ASSERT_TRUE(fs::exists(out)) << run.log();
   const nlohmann::json followed = readJson(poses);
@@ -170,12 +172,11 @@ TEST(StitchFollow, RegistersFramesAsTheyAreWrittenAndWaitsForOneHalfWritten) {
 }
 
 TEST(StitchFollow, SigintEndsTheSweepAndItsSectionIsWrittenWhole) {
-  Sweep s;
-  Following f(s, "600");
-  auto& [camera, out, poses, run] = f;
+  Following f("600");
+  auto& [s, camera, out, poses, run] = f;
   ASSERT_TRUE(run.started());
-  fs::copy_file(s.frames[0], camera / "frame_000.ply");
-  fs::copy_file(s.frames[1], camera / "frame_001.ply");
+  f.put(0);
+  f.put(1);
   ASSERT_TRUE(run.waitForLog("frame 2 ", 30s)) << run.log();
   run.signal(SIGINT);
   EXPECT_EQ(run.wait(), 0) << run.log();

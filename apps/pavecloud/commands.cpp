@@ -49,6 +49,12 @@ std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const 
   return frames;
 }
 
+std::string notRegisteredLine(const std::string& frame, const std::string& previous,
+                              const std::string& reason, const std::string& section) {
+  return "pavecloud: stitch: " + frame + ": not registered onto " + previous + ": " + reason +
+         "; a new section starts here" + (section.empty() ? "" : " (" + section + ")") + "\n";
+}
+
 std::string sectionFile(const std::string& output, std::size_t k) {
   if (k == 0) return output;
   const std::filesystem::path p(output);

@@ -55,6 +55,11 @@ struct Followed {
 Followed followSweep(const FollowOptions& options, const StitchParams& params, const ReadOptions& read,
                      const Globals& globals);
 
+// The line on stderr of a pair that was not registered: "pavecloud: stitch: FRAME: not registered onto
+// PREVIOUS: REASON; a new section starts here", with " (SECTION)" when its file is known.
+std::string notRegisteredLine(const std::string& frame, const std::string& previous,
+                              const std::string& reason, const std::string& section = {});
+
 // Where section k (from 0) of a split sweep goes: OUTPUT for the first, then OUTPUT's stem with
 // -2, -3 ... (section.ply, section-2.ply).
 std::string sectionFile(const std::string& output, std::size_t k);

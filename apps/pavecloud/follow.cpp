@@ -124,8 +124,7 @@ Followed followSweep(const FollowOptions& o, const StitchParams& params, const R
     out.files.push_back(pending->string());
     taken.insert(*pending);
     if (out.files.size() > 1 && !pair.registered)
-      std::cerr << "pavecloud: stitch: " << out.files.back() << ": not registered onto "
-                << out.files[out.files.size() - 2] << ": " << pair.reason << "; a new section starts here\n";
+      std::cerr << notRegisteredLine(out.files.back(), out.files[out.files.size() - 2], pair.reason);
     globals.log() << "stitch: frame " << out.files.size() << " " << out.files.back()
                   << (out.files.size() == 1 ? ""
                       : pair.registered     ? " registered"

@@ -19,9 +19,8 @@ void writeStitched(const Stitched& s, const std::vector<std::string>& frameFiles
   for (std::size_t k = 0; k < s.sections.size(); ++k) sectionFiles.push_back(sectionFile(output, k));
   for (std::size_t i = 1; i < frameFiles.size() && !refusalsSaid; ++i)
     if (!s.pairs[i].registered)
-      std::cerr << "pavecloud: stitch: " << frameFiles[i] << ": not registered onto " << frameFiles[i - 1]
-                << ": " << s.pairs[i].reason << "; a new section starts here ("
-                << sectionFiles[static_cast<std::size_t>(s.sectionOf[i])] << ")\n";
+      std::cerr << notRegisteredLine(frameFiles[i], frameFiles[i - 1], s.pairs[i].reason,
+                                     sectionFiles[static_cast<std::size_t>(s.sectionOf[i])]);
   for (std::size_t k = 0; k < s.sections.size(); ++k)
     writePly(s.sections[k].cloud, sectionFiles[k], {.coordinates = ScalarType::Float32});
   if (!poses.empty()) writePoses(poses, frameFiles, sectionFiles, s);

@@ -490,7 +490,6 @@ public:
 
   // The frame's registration onto the previous one (the first frame's is unused).
   const PairRegistration& add(const PointCloud& frame);
-  std::size_t size() const; // frames added
   // The sections of the frames added; the stitcher starts a new sweep. Throws without frames.
   Stitched finish();
 

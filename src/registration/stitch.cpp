@@ -264,8 +264,6 @@ SweepStitcher::~SweepStitcher() = default;
 SweepStitcher::SweepStitcher(SweepStitcher&&) noexcept = default;
 SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
 
-std::size_t SweepStitcher::size() const { return state_->frames.size(); }
-
 const PairRegistration& SweepStitcher::add(const PointCloud& input) {
   State& s = *state_;
   if (s.frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
