@@ -67,7 +67,7 @@ add_executable(pavecloud-cli
 )
 set_target_properties(pavecloud-cli PROPERTIES OUTPUT_NAME pavecloud)
 target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pavecloud)
-target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt)
+target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt TBB::tbb)
 target_compile_definitions(pavecloud-cli PRIVATE PAVE_VERSION="${PROJECT_VERSION}")
 target_compile_options(pavecloud-cli PRIVATE ${PAVE_WARNINGS})
 # CLI11 2.1 is header-only with inline virtual functions: every file that builds a CLI::App compiles

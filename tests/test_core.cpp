@@ -3,7 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <limits>
+#include <new>
+#include <string>
+#include <vector>
 
 namespace {
 
@@ -88,6 +92,37 @@ TEST(Core, HeightGridCellOfAndCentre) {
   EXPECT_FALSE(g.cellOf(9.99, 20.0));
   EXPECT_FALSE(g.cellOf(13.0, 20.0));
   EXPECT_THROW(pave::HeightGrid(0, 0, 0.0, 1, 1), pave::Error);
+}
+
+// The allocator tuning of the command: blocks still come and go as before, and where the kernel
+// gives transparent huge pages on request (its "madvise" or "always" mode), a large block is backed
+// by them once retainFreedMemory has been called (4 KiB pages cost a fault each on first touch).
+TEST(Core, RetainFreedMemoryBacksLargeBlocksByHugePages) {
+  std::ifstream mode("/sys/kernel/mm/transparent_hugepage/enabled");
+  std::string modes;
+  std::getline(mode, modes);
+  if (modes.find("[never]") != std::string::npos || modes.empty())
+    GTEST_SKIP() << "transparent huge pages are off here: " << modes;
+  const auto anonHuge = [] {
+    std::ifstream smaps("/proc/self/smaps_rollup");
+    std::string key;
+    long kb = 0;
+    while (smaps >> key)
+      if (key == "AnonHugePages:" && smaps >> kb) return kb;
+    return -1L;
+  };
+  if (anonHuge() < 0) GTEST_SKIP() << "no /proc/self/smaps_rollup";
+  pave::retainFreedMemory();
+  const long before = anonHuge();
+  std::vector<double> v(std::size_t{8} << 20, 1.0); // 64 MiB, touched
+  EXPECT_GE(anonHuge() - before, 32 * 1024) << "KiB of huge pages for a 64 MiB block";
+  v.assign(16, 2.0);
+  std::vector<std::vector<float>> small(1000, std::vector<float>(100, 3.0f));
+  EXPECT_EQ(small[999][99], 3.0f);
+  volatile std::size_t huge = std::size_t{1} << 62; // no address space holds it
+  char* volatile kept = nullptr;
+  EXPECT_THROW(kept = new char[huge], std::bad_alloc);
+  delete[] kept;
 }
 
 } // namespace

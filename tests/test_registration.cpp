@@ -105,6 +105,29 @@ TEST(Registration, GridIcpConvergesFromMillimetresToMicrometres) {
   EXPECT_NEAR(r.overlap, 0.52, 0.1);
 }
 
+// A frame's pyramid is made once for its many ICP runs: the same fit as from the grids, and a run
+// whose params name a level the pyramid lacks makes it (the screen's, the residual probe's).
+TEST(Registration, GridIcpOnPyramidsIsTheIcpOnTheGrids) {
+  const Texture surface(3);
+  const pave::HeightGrid target = observe(surface, pave::RigidTransform::Identity(), 0.0, 0.2);
+  const pave::RigidTransform truth = motion(0.03, 0.01, -0.008, {0.08, 0.01, 0.001});
+  const pave::HeightGrid source = observe(surface, truth, 0.0, 0.2);
+  const pave::RigidTransform start = motion(0.0, 0.0, 0.0, {0.004, -0.003, 0.0}) * truth;
+  const pave::IcpParams p;
+  const pave::GridPyramid s(source, p.pyramid), t(target, p.pyramid);
+  ASSERT_NE(s.level(2), nullptr);
+  EXPECT_EQ(s.level(2)->z, pave::coarsen(source, 2).z);
+  EXPECT_EQ(s.level(8), nullptr);
+  const pave::IcpResult fromGrids = pave::icpPointToPlane(source, target, start, p);
+  const pave::IcpResult fromPyramids = pave::icpPointToPlane(s, t, start, p);
+  EXPECT_LT(maxPointError(fromPyramids.transform, fromGrids.transform, 0.1), 1e-9);
+  EXPECT_EQ(fromPyramids.samples, fromGrids.samples);
+  pave::IcpParams deeper = p;
+  deeper.pyramid = {8, 4, 2, 1};
+  const pave::IcpResult made = pave::icpPointToPlane(s, t, start, deeper);
+  EXPECT_LT(maxPointError(made.transform, truth, 0.1), 5e-5);
+}
+
 // Surfaces that overlap but agree nowhere within maxDistance at any pyramid level (the source 30 mm
 // above the target; the coarsest level takes residuals up to 16 mm):
 // no sample is used, so there is no RMS to speak of (∞, not 0) and no agreement.

@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 namespace {
@@ -248,6 +249,21 @@ TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
   EXPECT_NE(r.status, 0);
   EXPECT_NE(r.err.find("missing.ply"), std::string::npos) << r.err;
   EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(out));
+  // Frames are read side by side; of two bad ones, the first in sweep order is named, as when they
+  // were read one after the other.
+  {
+    std::ofstream cut(sw + "/cut.ply", std::ios::binary);
+    std::ifstream whole(sw + "/frame_001.ply", std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(whole)), std::istreambuf_iterator<char>());
+    cut << bytes.substr(0, bytes.size() / 2);
+  }
+  const pave::test::CliRun two =
+      pavecloud("stitch" + frames + " " + sw + "/cut.ply " + sw + "/missing.ply -o " + out, dir);
+  EXPECT_NE(two.status, 0);
+  EXPECT_NE(two.err.find("cut.ply"), std::string::npos) << two.err;
+  EXPECT_EQ(two.err.find("missing.ply"), std::string::npos) << two.err;
+  EXPECT_EQ(std::count(two.err.begin(), two.err.end(), '\n'), 1) << two.err;
   EXPECT_FALSE(std::filesystem::exists(out));
 }
 

@@ -3,9 +3,12 @@
 #include "commands.hpp"
 
 #include <fmt/format.h>
+#include <tbb/parallel_for.h>
 
+#include <exception>
 #include <filesystem>
 #include <iostream>
+#include <mutex>
 #include <ostream>
 #include <streambuf>
 
@@ -29,22 +32,50 @@ void addStrictFlag(CLI::App& cmd, ReadOptions& options) {
       "refuse a cloud holding invalid points (NaN, inf, exactly (0, 0, 0)) instead of dropping them");
 }
 
+namespace {
+
+// The reader's lines about a cloud read from `file`: its dropped points and its notes.
+std::string readLines(const PointCloud& cloud, const std::string& file) {
+  std::string out;
+  if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
+    out += "read: " + dropped + '\n';
+  for (const std::string& note : cloud.notes) out += "read: " + file + ": " + note + '\n';
+  return out;
+}
+
+} // namespace
+
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals) {
   PointCloud cloud = readCloud(file, options);
-  if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
-    globals.log() << "read: " << dropped << '\n';
-  for (const std::string& note : cloud.notes) globals.log() << "read: " << file << ": " << note << '\n';
+  globals.log() << readLines(cloud, file);
   return cloud;
 }
 
 std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const ReadOptions& options,
                                    const Globals& globals, const std::string& command,
                                    const std::function<void(std::size_t)>& onFrame) {
-  std::vector<PointCloud> frames;
+  // Side by side (parsing a frame is a third of a cold stitch's reading); the lines and the first
+  // error in the frames' order, as one after the other would give them.
+  std::vector<PointCloud> frames(files.size());
+  std::vector<std::string> lines(files.size());
+  std::vector<std::exception_ptr> failed(files.size());
+  std::mutex progress;
+  tbb::parallel_for(std::size_t{0}, files.size(), [&](std::size_t i) {
+    if (onFrame) {
+      const std::lock_guard lock(progress);
+      onFrame(i);
+    }
+    try {
+      frames[i] = readCloud(files[i], options);
+      lines[i] = readLines(frames[i], files[i]);
+    } catch (...) {
+      failed[i] = std::current_exception();
+    }
+  });
   for (std::size_t i = 0; i < files.size(); ++i) {
-    if (onFrame) onFrame(i);
-    frames.push_back(readInput(files[i], options, globals));
-    if (frames.back().size() < 100) throw Error(command, files[i], {}, "a frame needs at least 100 points");
+    if (failed[i]) std::rethrow_exception(failed[i]);
+    globals.log() << lines[i];
+    if (frames[i].size() < 100) throw Error(command, files[i], {}, "a frame needs at least 100 points");
   }
   return frames;
 }

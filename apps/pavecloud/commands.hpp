@@ -31,8 +31,9 @@ void addStrictFlag(CLI::App& cmd, ReadOptions& options);
 // notes one a line ("read: FILE: header bounds ...").
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals);
 
-// A sweep's frames, each read as readInput, in order; a frame of fewer than 100 points is refused
-// (pave::Error of `command`, naming the frame). onFrame(i), when given, is called before frame i.
+// A sweep's frames, each read as readInput (side by side, their lines and the first error in order);
+// a frame of fewer than 100 points is refused (pave::Error of `command`, naming the frame).
+// onFrame(i), when given, is called as frame i starts to be read (one call at a time, not in order).
 std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const ReadOptions& options,
                                    const Globals& globals, const std::string& command,
                                    const std::function<void(std::size_t)>& onFrame = {});

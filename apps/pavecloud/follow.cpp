@@ -90,6 +90,13 @@ Followed followSweep(const FollowOptions& o, const StitchParams& params, const R
   std::optional<FileState> seen;              // its state when last looked at
   Clock::time_point seenSince = Clock::now(); // since when it has been so
   const auto seconds = [](Clock::duration d) { return std::chrono::duration<double>(d).count(); };
+  std::size_t reported = 1; // frames whose registration has been reported
+  const auto report = [&](std::size_t i, const PairRegistration& pair) {
+    if (!pair.registered) std::cerr << notRegisteredLine(out.files[i], out.files[i - 1], pair.reason);
+    globals.log() << "stitch: frame " << i + 1 << (pair.registered ? " registered" : " not registered")
+                  << '\n';
+    reported = i + 1;
+  };
   while (!sweepEnded.load()) {
     const Clock::time_point now = Clock::now();
     const std::optional<fs::path> next = nextFrame(o.dir, o.pattern, taken);
@@ -120,21 +127,16 @@ Followed followSweep(const FollowOptions& o, const StitchParams& params, const R
       continue;
     }
     if (frame.size() < 100) throw Error("stitch", pending->string(), {}, "a frame needs at least 100 points");
-    const PairRegistration& pair = stitcher.add(frame);
     out.files.push_back(pending->string());
     taken.insert(*pending);
-    if (out.files.size() > 1 && !pair.registered)
-      std::cerr << notRegisteredLine(out.files.back(), out.files[out.files.size() - 2], pair.reason);
-    globals.log() << "stitch: frame " << out.files.size() << " " << out.files.back()
-                  << (out.files.size() == 1 ? ""
-                      : pair.registered     ? " registered"
-                                            : " not registered")
-                  << '\n';
+    globals.log() << "stitch: frame " << out.files.size() << " " << out.files.back() << '\n';
+    for (const auto& [i, pair] : stitcher.add(frame)) report(i, pair);
     pending.reset();
     lastNews = Clock::now();
   }
   if (out.files.empty()) throw Error("stitch", o.dir, {}, "no frame arrived before the sweep ended");
   out.stitched = stitcher.finish();
+  for (std::size_t i = reported; i < out.files.size(); ++i) report(i, out.stitched.pairs[i]);
   return out;
 }
 

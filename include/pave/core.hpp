@@ -191,8 +191,22 @@ struct HeightGrid {
   bool filled(int r, int c) const { return !std::isnan(at(r, c)); }
   Eigen::Vector2d cellCentre(int r, int c) const { return {x0 + (c + 0.5) * cell, y0 + (r + 0.5) * cell}; }
   // Height at world (x, y) by bilinear interpolation between cell centres, with its gradient
-  // (m/m) when asked; false outside the square of cell centres or next to an empty cell.
-  bool bilinear(double x, double y, double& z, double* gx = nullptr, double* gy = nullptr) const;
+  // (m/m) when asked; false outside the square of cell centres or next to an empty cell. Inline:
+  // ICP and the section merge call it for every sample.
+  bool bilinear(double x, double y, double& height, double* gx = nullptr, double* gy = nullptr) const {
+    const double u = (x - x0) / cell - 0.5, v = (y - y0) / cell - 0.5;
+    if (!(u >= 0 && v >= 0)) return false;
+    const int c = static_cast<int>(u), r = static_cast<int>(v);
+    if (r + 1 >= rows || c + 1 >= cols) return false;
+    const float* row = z.data() + static_cast<std::size_t>(r) * cols + c;
+    const float z00 = row[0], z01 = row[1], z10 = row[cols], z11 = row[cols + 1];
+    if (std::isnan(z00) || std::isnan(z01) || std::isnan(z10) || std::isnan(z11)) return false;
+    const double fu = u - c, fv = v - r;
+    height = (1 - fv) * ((1 - fu) * z00 + fu * z01) + fv * ((1 - fu) * z10 + fu * z11);
+    if (gx) *gx = ((1 - fv) * (z01 - z00) + fv * (z11 - z10)) / cell;
+    if (gy) *gy = ((1 - fu) * (z10 - z00) + fu * (z11 - z01)) / cell;
+    return true;
+  }
   // Cell containing world point (x, y), or nullopt when outside.
   std::optional<std::pair<int, int>> cellOf(double x, double y) const;
 };
@@ -215,8 +229,10 @@ PointCloud transformed(const PointCloud& cloud, const Eigen::Affine3d& T);
 
 // Call once at the start of a program that processes many large grids (the pavecloud command,
 // the benchmarks): freed memory is kept by the allocator for reuse rather than returned to the
-// kernel after each step. A no-op where the C library offers no such control. Not thread-safe:
-// call before starting threads.
+// kernel after each step, and the memory `new` takes from the kernel is advised to transparent huge
+// pages (the library's replacement of the global operator new, which is plain malloc until this
+// is called). A no-op where the C library offers no such control. Not thread-safe: call before
+// starting threads.
 void retainFreedMemory();
 
 // The classes of CONTRACT.md (LABELS.ply `int class`) that every detection path labels points with,

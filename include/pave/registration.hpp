@@ -121,10 +121,13 @@ RigidEstimate ransacRigid(std::span<const Eigen::Vector3d> source, std::span<con
 struct IcpParams {
   int iterations = 40;                  // per pyramid level
   std::vector<int> pyramid = {4, 2, 1}; // coarsening factors, coarse to fine
-  int stride = 2;                       // use every stride-th source cell along rows and columns
-  double maxDistance = 0.004;           // m, point-to-plane residuals beyond this are ignored (trimmed)
-  double convergence = 1e-6; // m or rad, stop when the update is smaller (1 µm: a tenth of the noise)
-  double maxSlope = 0.5;     // target cells steeper than this (|∇z|) are edges, not planes
+  // Every stride-th source cell along rows and columns at every level but the coarsest, which
+  // screens the hypotheses and takes all its cells: there a stride loses a cover's gap and ribs
+  // (2 more of 306 development pairs refused), at the middle level it costs nothing measurable.
+  int stride = 2;
+  double maxDistance = 0.004; // m, point-to-plane residuals beyond this are ignored (trimmed)
+  double convergence = 1e-6;  // m or rad, stop when the update is smaller (1 µm: a tenth of the noise)
+  double maxSlope = 0.5;      // target cells steeper than this (|∇z|) are edges, not planes
 };
 
 struct IcpResult {
@@ -143,6 +146,24 @@ struct IcpResult {
 // is a surface: a source point's partner is the target height under it, its plane the target's
 // local gradient, so no neighbour search is needed (2.5D data).
 IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
+                          const IcpParams& params = {});
+
+// A height grid with its block means (coarsen) at ICP's pyramid factors, made once for the many
+// ICP runs of a frame (the screen of each hypothesis, the refinements, the probes).
+class GridPyramid {
+public:
+  GridPyramid() = default;
+  GridPyramid(const HeightGrid& grid, const std::vector<int>& factors);
+  // The grid coarsened by `factor`, or nullptr when it was not made.
+  const HeightGrid* level(int factor) const;
+
+private:
+  std::vector<std::pair<int, HeightGrid>> levels_;
+};
+
+// As above, on grids whose pyramid levels are made (the levels params.pyramid names that are not
+// are made for this run).
+IcpResult icpPointToPlane(const GridPyramid& source, const GridPyramid& target, const RigidTransform& initial,
                           const IcpParams& params = {});
 
 // A height grid's noise floor at the cell scale: the RMS of each cell's height less the mean of its
@@ -478,9 +499,10 @@ struct Stitched {
 Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
 
 // A sweep stitched as its frames arrive (a camera's output, `pavecloud stitch --follow`): add()
-// levels, rasterises and describes a frame and registers it onto the one before, so that only the
-// merge is left for finish(). The same stitch as stitchFrames of the frames added, whose stages run
-// over all frames at once.
+// levels, rasterises and describes a frame and starts its registration onto the one before in the
+// background, so that the next frame is read and prepared while it registers, and only the merge is
+// left for finish(). The same stitch as stitchFrames of the frames added, whose stages run over all
+// frames at once; the stage times of the registrations are their own, summed.
 class SweepStitcher {
 public:
   explicit SweepStitcher(StitchParams params = {});
@@ -488,9 +510,11 @@ public:
   SweepStitcher(SweepStitcher&&) noexcept;
   SweepStitcher& operator=(SweepStitcher&&) noexcept;
 
-  // The frame's registration onto the previous one (the first frame's is unused).
-  const PairRegistration& add(const PointCloud& frame);
-  // The sections of the frames added; the stitcher starts a new sweep. Throws without frames.
+  // The registrations finished since the last call, in frame order, each with its frame's index
+  // (from 1: frame i onto frame i − 1).
+  std::vector<std::pair<std::size_t, PairRegistration>> add(const PointCloud& frame);
+  // Waits for the registrations in flight; the sections of the frames added. The stitcher then
+  // starts a new sweep. Throws without frames, or what a registration threw.
   Stitched finish();
 
 private:

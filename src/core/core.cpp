@@ -135,20 +135,6 @@ HeightGrid::HeightGrid(double x0_, double y0_, double cell_, int rows_, int cols
   if (rows_ < 0 || cols_ < 0 || !(cell_ > 0)) throw Error("grid", {}, {}, "invalid grid size or cell");
 }
 
-bool HeightGrid::bilinear(double px, double py, double& out, double* gx, double* gy) const {
-  const double u = (px - x0) / cell - 0.5, v = (py - y0) / cell - 0.5;
-  if (!(u >= 0 && v >= 0)) return false;
-  const int c = static_cast<int>(u), r = static_cast<int>(v);
-  if (r + 1 >= rows || c + 1 >= cols) return false;
-  const float z00 = at(r, c), z01 = at(r, c + 1), z10 = at(r + 1, c), z11 = at(r + 1, c + 1);
-  if (std::isnan(z00) || std::isnan(z01) || std::isnan(z10) || std::isnan(z11)) return false;
-  const double fu = u - c, fv = v - r;
-  out = (1 - fv) * ((1 - fu) * z00 + fu * z01) + fv * ((1 - fu) * z10 + fu * z11);
-  if (gx) *gx = ((1 - fv) * (z01 - z00) + fv * (z11 - z10)) / cell;
-  if (gy) *gy = ((1 - fu) * (z10 - z00) + fu * (z11 - z01)) / cell;
-  return true;
-}
-
 std::optional<std::pair<int, int>> HeightGrid::cellOf(double px, double py) const {
   const double c = std::floor((px - x0) / cell), r = std::floor((py - y0) / cell);
   if (!(c >= 0 && r >= 0 && c < cols && r < rows)) return std::nullopt;

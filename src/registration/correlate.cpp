@@ -34,9 +34,10 @@ struct Spectrum {
   Complex& at(int r, int c) { return v[static_cast<std::size_t>(r) * cols + c]; }
 };
 
-void fft2(Spectrum& s, bool inverse, Eigen::FFT<double>& fft) {
+// `filled`: rows from it on are zero (the padding of a forward transform), and stay zero along rows.
+void fft2(Spectrum& s, bool inverse, Eigen::FFT<double>& fft, int filled) {
   std::vector<Complex> in(static_cast<std::size_t>(std::max(s.rows, s.cols))), out(in.size());
-  for (int r = 0; r < s.rows; ++r) {
+  for (int r = 0; r < std::min(filled, s.rows); ++r) {
     Complex* row = &s.at(r, 0);
     std::copy(row, row + s.cols, in.begin());
     inverse ? fft.inv(row, in.data(), s.cols) : fft.fwd(row, in.data(), s.cols);
@@ -109,8 +110,8 @@ TargetSpectra targetSpectra(const HeightGrid& b, const Canvas& k) {
         tz.at(r, c) = Complex(g, g * g);
         t.mask.at(r, c) = 1;
       }
-  fft2(tz, false, fft);
-  fft2(t.mask, false, fft);
+  fft2(tz, false, fft, b.rows);
+  fft2(t.mask, false, fft, b.rows);
   unpack(tz, t.G, t.G2);
   return t;
 }
@@ -156,9 +157,9 @@ ShiftScores maskedCorrelation(const Spectrum& F, const Spectrum& F2, const Spect
     f2_g2.v[i] = cF2 * t.mask.v[i] + Complex(0, 1) * (cM * t.G2.v[i]); // SF² + i·SG²
     f_g.v[i] = cF * t.mask.v[i] + Complex(0, 1) * (cM * t.G.v[i]);     // SF + i·SG
   }
-  fft2(fg_n, true, fft);
-  fft2(f2_g2, true, fft);
-  fft2(f_g, true, fft);
+  fft2(fg_n, true, fft, R);
+  fft2(f2_g2, true, fft, R);
+  fft2(f_g, true, fft, R);
   ShiftScores out{std::vector<double>(static_cast<std::size_t>(R) * C, -1), {}};
   out.cells.resize(out.score.size());
   const double minCells = std::max(16.0, p.minOverlap * static_cast<double>(k.sourceCells));
@@ -224,8 +225,8 @@ std::vector<Peak> peaksAtYaw(const HeightGrid& a, const HeightGrid& b, const Can
   Eigen::FFT<double> fft;
   Spectrum sz(k.R, k.C), sm(k.R, k.C), F(k.R, k.C), F2(k.R, k.C);
   turnedSource(a, k, yaw, sz, sm);
-  fft2(sz, false, fft);
-  fft2(sm, false, fft);
+  fft2(sz, false, fft, k.rows);
+  fft2(sm, false, fft, k.rows);
   unpack(sz, F, F2);
   return scorePeaks(maskedCorrelation(F, F2, sm, t, k, p, fft), k, b, yaw, p);
 }

@@ -8,6 +8,7 @@
 #include <tbb/parallel_reduce.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -42,19 +43,26 @@ namespace {
 
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 
-// The normal equations of the point-to-plane error, summed over the used samples.
+// The normal equations of the point-to-plane error, summed over the used samples: the upper
+// triangle of JᵀJ row by row (21 terms), Jᵀr and the squared residuals.
 struct Normal6 {
-  Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
-  Vector6 b = Vector6::Zero();
+  std::array<double, 21> A{};
+  std::array<double, 6> b{};
   double ss = 0;
   std::size_t used = 0, over = 0, steep = 0;
   void add(const Normal6& o) {
-    A += o.A;
-    b += o.b;
+    for (std::size_t k = 0; k < A.size(); ++k) A[k] += o.A[k];
+    for (std::size_t k = 0; k < b.size(); ++k) b[k] += o.b[k];
     ss += o.ss;
     used += o.used;
     over += o.over;
     steep += o.steep;
+  }
+  Eigen::Matrix<double, 6, 6> matrix() const {
+    Eigen::Matrix<double, 6, 6> m;
+    for (int i = 0, k = 0; i < 6; ++i)
+      for (int j = i; j < 6; ++j, ++k) m(i, j) = m(j, i) = A[static_cast<std::size_t>(k)];
+    return m;
   }
 };
 
@@ -70,6 +78,31 @@ std::vector<Eigen::Vector3d> sourceSamples(const HeightGrid& src, int stride) {
   return pts;
 }
 
+// HeightGrid::bilinear with its gradient, with the grid's constants held and no division: the
+// inner loop of every ICP iteration.
+struct Surface {
+  const float* z;
+  double x0, y0, inv; // inv = 1 / cell
+  int rows, cols;
+  explicit Surface(const HeightGrid& g)
+      : z(g.z.data()), x0(g.x0), y0(g.y0), inv(1.0 / g.cell), rows(g.rows), cols(g.cols) {}
+  bool at(double x, double y, double& h, double& gx, double& gy) const {
+    const double u = (x - x0) * inv - 0.5, v = (y - y0) * inv - 0.5;
+    if (!(u >= 0 && v >= 0)) return false;
+    const int c = static_cast<int>(u), r = static_cast<int>(v);
+    if (r + 1 >= rows || c + 1 >= cols) return false;
+    const float* row = z + static_cast<std::size_t>(r) * cols + c;
+    const float z00 = row[0], z01 = row[1], z10 = row[cols], z11 = row[cols + 1];
+    if (std::isnan(z00 + z01 + z10 + z11)) return false;
+    const double fu = u - c, fv = v - r;
+    const double top = z00 + fu * (z01 - z00), bottom = z10 + fu * (z11 - z10);
+    h = top + fv * (bottom - top);
+    gx = ((z01 - z00) + fv * ((z11 - z10) - (z01 - z00))) * inv;
+    gy = (bottom - top) * inv;
+    return true;
+  }
+};
+
 // The samples under T against the target surface, linearised about c (small turns): each sample's
 // residual along the target's normal, trimmed beyond `limit` and off edges steeper than maxSlope.
 Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
@@ -77,22 +110,30 @@ Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGri
   return tbb::parallel_reduce(
       tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
       [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
+        const Surface surface(tgt);
+        const Eigen::Matrix3d R = T.linear();
+        const Eigen::Vector3d t = T.translation();
+        const double maxSlope2 = p.maxSlope * p.maxSlope;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const Eigen::Vector3d q = T * pts[i];
+          const Eigen::Vector3d q = R * pts[i] + t;
           double z, gx, gy;
-          if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
+          if (!surface.at(q.x(), q.y(), z, gx, gy)) continue;
           ++acc.over;
-          if (gx * gx + gy * gy > p.maxSlope * p.maxSlope) {
+          const double g2 = gx * gx + gy * gy;
+          if (g2 > maxSlope2) {
             ++acc.steep;
             continue;
           }
-          const Eigen::Vector3d n = Eigen::Vector3d(-gx, -gy, 1.0).normalized();
-          const double res = (q.z() - z) * n.z();
+          const double nz = 1.0 / std::sqrt(1.0 + g2);
+          const Eigen::Vector3d n(-gx * nz, -gy * nz, nz);
+          const double res = (q.z() - z) * nz;
           if (std::abs(res) > limit) continue;
-          Vector6 J;
-          J << (q - c).cross(n), n;
-          acc.A.selfadjointView<Eigen::Upper>().rankUpdate(J);
-          acc.b += J * res;
+          const Eigen::Vector3d m = (q - c).cross(n);
+          const std::array<double, 6> J{m.x(), m.y(), m.z(), n.x(), n.y(), n.z()};
+          for (std::size_t a = 0, k = 0; a < 6; ++a) {
+            for (std::size_t e = a; e < 6; ++e, ++k) acc.A[k] += J[a] * J[e];
+            acc.b[a] += J[a] * res;
+          }
           acc.ss += res * res;
           ++acc.used;
         }
@@ -106,10 +147,10 @@ Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGri
 
 // The update (rotation vector, translation) that solves the normal equations.
 Vector6 update(const Normal6& sum) {
-  Eigen::Matrix<double, 6, 6> A = sum.A.selfadjointView<Eigen::Upper>();
+  Eigen::Matrix<double, 6, 6> A = sum.matrix();
   // A little damping: on smooth pavement the in-plane motion is weakly constrained.
   A.diagonal().array() += 1e-9 * A.diagonal().maxCoeff();
-  return -A.ldlt().solve(sum.b);
+  return -A.ldlt().solve(Eigen::Map<const Vector6>(sum.b.data()));
 }
 
 // The update as a motion: the turn about c, then the translation.
@@ -196,22 +237,47 @@ double noiseFloor(const HeightGrid& g, double maxSlope) {
   return std::sqrt(*q);
 }
 
-IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
+GridPyramid::GridPyramid(const HeightGrid& grid, const std::vector<int>& factors) {
+  levels_.emplace_back(1, grid);
+  for (int f : factors)
+    if (f > 1 && !level(f)) levels_.emplace_back(f, coarsen(grid, f));
+}
+
+const HeightGrid* GridPyramid::level(int factor) const {
+  for (const auto& [f, g] : levels_)
+    if (f == std::max(1, factor)) return &g;
+  return nullptr;
+}
+
+IcpResult icpPointToPlane(const GridPyramid& source, const GridPyramid& target, const RigidTransform& initial,
                           const IcpParams& p) {
   IcpResult result;
   result.transform = initial;
-  HeightGrid tgt;
+  if (!source.level(1) || !target.level(1)) return result;
+  HeightGrid madeSource, madeTarget; // levels the pyramids lack
+  const HeightGrid* tgt = nullptr;
   std::vector<Eigen::Vector3d> pts;
   for (std::size_t level = 0; level < p.pyramid.size(); ++level) {
     const int f = std::max(1, p.pyramid[level]);
-    pts = sourceSamples(coarsen(source, f), f == 1 ? std::max(1, p.stride) : 1);
-    tgt = coarsen(target, f);
+    const HeightGrid* src = source.level(f);
+    if (!src) src = &(madeSource = coarsen(*source.level(1), f));
+    tgt = target.level(f);
+    if (!tgt) tgt = &(madeTarget = coarsen(*target.level(1), f));
+    // The coarsest level, coarser than the grid, takes all its cells (IcpParams::stride).
+    const bool all = f > 1 && f == *std::max_element(p.pyramid.begin(), p.pyramid.end());
+    pts = sourceSamples(*src, all ? 1 : std::max(1, p.stride));
     if (pts.size() < 6) continue;
-    iterateLevel(result, pts, tgt, p.maxDistance * f, level + 1 == p.pyramid.size(), p);
+    iterateLevel(result, pts, *tgt, p.maxDistance * f, level + 1 == p.pyramid.size(), p);
   }
-  if (const std::optional<float> m = medianResidual(pts, tgt, result.transform, p))
+  if (!tgt) return result;
+  if (const std::optional<float> m = medianResidual(pts, *tgt, result.transform, p))
     result.medianResidual = *m;
   return result;
+}
+
+IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
+                          const IcpParams& p) {
+  return icpPointToPlane(GridPyramid(source, p.pyramid), GridPyramid(target, p.pyramid), initial, p);
 }
 
 } // namespace pave

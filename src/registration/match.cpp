@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numeric>
 
 namespace pave {
@@ -198,6 +199,37 @@ std::vector<std::pair<int, float>> matchUnder(const FrameFeatures& src, const Fr
 
 } // namespace
 
+namespace {
+
+// out[i] = max of in[j] over |j − i| ≤ s (within [0, n)), elements `stride` apart: van Herk and
+// Gil–Werman's three passes, O(1) per element whatever s. In blocks of 2s + 1 from 0, a window
+// that holds a block's end spans two blocks and is the block-suffix maximum at its start with the
+// block-prefix maximum at its end; the windows the array's ends clip are taken directly.
+void windowMax(const double* in, double* out, int n, int stride, int s) {
+  const auto at = [stride](int i) { return static_cast<std::size_t>(i) * static_cast<std::size_t>(stride); };
+  const int w = 2 * s + 1;
+  std::vector<double> prefix(static_cast<std::size_t>(n)), suffix(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    prefix[static_cast<std::size_t>(i)] =
+        i % w == 0 ? in[at(i)] : std::max(prefix[static_cast<std::size_t>(i - 1)], in[at(i)]);
+  for (int i = n - 1; i >= 0; --i)
+    suffix[static_cast<std::size_t>(i)] = (i + 1) % w == 0 || i == n - 1
+                                              ? in[at(i)]
+                                              : std::max(suffix[static_cast<std::size_t>(i + 1)], in[at(i)]);
+  for (int i = 0; i < n; ++i) {
+    const int a = i - s, b = i + s;
+    if (a >= 0 && b < n) {
+      out[at(i)] = std::max(suffix[static_cast<std::size_t>(a)], prefix[static_cast<std::size_t>(b)]);
+      continue;
+    }
+    double m = -std::numeric_limits<double>::infinity();
+    for (int j = std::max(0, a); j <= std::min(n - 1, b); ++j) m = std::max(m, in[at(j)]);
+    out[at(i)] = m;
+  }
+}
+
+} // namespace
+
 FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, const MatchParams& p) {
   if (f.rows != grid.rows || f.cols != grid.cols)
     throw Error("registration", {}, {}, "texture features and height grid differ in size");
@@ -213,19 +245,9 @@ FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, co
   // The largest energy within the suppression square, by a separable running maximum.
   std::vector<double> rowMax(energy.size()), localMax(energy.size());
   for (int r = 0; r < R; ++r)
-    for (int c = 0; c < C; ++c) {
-      double m = 0;
-      for (int cc = std::max(0, c - s); cc <= std::min(C - 1, c + s); ++cc)
-        m = std::max(m, energy[static_cast<std::size_t>(r) * C + cc]);
-      rowMax[static_cast<std::size_t>(r) * C + c] = m;
-    }
-  for (int r = 0; r < R; ++r)
-    for (int c = 0; c < C; ++c) {
-      double m = 0;
-      for (int rr = std::max(0, r - s); rr <= std::min(R - 1, r + s); ++rr)
-        m = std::max(m, rowMax[static_cast<std::size_t>(rr) * C + c]);
-      localMax[static_cast<std::size_t>(r) * C + c] = m;
-    }
+    windowMax(energy.data() + static_cast<std::size_t>(r) * C,
+              rowMax.data() + static_cast<std::size_t>(r) * C, C, 1, s);
+  for (int c = 0; c < C; ++c) windowMax(rowMax.data() + c, localMax.data() + c, R, C, s);
   for (int r = margin; r < R - margin; ++r)
     for (int c = margin; c < C - margin; ++c) {
       const double e = energy[static_cast<std::size_t>(r) * C + c];

@@ -120,7 +120,7 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
   fine.pyramid.erase(fine.pyramid.begin());
   std::vector<std::pair<IcpResult, RigidTransform>> screened;
   for (const RigidTransform& h : hypotheses)
-    screened.emplace_back(icpPointToPlane(source.raster.grid, target.raster.grid, h, screen), h);
+    screened.emplace_back(icpPointToPlane(source.pyramid, target.pyramid, h, screen), h);
   std::stable_sort(screened.begin(), screened.end(),
                    [](const auto& a, const auto& b) { return a.first.rms < b.first.rms; });
   // Screened fits within a cell of a better one have found the same optimum; its coarse estimate
@@ -181,7 +181,7 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
     const bool undecided = bestRms > limits.acceptRms && bestRms <= limits.maxDistinctRms &&
                            screenRms * p.distinctRatio <= starts.front().screenRms;
     if (static_cast<int>(k) >= p.refineHypotheses && !(evidence == Evidence::Correlation && undecided)) break;
-    const IcpResult icp = icpPointToPlane(source.raster.grid, target.raster.grid, start, fine);
+    const IcpResult icp = icpPointToPlane(source.pyramid, target.pyramid, start, fine);
     if (!first) first = Fit{icp, h};
     if (icp.overlap < p.minOverlap) continue;
     usable.push_back({icp, h});
@@ -316,8 +316,7 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
     const RigidTransform about = Eigen::Translation3d(rc.x(), rc.y(), 0) *
                                  Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()) *
                                  Eigen::Translation3d(-rc.x(), -rc.y(), 0);
-    const double rms =
-        icpPointToPlane(source.raster.grid, target.raster.grid, about * out.toPrevious, residual).rms;
+    const double rms = icpPointToPlane(source.pyramid, target.pyramid, about * out.toPrevious, residual).rms;
     if (!(out.icpRms <= p.distinctRatio * rms)) {
       out.reason =
           fmt::format("the rim leaves the turn open: {:.2f} mm RMS here, {:.2f} mm turned {:.0f}° about it",
@@ -351,8 +350,7 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
                               StageTimes& times) {
   if (p.method == RegistrationMethod::Icp) {
     const Stopwatch t;
-    const IcpResult icp =
-        icpPointToPlane(source.raster.grid, target.raster.grid, RigidTransform::Identity(), p.icp);
+    const IcpResult icp = icpPointToPlane(source.pyramid, target.pyramid, RigidTransform::Identity(), p.icp);
     times.icp += t.seconds();
     const Limits limits = limitsOf(source, target, p);
     PairRegistration out;

@@ -15,6 +15,7 @@ struct Frame {
   PointCloud cloud; // levelled
   Raster raster;
   double noiseFloor = 0; // m, of raster.grid (pave::noiseFloor)
+  GridPyramid pyramid;   // of raster.grid, at StitchParams::icp's factors
   HeightGrid bands;      // correlationBands of its texture features (these are dropped once described)
   FrameFeatures features;
   FpfhFrame fpfh;              // RegistrationMethod::Fpfh

@@ -3,10 +3,13 @@
 #include "registration/pair.hpp"
 
 #include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 namespace pave {
 
@@ -41,50 +44,90 @@ Footprint frameFootprint(const HeightGrid& g, const RigidTransform& toSection) {
   return f;
 }
 
-// Which frame each section cell is taken from (its index in the section, −1: none), and the
-// squared distance of the cell from that frame's centre.
-struct CellOwners {
-  std::vector<std::int8_t> frame;
-  std::vector<float> distance2;
+// Which frame each section cell is taken from (its index in the section, −1: none).
+using CellOwners = std::vector<std::int8_t>;
+
+// A frame's footprint in section cells: [c0, c1) × [r0, r1).
+struct CellBox {
+  int c0, c1, r0, r1;
 };
 
-// Frame k takes the cells it is nearest the centre of, with its height there. It visits only the
-// cells of its footprint's bounding box.
-void claimCells(Section& s, CellOwners& owners, const SectionFrames& in, int k, const Footprint& foot) {
-  const HeightGrid& g = in.frame(k).raster.grid;
-  const RigidTransform& A = in.motion(k);
-  const RigidTransform B = A.inverse();
-  const int rows = s.grid.rows, cols = s.grid.cols;
-  const double cell = s.grid.cell;
-  const int c0 = std::max(0, static_cast<int>((foot.box.min().x() - s.grid.x0) / cell) - 1),
-            c1 = std::min(cols, static_cast<int>((foot.box.max().x() - s.grid.x0) / cell) + 2),
-            r0 = std::max(0, static_cast<int>((foot.box.min().y() - s.grid.y0) / cell) - 1),
-            r1 = std::min(rows, static_cast<int>((foot.box.max().y() - s.grid.y0) / cell) + 2);
-  const Eigen::Vector2d mid = foot.centre;
-  tbb::parallel_for(r0, r1, [&](int r) {
-    double h = 0; // warm start from the row's previous cell
-    for (int c = c0; c < c1; ++c) {
-      const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
-      const std::size_t i = static_cast<std::size_t>(r) * cols + c;
-      const float d = static_cast<float>((xy - mid).squaredNorm());
-      if (d >= owners.distance2[i]) continue;
-      // The frame height whose section point lies over (x, y), by fixed-point steps: frames
-      // differ by ~1° of tilt, so a height error e moves the footprint by e·sin 1° and each step
-      // shrinks the error ~50-fold on slopes up to 0.3; two steps from a neighbour's height reach µm.
+CellBox cellBox(const HeightGrid& section, const Footprint& foot) {
+  const double cell = section.cell;
+  return {std::max(0, static_cast<int>((foot.box.min().x() - section.x0) / cell) - 1),
+          std::min(section.cols, static_cast<int>((foot.box.max().x() - section.x0) / cell) + 2),
+          std::max(0, static_cast<int>((foot.box.min().y() - section.y0) / cell) - 1),
+          std::min(section.rows, static_cast<int>((foot.box.max().y() - section.y0) / cell) + 2)};
+}
+
+// Frame k's surface under the section cells: its grid, and its motion into the section, in the
+// pieces the fixed point below needs.
+struct FrameSurface {
+  const HeightGrid* grid;
+  Eigen::Matrix3d back; // section → frame, its rotation
+  Eigen::Vector3d backShift;
+  Eigen::Vector3d up; // the section z of a frame point is up · p + upShift
+  double upShift;
+  FrameSurface(const HeightGrid& g, const RigidTransform& A)
+      : grid(&g), back(A.linear().transpose()), backShift(-(A.linear().transpose() * A.translation())),
+        up(A.linear().row(2).transpose()), upShift(A.translation().z()) {}
+
+  // The section height of the surface over section point (x, y), from a guess h, by fixed-point
+  // steps: frames differ by ~1° of tilt, so a height error e moves the footprint by e·sin 1° and
+  // each step shrinks the error ~50-fold on slopes up to 0.3; two steps from a neighbour's height
+  // reach µm.
+  bool height(const Eigen::Vector2d& xy, double& h) const {
+    const Eigen::Vector3d flat = back.leftCols<2>() * xy + backShift;
+    for (int it = 0; it < 2; ++it) {
+      const Eigen::Vector3d local = flat + h * back.col(2);
       double z = 0;
-      bool ok = true;
-      for (int it = 0; it < 2 && ok; ++it) {
-        const Eigen::Vector3d local = B * Eigen::Vector3d(xy.x(), xy.y(), h);
-        ok = g.bilinear(local.x(), local.y(), z);
-        if (ok) h = (A * Eigen::Vector3d(local.x(), local.y(), z)).z();
+      if (!grid->bilinear(local.x(), local.y(), z)) return false;
+      h = up.x() * local.x() + up.y() * local.y() + up.z() * z + upShift;
+    }
+    return true;
+  }
+};
+
+// Each cell from one frame only: of the frames with data over it, the one whose centre is nearest
+// (the earlier on a tie), with its height there. Each cell is visited once, its nearest frames
+// tried first.
+void claimCells(Section& s, CellOwners& owners, const SectionFrames& in, const std::vector<Footprint>& feet) {
+  const int n = in.count(), cols = s.grid.cols;
+  std::vector<CellBox> boxes;
+  std::vector<FrameSurface> surfaces;
+  for (int k = 0; k < n; ++k) {
+    boxes.push_back(cellBox(s.grid, feet[static_cast<std::size_t>(k)]));
+    surfaces.emplace_back(in.frame(k).raster.grid, in.motion(k));
+  }
+  tbb::parallel_for(0, s.grid.rows, [&](int r) {
+    std::vector<int> rowFrames; // the frames whose box holds row r
+    for (int k = 0; k < n; ++k)
+      if (r >= boxes[static_cast<std::size_t>(k)].r0 && r < boxes[static_cast<std::size_t>(k)].r1)
+        rowFrames.push_back(k);
+    std::vector<std::pair<float, int>> near; // (squared distance to the centre, frame)
+    double h = 0;                            // warm start from the row's previous cell
+    for (int c = 0; c < cols; ++c) {
+      const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
+      near.clear();
+      for (int k : rowFrames) {
+        const CellBox& b = boxes[static_cast<std::size_t>(k)];
+        if (c >= b.c0 && c < b.c1)
+          near.emplace_back(static_cast<float>((xy - feet[static_cast<std::size_t>(k)].centre).squaredNorm()),
+                            k);
       }
-      if (!ok) {
-        h = 0;
-        continue;
+      std::sort(near.begin(), near.end());
+      bool found = false;
+      for (const auto& [d, k] : near) {
+        double z = h;
+        if (!surfaces[static_cast<std::size_t>(k)].height(xy, z)) continue;
+        const std::size_t i = static_cast<std::size_t>(r) * cols + c;
+        owners[i] = static_cast<std::int8_t>(k);
+        s.grid.z[i] = static_cast<float>(z);
+        h = z;
+        found = true;
+        break;
       }
-      owners.distance2[i] = d;
-      owners.frame[i] = static_cast<std::int8_t>(k);
-      s.grid.z[i] = static_cast<float>(h);
+      if (!found) h = 0;
     }
   });
 }
@@ -109,7 +152,7 @@ OwnedPoints ownedPoints(const Section& s, const CellOwners& owners, const Sectio
       if (f.raster.pointCell[i] < 0) return; // an outlier spike
       const Eigen::Vector3d q = A * f.cloud.world(i);
       const auto rc = s.grid.cellOf(q.x(), q.y());
-      kept[i] = rc && owners.frame[static_cast<std::size_t>(rc->first) * s.grid.cols + rc->second] == k;
+      kept[i] = rc && owners[static_cast<std::size_t>(rc->first) * s.grid.cols + rc->second] == k;
     });
     out.offset[static_cast<std::size_t>(k) + 1] =
         out.offset[static_cast<std::size_t>(k)] +
@@ -124,7 +167,7 @@ void gatherPoints(Section& s, const OwnedPoints& owned, const SectionFrames& in)
   s.cloud.resize(owned.offset.back());
   s.frameOfPoint.values.resize(owned.offset.back());
   s.pointOfFrame.values.resize(owned.offset.back());
-  for (int k = 0; k < in.count(); ++k) {
+  tbb::parallel_for(0, in.count(), [&](int k) { // each frame's points to their own range
     const Frame& f = in.frame(k);
     const RigidTransform A = Eigen::Translation3d(-s.cloud.origin) * in.motion(k);
     const std::vector<char>& kept = owned.kept[static_cast<std::size_t>(k)];
@@ -138,7 +181,7 @@ void gatherPoints(Section& s, const OwnedPoints& owned, const SectionFrames& in)
       s.frameOfPoint.values[j] = in.first + k;
       s.pointOfFrame.values[j++] = static_cast<double>(inputIndex(f.cloud, i)); // in the file read
     }
-  }
+  });
   s.cloud.coordinateType = ScalarType::Float32;
   s.cloud.attributes.push_back(s.frameOfPoint);
   s.cloud.attributes.push_back(s.pointOfFrame);
@@ -159,11 +202,8 @@ Section mergeSection(const std::vector<Frame>& frames, const std::vector<RigidTr
   const int cols = static_cast<int>(std::ceil((box.max().x() - box.min().x()) / cell));
   const int rows = static_cast<int>(std::ceil((box.max().y() - box.min().y()) / cell));
   s.grid = HeightGrid(box.min().x(), box.min().y(), cell, rows, cols);
-  // Each cell from one frame only: of the frames that cover it, the one whose centre is nearest
-  // (overlaps are merged, not double-counted, and seams fall midway between frame centres).
-  CellOwners owners{std::vector<std::int8_t>(s.grid.z.size(), -1),
-                    std::vector<float>(s.grid.z.size(), std::numeric_limits<float>::infinity())};
-  for (int k = 0; k < in.count(); ++k) claimCells(s, owners, in, k, feet[static_cast<std::size_t>(k)]);
+  CellOwners owners(s.grid.z.size(), -1);
+  claimCells(s, owners, in, feet);
   gatherPoints(s, ownedPoints(s, owners, in), in);
   return s;
 }
@@ -178,6 +218,7 @@ void levelFrame(Frame& f, const PointCloud& input, const StitchParams& p) {
 void rasterizeFrame(Frame& f, const StitchParams& p) {
   f.raster = rasterize(f.cloud, p.raster);
   f.noiseFloor = noiseFloor(f.raster.grid, p.icp.maxSlope);
+  f.pyramid = GridPyramid(f.raster.grid, p.icp.pyramid);
 }
 
 // Returns the wavelet's note about the levels the grid allows.
@@ -244,17 +285,61 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   });
   out.times.features = t.seconds();
   if (!note.empty()) out.notes.push_back("wavelet: " + note);
+  // The pairs side by side: each is independent of the others, and the feature match is serial.
+  // Each pair's stage times are its own; their sums are scaled to the pairs' wall time, so that the
+  // stages still add up to the section's.
   out.pairs.resize(n);
-  for (std::size_t i = 1; i < n; ++i)
-    out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], p, out.times);
+  std::vector<StageTimes> pairTimes(n);
+  t.restart();
+  tbb::parallel_for(std::size_t{1}, n, [&](std::size_t i) {
+    out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], p, pairTimes[i]);
+  });
+  const double wall = t.seconds();
+  StageTimes sum;
+  for (const StageTimes& s : pairTimes) {
+    sum.match += s.match;
+    sum.ransac += s.ransac;
+    sum.correlation += s.correlation;
+    sum.icp += s.icp;
+  }
+  const double scale = sum.total() > 0 ? wall / sum.total() : 0;
+  out.times.match = scale * sum.match;
+  out.times.ransac = scale * sum.ransac;
+  out.times.correlation = scale * sum.correlation;
+  out.times.icp = scale * sum.icp;
   assemble(out, frames, p);
   return out;
 }
 
 struct SweepStitcher::State {
   StitchParams params;
+  // Reserved to kMaxFrames, never moved: the registrations in flight hold references to their frames.
   std::vector<Frame> frames;
-  Stitched out; // pairs, notes and times so far
+  std::vector<StageTimes> pairTimes;
+  std::unique_ptr<std::atomic<bool>[]> registered { new std::atomic<bool>[kMaxFrames] {} }; // pair i done
+  std::size_t reported = 1; // pairs [1, reported) have been returned by add
+  Stitched out;             // pairs (reserved too), notes and the preparation's times
+  tbb::task_group registering;
+
+  State() { reset(); }
+  ~State() { // a stitcher dropped mid-sweep (a bad frame): its registrations end first
+    registering.cancel();
+    try {
+      registering.wait();
+    } catch (...) {
+    }
+  }
+  State(const State&) = delete;
+  State& operator=(const State&) = delete;
+  void reset() {
+    frames.clear();
+    frames.reserve(kMaxFrames);
+    pairTimes.assign(kMaxFrames, {});
+    for (std::size_t i = 0; i < kMaxFrames; ++i) registered[i].store(false);
+    reported = 1;
+    out = {};
+    out.pairs.reserve(kMaxFrames);
+  }
 };
 
 SweepStitcher::SweepStitcher(StitchParams params) : state_(std::make_unique<State>()) {
@@ -264,7 +349,7 @@ SweepStitcher::~SweepStitcher() = default;
 SweepStitcher::SweepStitcher(SweepStitcher&&) noexcept = default;
 SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
 
-const PairRegistration& SweepStitcher::add(const PointCloud& input) {
+std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const PointCloud& input) {
   State& s = *state_;
   if (s.frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
   const StitchParams& p = s.params;
@@ -280,18 +365,31 @@ const PairRegistration& SweepStitcher::add(const PointCloud& input) {
   s.out.times.features += t.seconds();
   if (s.frames.size() == 1 && !note.empty()) s.out.notes.push_back("wavelet: " + note);
   s.out.pairs.emplace_back();
-  const std::size_t i = s.frames.size() - 1;
-  if (i > 0) s.out.pairs[i] = stitch::registerPair(s.frames[i], s.frames[i - 1], p, s.out.times);
-  return s.out.pairs[i];
+  if (const std::size_t i = s.frames.size() - 1; i > 0)
+    s.registering.run([&s, i] {
+      s.out.pairs[i] = stitch::registerPair(s.frames[i], s.frames[i - 1], s.params, s.pairTimes[i]);
+      s.registered[i].store(true, std::memory_order_release);
+    });
+  std::vector<std::pair<std::size_t, PairRegistration>> done;
+  for (; s.reported < s.frames.size() && s.registered[s.reported].load(std::memory_order_acquire);
+       ++s.reported)
+    done.emplace_back(s.reported, s.out.pairs[s.reported]);
+  return done;
 }
 
 Stitched SweepStitcher::finish() {
   State& s = *state_;
   if (s.frames.empty()) throw Error("stitch", {}, {}, "no frames");
+  s.registering.wait();
   Stitched out = std::move(s.out);
+  for (const StageTimes& t : s.pairTimes) {
+    out.times.match += t.match;
+    out.times.ransac += t.ransac;
+    out.times.correlation += t.correlation;
+    out.times.icp += t.icp;
+  }
   assemble(out, s.frames, s.params);
-  s.frames.clear();
-  s.out = {};
+  s.reset();
   return out;
 }
 
