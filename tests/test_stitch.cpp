@@ -65,6 +65,24 @@ TEST(Stitch, ThreeFrameSweepIsOneSectionWithinTheSensorsRepeatability) {
   EXPECT_GT(section.cloud.size(), total / 2);
 }
 
+// The same frames give the same bits: the pairs run side by side, and ICP's sums are joined in one
+// order whatever the threads do (they were not: its last bits depended on the scheduling). The
+// dense correlation is made to run too, its turns side by side.
+TEST(Stitch, TheSameFramesGiveTheSamePosesToTheLastBit) {
+  const auto s = sweep(3, 3);
+  const std::vector<pave::PointCloud> frames = cloudsOf(s);
+  pave::StitchParams p;
+  p.ransac.minInliers = 1000000;
+  for (const pave::StitchParams& params : {pave::StitchParams{}, p}) {
+    const pave::Stitched first = pave::stitchFrames(frames, params);
+    for (int run = 0; run < 2; ++run) {
+      const pave::Stitched again = pave::stitchFrames(frames, params);
+      for (std::size_t i = 0; i < frames.size(); ++i)
+        EXPECT_EQ(again.poses[i].matrix(), first.poses[i].matrix()) << "frame " << i << ", run " << run;
+    }
+  }
+}
+
 TEST(Stitch, DenseCorrelationAloneRegistersThePairsFromTheScreenedHypotheses) {
   // Feature matching made to fail: every pair falls back to the 24 correlation peaks, which are
   // screened by coarse ICP and the best refined.

@@ -105,9 +105,11 @@ struct Surface {
 
 // The samples under T against the target surface, linearised about c (small turns): each sample's
 // residual along the target's normal, trimmed beyond `limit` and off edges steeper than maxSlope.
+// Deterministic: the samples are split and their sums joined in the same order whatever the threads
+// do, so that a stitch gives the same bits every time.
 Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
                         const RigidTransform& T, const Eigen::Vector3d& c, double limit, const IcpParams& p) {
-  return tbb::parallel_reduce(
+  return tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
       [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
         const Surface surface(tgt);
