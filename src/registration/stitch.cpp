@@ -366,9 +366,11 @@ std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const P
   if (s.frames.size() == 1 && !note.empty()) s.out.notes.push_back("wavelet: " + note);
   s.out.pairs.emplace_back();
   if (const std::size_t i = s.frames.size() - 1; i > 0)
-    s.registering.run([&s, i] {
-      s.out.pairs[i] = stitch::registerPair(s.frames[i], s.frames[i - 1], s.params, s.pairTimes[i]);
-      s.registered[i].store(true, std::memory_order_release);
+    // The task touches only its own elements (taken here, not through the vectors that grow).
+    s.registering.run([source = &s.frames[i], target = &s.frames[i - 1], out = &s.out.pairs[i],
+                       times = &s.pairTimes[i], done = &s.registered[i], params = &s.params] {
+      *out = stitch::registerPair(*source, *target, *params, *times);
+      done->store(true, std::memory_order_release);
     });
   std::vector<std::pair<std::size_t, PairRegistration>> done;
   for (; s.reported < s.frames.size() && s.registered[s.reported].load(std::memory_order_acquire);
