@@ -191,20 +191,22 @@ struct HeightGrid {
   bool filled(int r, int c) const { return !std::isnan(at(r, c)); }
   Eigen::Vector2d cellCentre(int r, int c) const { return {x0 + (c + 0.5) * cell, y0 + (r + 0.5) * cell}; }
   // Height at world (x, y) by bilinear interpolation between cell centres, with its gradient
-  // (m/m) when asked; false outside the square of cell centres or next to an empty cell. Inline:
-  // ICP and the section merge call it for every sample.
+  // (m/m) when asked; false outside the square of cell centres or next to an empty cell. Inline,
+  // one division: ICP and the section merge call it for every sample.
   bool bilinear(double x, double y, double& height, double* gx = nullptr, double* gy = nullptr) const {
-    const double u = (x - x0) / cell - 0.5, v = (y - y0) / cell - 0.5;
+    const double inv = 1.0 / cell;
+    const double u = (x - x0) * inv - 0.5, v = (y - y0) * inv - 0.5;
     if (!(u >= 0 && v >= 0)) return false;
     const int c = static_cast<int>(u), r = static_cast<int>(v);
     if (r + 1 >= rows || c + 1 >= cols) return false;
     const float* row = z.data() + static_cast<std::size_t>(r) * cols + c;
     const float z00 = row[0], z01 = row[1], z10 = row[cols], z11 = row[cols + 1];
-    if (std::isnan(z00) || std::isnan(z01) || std::isnan(z10) || std::isnan(z11)) return false;
+    if (std::isnan(z00 + z01 + z10 + z11)) return false; // any of them
     const double fu = u - c, fv = v - r;
-    height = (1 - fv) * ((1 - fu) * z00 + fu * z01) + fv * ((1 - fu) * z10 + fu * z11);
-    if (gx) *gx = ((1 - fv) * (z01 - z00) + fv * (z11 - z10)) / cell;
-    if (gy) *gy = ((1 - fu) * (z10 - z00) + fu * (z11 - z01)) / cell;
+    const double top = z00 + fu * (z01 - z00), bottom = z10 + fu * (z11 - z10);
+    height = top + fv * (bottom - top);
+    if (gx) *gx = ((z01 - z00) + fv * ((z11 - z10) - (z01 - z00))) * inv;
+    if (gy) *gy = (bottom - top) * inv;
     return true;
   }
   // Cell containing world point (x, y), or nullopt when outside.

@@ -78,31 +78,6 @@ std::vector<Eigen::Vector3d> sourceSamples(const HeightGrid& src, int stride) {
   return pts;
 }
 
-// HeightGrid::bilinear with its gradient, with the grid's constants held and no division: the
-// inner loop of every ICP iteration.
-struct Surface {
-  const float* z;
-  double x0, y0, inv; // inv = 1 / cell
-  int rows, cols;
-  explicit Surface(const HeightGrid& g)
-      : z(g.z.data()), x0(g.x0), y0(g.y0), inv(1.0 / g.cell), rows(g.rows), cols(g.cols) {}
-  bool at(double x, double y, double& h, double& gx, double& gy) const {
-    const double u = (x - x0) * inv - 0.5, v = (y - y0) * inv - 0.5;
-    if (!(u >= 0 && v >= 0)) return false;
-    const int c = static_cast<int>(u), r = static_cast<int>(v);
-    if (r + 1 >= rows || c + 1 >= cols) return false;
-    const float* row = z + static_cast<std::size_t>(r) * cols + c;
-    const float z00 = row[0], z01 = row[1], z10 = row[cols], z11 = row[cols + 1];
-    if (std::isnan(z00 + z01 + z10 + z11)) return false;
-    const double fu = u - c, fv = v - r;
-    const double top = z00 + fu * (z01 - z00), bottom = z10 + fu * (z11 - z10);
-    h = top + fv * (bottom - top);
-    gx = ((z01 - z00) + fv * ((z11 - z10) - (z01 - z00))) * inv;
-    gy = (bottom - top) * inv;
-    return true;
-  }
-};
-
 // The samples under T against the target surface, linearised about c (small turns): each sample's
 // residual along the target's normal, trimmed beyond `limit` and off edges steeper than maxSlope.
 // Deterministic: the samples are split and their sums joined in the same order whatever the threads
@@ -112,14 +87,13 @@ Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGri
   return tbb::parallel_deterministic_reduce(
       tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
       [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
-        const Surface surface(tgt);
         const Eigen::Matrix3d R = T.linear();
         const Eigen::Vector3d t = T.translation();
         const double maxSlope2 = p.maxSlope * p.maxSlope;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
           const Eigen::Vector3d q = R * pts[i] + t;
           double z, gx, gy;
-          if (!surface.at(q.x(), q.y(), z, gx, gy)) continue;
+          if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
           ++acc.over;
           const double g2 = gx * gx + gy * gy;
           if (g2 > maxSlope2) {
