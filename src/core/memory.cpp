@@ -84,8 +84,8 @@ void retainFreedMemory() {
 } // namespace pave
 
 // The global allocation function, as the standard library's (malloc, the new-handler loop), but
-// with the memory it comes from advised to huge pages once retainFreedMemory has been called. libstdc++'s
-// array and nothrow forms call this one; its deallocation functions call free.
+// with the memory it comes from advised to huge pages once retainFreedMemory has been called.
+// libstdc++'s array and nothrow forms call this one; its deallocation functions call free.
 void* operator new(std::size_t n) {
   if (n == 0) n = 1;
   void* p;

@@ -197,10 +197,6 @@ std::vector<std::pair<int, float>> matchUnder(const FrameFeatures& src, const Fr
   return out;
 }
 
-} // namespace
-
-namespace {
-
 // out[i] = max of in[j] over |j − i| ≤ s (within [0, n)), elements `stride` apart: van Herk and
 // Gil–Werman's three passes, O(1) per element whatever s. In blocks of 2s + 1 from 0, a window
 // that holds a block's end spans two blocks and is the block-suffix maximum at its start with the

@@ -261,6 +261,23 @@ void assemble(Stitched& out, const std::vector<Frame>& frames, const StitchParam
   out.times.merge += t.seconds();
 }
 
+// The pair stages (match, RANSAC, correlation, ICP) of each pair's own times, summed over the pairs.
+double pairStageSum(const std::vector<StageTimes>& pairs) {
+  double sum = 0;
+  for (const StageTimes& t : pairs) sum += t.match + t.ransac + t.correlation + t.icp;
+  return sum;
+}
+
+// Adds the pairs' stage times, each summed over the pairs and times `scale`, to `to`.
+void addPairStages(StageTimes& to, const std::vector<StageTimes>& pairs, double scale) {
+  for (const StageTimes& t : pairs) {
+    to.match += scale * t.match;
+    to.ransac += scale * t.ransac;
+    to.correlation += scale * t.correlation;
+    to.icp += scale * t.icp;
+  }
+}
+
 constexpr std::size_t kMaxFrames = 127; // a section's cell owners are 8-bit
 
 } // namespace
@@ -294,19 +311,8 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   tbb::parallel_for(std::size_t{1}, n, [&](std::size_t i) {
     out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], p, pairTimes[i]);
   });
-  const double wall = t.seconds();
-  StageTimes sum;
-  for (const StageTimes& s : pairTimes) {
-    sum.match += s.match;
-    sum.ransac += s.ransac;
-    sum.correlation += s.correlation;
-    sum.icp += s.icp;
-  }
-  const double scale = sum.total() > 0 ? wall / sum.total() : 0;
-  out.times.match = scale * sum.match;
-  out.times.ransac = scale * sum.ransac;
-  out.times.correlation = scale * sum.correlation;
-  out.times.icp = scale * sum.icp;
+  const double wall = t.seconds(), busy = pairStageSum(pairTimes);
+  addPairStages(out.times, pairTimes, busy > 0 ? wall / busy : 0);
   assemble(out, frames, p);
   return out;
 }
@@ -384,12 +390,7 @@ Stitched SweepStitcher::finish() {
   if (s.frames.empty()) throw Error("stitch", {}, {}, "no frames");
   s.registering.wait();
   Stitched out = std::move(s.out);
-  for (const StageTimes& t : s.pairTimes) {
-    out.times.match += t.match;
-    out.times.ransac += t.ransac;
-    out.times.correlation += t.correlation;
-    out.times.icp += t.icp;
-  }
+  addPairStages(out.times, s.pairTimes, 1.0);
   assemble(out, s.frames, s.params);
   s.reset();
   return out;
