@@ -165,6 +165,38 @@ TEST(Registration, BandCorrelationFindsTurnAndShiftOfHalfOverlappingFrames) {
   EXPECT_LT(maxPointError(r.transform, truth, 0.15), 1e-4);
 }
 
+// Oracle: extreme-value statistics. The best of N unrelated scores, each ~ N(0, 1) in significance,
+// comes to about √(2 ln N): frames of two different white-noise surfaces peak near `chance`
+// (neighbouring shifts are not independent, so a little below it), frames of one surface far above it.
+TEST(Registration, BandCorrelationPeaksOfUnrelatedSurfacesStandAtChance) {
+  const auto noise = [](std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> height(0.0, 2e-4);
+    pave::HeightGrid g(0, 0, 0.001, 400, 400);
+    for (float& z : g.z) z = static_cast<float>(height(rng));
+    return g;
+  };
+  const auto crop = [](const pave::HeightGrid& g, int r0, int c0) { // 300 × 300 cells from (r0, c0)
+    pave::HeightGrid out(g.x0 + c0 * g.cell, g.y0 + r0 * g.cell, g.cell, 300, 300);
+    for (int r = 0; r < out.rows; ++r)
+      for (int c = 0; c < out.cols; ++c) out.at(r, c) = g.at(r0 + r, c0 + c);
+    return out;
+  };
+  const pave::HeightGrid one = noise(5), other = noise(6);
+  const pave::HeightGrid target = crop(one, 0, 0);
+  const auto best = [&](const pave::HeightGrid& source) {
+    const std::vector<pave::CorrelationPeak> peaks =
+        pave::correlateFrames(source, pave::textureFeatures(source), target, pave::textureFeatures(target));
+    EXPECT_FALSE(peaks.empty());
+    return peaks.empty() ? pave::CorrelationPeak{} : peaks[0];
+  };
+  const pave::CorrelationPeak unrelated = best(crop(other, 60, 40)), related = best(crop(one, 60, 40));
+  EXPECT_GT(unrelated.chance, 4.0); // over 10⁴ shifts and turns at least
+  EXPECT_NEAR(unrelated.significance, unrelated.chance, 1.0);
+  EXPECT_LT(unrelated.significance, unrelated.chance + pave::CorrelationParams{}.minSignificance);
+  EXPECT_GT(related.significance, 3 * related.chance);
+}
+
 // Oracle: the correlation's own score. At the peak's motion (its sub-cell shift, nearer the truth
 // than the 4 mm cell and 1° turn the FFT scored) the band images correlate at least as well as the
 // FFT scored them, and at a motion 40 mm away as unrelated texture.

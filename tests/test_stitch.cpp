@@ -231,6 +231,31 @@ TEST(Stitch, AWideGapsRimRegistersACoverLatticePair) {
   EXPECT_EQ(v.errors.summary.succeeded, 1u);
 }
 
+// Frames levelled each on its own plane, which a rut tilts, lie 8–25 mm apart in height at a corner,
+// and the correlation's estimate is a turn about z and a shift: sweep 11's tined pair, its peak 1 mm
+// from the truth in the plane, and sweep 2's worn pair were refused as "ICP left the coarse estimate
+// by more than 20 mm", the height counted as a move. The estimate is now judged in the plane.
+TEST(Stitch, ACoarseEstimateIsJudgedInThePlaneNotByTheHeightsOfFramesLevelledApart) {
+  for (const auto& [seed, first] : {std::pair<std::uint64_t, std::size_t>{11, 0}, {2, 6}}) {
+    const VarietyPair v = stitchVarietyPair(seed, first);
+    EXPECT_TRUE(v.stitched.pairs[1].registered) << "sweep " << seed << ": " << v.stitched.pairs[1].reason;
+    EXPECT_EQ(v.errors.summary.succeeded, 1u) << "sweep " << seed;
+  }
+}
+
+// Sweep 18's plain cover fills frames 3–5: the band images' best peaks stand 5.2–5.6 σ, where the
+// best of the ~10⁶ shifts and turns scored reaches 5.3 σ by chance, and ICP laid the smooth cover on
+// itself 135 and 282 mm from the truth at 1.3 noise floors, as well as the right fit. Both pairs were
+// misplaced; peaks that do not stand out of chance are no hypotheses now, and the pairs are refused.
+TEST(Stitch, APlainCoverFillingTheFramesIsRefusedNotLaidWhereChanceFits) {
+  for (std::size_t first : {3, 4}) {
+    const VarietyPair v = stitchVarietyPair(18, first);
+    EXPECT_FALSE(v.stitched.pairs[1].registered) << "frames " << first << "–" << first + 1;
+    EXPECT_NE(v.stitched.pairs[1].reason.find("stands out of chance"), std::string::npos)
+        << v.stitched.pairs[1].reason;
+  }
+}
+
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
   pave::test::Scratch dir;
   const std::string sw = (dir / "sweep").string();

@@ -186,6 +186,9 @@ struct CorrelationParams {
   double yawStep = 0.0175; // rad, 1°: a turn error of half a step moves a 0.3 m overlap's edge 1.3 mm
   double minOverlap = 0.1; // fraction of the source cells over target cells, at least
   int hypotheses = 24;     // best distinct peaks returned
+  // σ above CorrelationPeak::chance a peak must stand to be a hypothesis of the stitch (pair.cpp):
+  // 2 is ten times the spread of the best of N chance peaks (1/√(2 ln N), 0.19 σ at N = 10⁶).
+  double minSignificance = 2.0;
 };
 
 struct CorrelationPeak {
@@ -193,6 +196,13 @@ struct CorrelationPeak {
   double score = 0;                                      // normalised cross-correlation, −1..1
   double overlap = 0;                                    // fraction of the source cells over the target
   double yaw = 0;                                        // rad
+  // score · √(cells compared): how many σ the score stands above what unrelated texture gives
+  // (~ N(0, 1/cells)); the peaks are ranked by it.
+  double significance = 0;
+  // √(2 ln N) of the N shifts and turns scored: about where the best of them comes by chance alone,
+  // so that a peak near it is no evidence (5.0–5.6 σ measured over the plain cover of a variety
+  // sweep, where the right peaks of other pairs stood at 9.6 σ and more).
+  double chance = 0;
 };
 
 // Best first; empty when no shift overlaps enough. `source` and `target` are the texture features

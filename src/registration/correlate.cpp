@@ -10,6 +10,7 @@
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <numeric>
 
 namespace pave {
 namespace {
@@ -184,7 +185,7 @@ double parabolicVertex(double m, double z, double q) {
 // The local maxima of the scores (3 × 3, circular), the best `hypotheses` by significance, with a
 // parabolic sub-cell shift.
 std::vector<Peak> scorePeaks(const ShiftScores& s, const Canvas& k, const HeightGrid& b, double yaw,
-                             const CorrelationParams& p) {
+                             const CorrelationParams& p, std::size_t& scored) {
   const int R = k.R, C = k.C;
   const double h = k.cell;
   const auto at = [&](int r, int c) {
@@ -194,6 +195,7 @@ std::vector<Peak> scorePeaks(const ShiftScores& s, const Canvas& k, const Height
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < C; ++c) {
       const double v = at(r, c);
+      if (v > -1) ++scored;
       if (v <= 0) continue;
       bool top = true;
       for (int dr = -1; dr <= 1 && top; ++dr)
@@ -221,20 +223,21 @@ std::vector<Peak> scorePeaks(const ShiftScores& s, const Canvas& k, const Height
 
 // The best peaks of the source turned by `yaw` over the target.
 std::vector<Peak> peaksAtYaw(const HeightGrid& a, const HeightGrid& b, const Canvas& k,
-                             const TargetSpectra& t, double yaw, const CorrelationParams& p) {
+                             const TargetSpectra& t, double yaw, const CorrelationParams& p,
+                             std::size_t& scored) {
   Eigen::FFT<double> fft;
   Spectrum sz(k.R, k.C), sm(k.R, k.C), F(k.R, k.C), F2(k.R, k.C);
   turnedSource(a, k, yaw, sz, sm);
   fft2(sz, false, fft, k.rows);
   fft2(sm, false, fft, k.rows);
   unpack(sz, F, F2);
-  return scorePeaks(maskedCorrelation(F, F2, sm, t, k, p, fft), k, b, yaw, p);
+  return scorePeaks(maskedCorrelation(F, F2, sm, t, k, p, fft), k, b, yaw, p, scored);
 }
 
 // The motions of the most significant peaks over every turn, one per place: the same motion at a
 // neighbouring yaw is the same peak.
 std::vector<CorrelationPeak> distinctMotions(std::vector<Peak> all, const Eigen::Vector2d& centre,
-                                             const CorrelationParams& p) {
+                                             double chance, const CorrelationParams& p) {
   std::sort(all.begin(), all.end(), [](const Peak& x, const Peak& y) {
     return x.significance > y.significance || (x.significance == y.significance && x.yaw < y.yaw);
   });
@@ -249,7 +252,7 @@ std::vector<CorrelationPeak> distinctMotions(std::vector<Peak> all, const Eigen:
       return (q.transform.translation() - T.translation()).norm() <
              3 * p.cell + 0.3 * std::abs(q.yaw - pk.yaw);
     });
-    if (!seen) out.push_back({T, pk.score, pk.overlap, pk.yaw});
+    if (!seen) out.push_back({T, pk.score, pk.overlap, pk.yaw, pk.significance, chance});
   }
   return out;
 }
@@ -330,12 +333,19 @@ std::vector<CorrelationPeak> correlateFrames(const HeightGrid& a, const HeightGr
   const TargetSpectra t = targetSpectra(b, k);
   const int steps = std::max(0, static_cast<int>(std::floor(p.maxYaw / p.yawStep + 1e-9)));
   std::vector<std::vector<Peak>> perYaw(static_cast<std::size_t>(2 * steps + 1));
+  std::vector<std::size_t> scored(perYaw.size(), 0);
   tbb::parallel_for(0, 2 * steps + 1, [&](int s) {
-    perYaw[static_cast<std::size_t>(s)] = peaksAtYaw(a, b, k, t, (s - steps) * p.yawStep, p);
+    const auto i = static_cast<std::size_t>(s);
+    perYaw[i] = peaksAtYaw(a, b, k, t, (s - steps) * p.yawStep, p, scored[i]);
   });
   std::vector<Peak> all;
   for (const auto& v : perYaw) all.insert(all.end(), v.begin(), v.end());
-  return distinctMotions(std::move(all), k.centre, p);
+  // The best of N scores of unrelated images, each ~ N(0, 1) in significance, comes to about
+  // √(2 ln N) (its Gumbel location; neighbouring shifts and turns are not independent, so fewer
+  // count, and this errs high by a few tenths).
+  const double n = static_cast<double>(std::accumulate(scored.begin(), scored.end(), std::size_t{0}));
+  const double chance = n > 1 ? std::sqrt(2 * std::log(n)) : 0.0;
+  return distinctMotions(std::move(all), k.centre, chance, p);
 }
 
 } // namespace pave

@@ -43,12 +43,24 @@ RigidTransform ontoRim(RigidTransform T, const Frame& source, const Frame& targe
   return T;
 }
 
-double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, const HeightGrid& g) {
+// The largest displacement of a frame corner between two motions (m).
+double cornerDisplacement(const RigidTransform& a, const RigidTransform& b, const HeightGrid& g,
+                          bool inPlane = false) {
   double worst = 0;
   for (double x : {g.x0, g.x0 + g.cols * g.cell})
-    for (double y : {g.y0, g.y0 + g.rows * g.cell})
-      worst = std::max(worst, (a * Eigen::Vector3d(x, y, 0) - b * Eigen::Vector3d(x, y, 0)).norm());
+    for (double y : {g.y0, g.y0 + g.rows * g.cell}) {
+      const Eigen::Vector3d d = a * Eigen::Vector3d(x, y, 0) - b * Eigen::Vector3d(x, y, 0);
+      worst = std::max(worst, inPlane ? d.head<2>().norm() : d.norm());
+    }
   return worst;
+}
+
+// The same of a fit from its coarse estimate, in the plane: the rims and the dense correlation
+// estimate a turn about z and a shift, and leave the height and the tilt to ICP; and frames
+// levelled on planes that a rut tilts differ by more than 20 mm at a corner (a tined pair of a
+// variety sweep: ICP 1 mm from the correlation's peak in the plane, 27 mm from it in space).
+double offCoarse(const RigidTransform& fit, const RigidTransform& coarse, const HeightGrid& g) {
+  return cornerDisplacement(fit, coarse, g, true);
 }
 
 // The pair's RMS limits (m): StitchParams' multiples of its noise floor.
@@ -85,7 +97,7 @@ PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTr
     return out;
   }
   if (p.method != RegistrationMethod::Icp &&
-      cornerDisplacement(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
+      offCoarse(icp.transform, coarse, source.raster.grid) > p.maxCoarseToFine) {
     // Far from the estimate, the fit must explain the band images at least as well as it did.
     const double atFit = bandCorrelation(source.bands, target.bands, icp.transform),
                  atCoarse = bandCorrelation(source.bands, target.bands, coarse);
@@ -100,6 +112,60 @@ PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTr
   return out;
 }
 
+// `h` raised and tilted onto the target's surface: the differences of height between the target
+// and the moved source, at the pyramid's coarsest level, fitted by a plane (from their median, then
+// least squares over those within 3 robust σ of it, twice). The dense correlation estimates a turn
+// about z and a shift, and frames levelled on planes that a rut tilts lie 20 mm and more apart in
+// height, beyond ICP's reach (IcpParams::maxDistance at that level): a grating pair of a variety
+// sweep, its correlation peak 4 mm off in the plane, went 1.5 m astray from it.
+RigidTransform settled(const RigidTransform& h, const Frame& source, const Frame& target,
+                       const StitchParams& p) {
+  const int f = p.icp.pyramid.empty() ? 1 : *std::max_element(p.icp.pyramid.begin(), p.icp.pyramid.end());
+  const HeightGrid *s = source.pyramid.level(f), *t = target.pyramid.level(f);
+  if (!s || !t) return h;
+  std::vector<Eigen::Vector3d> d; // target x, y and the height difference there
+  for (int r = 0; r < s->rows; ++r)
+    for (int c = 0; c < s->cols; ++c) {
+      if (!s->filled(r, c)) continue;
+      const Eigen::Vector2d xy = s->cellCentre(r, c);
+      const Eigen::Vector3d q = h * Eigen::Vector3d(xy.x(), xy.y(), s->at(r, c));
+      double z = 0;
+      if (t->bilinear(q.x(), q.y(), z)) d.emplace_back(q.x(), q.y(), z - q.z());
+    }
+  if (d.size() < 16) return h;
+  std::vector<double> dz(d.size());
+  const auto medianOf = [&](const auto& value) {
+    for (std::size_t i = 0; i < d.size(); ++i) dz[i] = value(d[i]);
+    const auto mid = dz.begin() + static_cast<std::ptrdiff_t>(dz.size() / 2);
+    std::nth_element(dz.begin(), mid, dz.end());
+    return *mid;
+  };
+  Eigen::Vector3d plane(medianOf([](const Eigen::Vector3d& e) { return e.z(); }), 0, 0); // a + b x + c y
+  for (int pass = 0; pass < 2; ++pass) {
+    const auto off = [&](const Eigen::Vector3d& e) {
+      return e.z() - plane.dot(Eigen::Vector3d(1, e.x(), e.y()));
+    };
+    const double band = 3 * 1.4826 * medianOf([&](const Eigen::Vector3d& e) { return std::abs(off(e)); });
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& e : d)
+      if (std::abs(off(e)) <= band) {
+        const Eigen::Vector3d j(1, e.x(), e.y());
+        A += j * j.transpose();
+        b += j * e.z();
+      }
+    const Eigen::Vector3d next = A.ldlt().solve(b);
+    if (!next.allFinite()) break;
+    plane = next;
+  }
+  // z + a + b x + c y is z after a small turn ω = (c, −b, 0) about the origin and a rise a.
+  const Eigen::Vector3d omega(plane.z(), -plane.y(), 0);
+  RigidTransform lift = RigidTransform::Identity();
+  if (omega.norm() > 0) lift.rotate(Eigen::AngleAxisd(omega.norm(), omega.normalized()));
+  lift.pretranslate(Eigen::Vector3d(0, 0, plane.x()));
+  return lift * h;
+}
+
 struct IcpStart {
   RigidTransform coarse, start; // the coarse estimate ICP is judged against, and where it starts
   double screenRms = 0;         // m, the screen's (0: not screened)
@@ -107,11 +173,14 @@ struct IcpStart {
 
 // Every hypothesis; or, when they are more than refineHypotheses, the distinct fits of a screen by
 // ICP at the pyramid's coarsest level, best first, with `fine` left holding the finer levels.
+// `settle`: ICP starts from the hypotheses settled (the dense correlation's, turns about z and shifts;
+// the rims' are kept as they are, which leaves the scenarios' manhole pairs 2 µm closer).
 std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, const Frame& source,
-                                const Frame& target, const StitchParams& p, IcpParams& fine) {
+                                const Frame& target, const StitchParams& p, IcpParams& fine, bool settle) {
+  const auto lift = [&](const RigidTransform& h) { return settle ? settled(h, source, target, p) : h; };
   std::vector<IcpStart> starts;
   if (static_cast<int>(hypotheses.size()) <= p.refineHypotheses || p.icp.pyramid.size() < 2) {
-    for (const RigidTransform& h : hypotheses) starts.push_back({h, h, 0.0});
+    for (const RigidTransform& h : hypotheses) starts.push_back({h, lift(h), 0.0});
     return starts;
   }
   IcpParams screen = p.icp;
@@ -120,7 +189,7 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
   fine.pyramid.erase(fine.pyramid.begin());
   std::vector<std::pair<IcpResult, RigidTransform>> screened;
   for (const RigidTransform& h : hypotheses)
-    screened.emplace_back(icpPointToPlane(source.pyramid, target.pyramid, h, screen), h);
+    screened.emplace_back(icpPointToPlane(source.pyramid, target.pyramid, lift(h), screen), h);
   std::stable_sort(screened.begin(), screened.end(),
                    [](const auto& a, const auto& b) { return a.first.rms < b.first.rms; });
   // Screened fits within a cell of a better one have found the same optimum; its coarse estimate
@@ -136,7 +205,7 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
     if (found == starts.end())
       starts.push_back({h, icp.transform, icp.rms});
     else if (found != starts.end() &&
-             cornerDisplacement(h, found->start, g) < cornerDisplacement(found->coarse, found->start, g))
+             offCoarse(found->start, h, g) < offCoarse(found->start, found->coarse, g))
       found->coarse = h;
   }
   if (starts.empty())
@@ -171,7 +240,8 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
   const Limits limits = limitsOf(source, target, p);
   out.noiseFloor = limits.floor;
   IcpParams fine = p.icp;
-  const std::vector<IcpStart> starts = icpStarts(hypotheses, source, target, p, fine);
+  const std::vector<IcpStart> starts =
+      icpStarts(hypotheses, source, target, p, fine, evidence == Evidence::Correlation);
   std::vector<Fit> usable;
   std::optional<Fit> first; // judged when no fit is usable, for its reason
   double bestRms = std::numeric_limits<double>::infinity();
@@ -200,8 +270,7 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
   for (const Fit& f : usable)
     if (cornerDisplacement(f.icp.transform, best->icp.transform, g) > p.distinctDistance)
       runnerUp = std::min(runnerUp, f.icp.rms);
-    else if (cornerDisplacement(f.coarse, best->icp.transform, g) <
-             cornerDisplacement(best->coarse, best->icp.transform, g))
+    else if (offCoarse(best->icp.transform, f.coarse, g) < offCoarse(best->icp.transform, best->coarse, g))
       best->coarse = f.coarse;
   if (evidence == Evidence::Landmark)
     return judge(out, best->icp, best->coarse, source, target, p, limits.maxDistinctRms);
@@ -279,7 +348,21 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
     return out;
   }
   out.correlation = peaks[0].score;
-  for (const CorrelationPeak& q : peaks) hypotheses.push_back(q.transform);
+  // Only peaks that stand out of chance: over a plain surface every shift fits as well as the right
+  // one, and the highest of a million chance peaks is a place like any other.
+  const double needed = peaks[0].chance + p.correlation.minSignificance;
+  std::size_t evidence = 0;
+  for (const CorrelationPeak& q : peaks)
+    if (q.significance >= needed) {
+      hypotheses.push_back(q.transform);
+      ++evidence;
+    }
+  if (evidence == 0 && hypotheses.empty()) {
+    out.reason = fmt::format("no correlation peak stands out of chance: {:.1f} σ at best, where chance "
+                             "alone reaches {:.1f} σ (need {:.1f})",
+                             peaks[0].significance, peaks[0].chance, needed);
+    return out;
+  }
   return refineBest(out, hypotheses, source, target, p, times, Evidence::Correlation);
 }
 
