@@ -256,6 +256,18 @@ TEST(Stitch, APlainCoverFillingTheFramesIsRefusedNotLaidWhereChanceFits) {
   }
 }
 
+// Sweep 68's frames 6–7, tined concrete beside a cover: ICP stopped in one of the shallow optima that
+// the mortar's faint texture leaves along the grooves, 0.28 mm RMS within the limit, and the pair was
+// placed 8 mm off (P-P); the fit is as good 3 mm on, and the pair is now refused with the shift it
+// leaves open.
+TEST(Stitch, AFitNoBetterThanItselfShiftedAlongTheGroovesIsRefusedNotMisplaced) {
+  const VarietyPair v = stitchVarietyPair(68, 6);
+  EXPECT_EQ(v.errors.summary.registered, v.errors.summary.succeeded) << v.stitched.pairs[1].reason;
+  EXPECT_FALSE(v.stitched.pairs[1].registered);
+  EXPECT_NE(v.stitched.pairs[1].reason.find("the surfaces leave the shift open"), std::string::npos)
+      << v.stitched.pairs[1].reason;
+}
+
 TEST(StitchCli, EveryMethodWritesTheSectionAndPosesAndBadInputWritesNothing) {
   pave::test::Scratch dir;
   const std::string sw = (dir / "sweep").string();

@@ -462,6 +462,10 @@ struct StitchParams {
   // rad: a fit from the rims must leave at most distinctRatio of the RMS of itself turned this far
   // about the rim either way (2°: a rib lattice's ribs 0.3 m from the centre move 10 mm).
   double rimTurnProbe = 0.035;
+  // m: a fit from the dense correlation must leave no more RMS than itself shifted this far along x
+  // and along y, unrefined: over faint texture beside one-dimensional tining ICP may stop in a
+  // shallow optimum a few millimetres from a better one.
+  double shiftProbe = 0.003;
 };
 
 // How a pair's coarse estimate was found (POSES.json "coarse").

@@ -166,6 +166,33 @@ RigidTransform settled(const RigidTransform& h, const Frame& source, const Frame
   return lift * h;
 }
 
+// A move of a fit (in the target's coordinates) that the fit must beat, and how it reads.
+struct Probe {
+  RigidTransform move;
+  std::string what; // "3 mm along x"
+};
+
+// `out` refused, with `leaves` and the RMS of both, when its fit does not leave at most `ratio` of the
+// RMS at a probe's move of it, unrefined: the surfaces do not fix the motion that far.
+PairRegistration distinctFromProbes(PairRegistration out, const std::vector<Probe>& probes, double ratio,
+                                    std::string_view leaves, const Frame& source, const Frame& target,
+                                    const StitchParams& p) {
+  IcpParams residual = p.icp; // the RMS where a motion puts the frame, without moving it
+  residual.pyramid = {1};
+  residual.iterations = 1;
+  for (const Probe& probe : probes) {
+    const double rms =
+        icpPointToPlane(source.pyramid, target.pyramid, probe.move * out.toPrevious, residual).rms;
+    if (!(out.icpRms <= ratio * rms)) {
+      out.reason = fmt::format("{}: {:.2f} mm RMS here, {:.2f} mm {}", leaves, 1e3 * out.icpRms, 1e3 * rms,
+                               probe.what);
+      out.registered = false;
+      break;
+    }
+  }
+  return out;
+}
+
 struct IcpStart {
   RigidTransform coarse, start; // the coarse estimate ICP is judged against, and where it starts
   double screenRms = 0;         // m, the screen's (0: not screened)
@@ -363,7 +390,25 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
                              peaks[0].significance, peaks[0].chance, needed);
     return out;
   }
-  return refineBest(out, hypotheses, source, target, p, times, Evidence::Correlation);
+  PairRegistration fit = refineBest(out, hypotheses, source, target, p, times, Evidence::Correlation);
+  if (!fit.registered) return fit;
+  // A blunt peak along one-dimensional texture (tining) may leave ICP in one of the shallow optima a
+  // few millimetres apart that the faint texture between the grooves gives: a tined pair of a variety
+  // sweep was placed 8 mm off at 0.28 mm RMS, as good 3 mm on. A fit must be at least as good as
+  // itself shifted shiftProbe along x and along y: right fits are optima there, if not distinct ones.
+  std::vector<Probe> shifts;
+  for (int axis = 0; axis < 2; ++axis)
+    for (double d : {-p.shiftProbe, p.shiftProbe}) {
+      Eigen::Vector3d v = Eigen::Vector3d::Zero();
+      v[axis] = d;
+      shifts.push_back({RigidTransform(Eigen::Translation3d(v)),
+                        fmt::format("{:+.0f} mm along {}", 1e3 * d, axis == 0 ? 'x' : 'y')});
+    }
+  const Stopwatch probing;
+  fit =
+      distinctFromProbes(std::move(fit), shifts, 1.0, "the surfaces leave the shift open", source, target, p);
+  times.icp += probing.seconds();
+  return fit;
 }
 
 // Where both frames see a cover's rim, tried first: over the cover's rib lattice, feature matching
@@ -391,24 +436,15 @@ PairRegistration byRims(const Frame& source, const Frame& target, const StitchPa
     out.registered = false;
   }
   if (!out.registered) return out;
-  IcpParams residual = p.icp; // the RMS where a motion puts the frame, without moving it
-  residual.pyramid = {1};
-  residual.iterations = 1;
   const Eigen::Vector2d rc = target.rim->centre;
-  for (double turn : {-p.rimTurnProbe, p.rimTurnProbe}) {
-    const RigidTransform about = Eigen::Translation3d(rc.x(), rc.y(), 0) *
-                                 Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()) *
-                                 Eigen::Translation3d(-rc.x(), -rc.y(), 0);
-    const double rms = icpPointToPlane(source.pyramid, target.pyramid, about * out.toPrevious, residual).rms;
-    if (!(out.icpRms <= p.distinctRatio * rms)) {
-      out.reason =
-          fmt::format("the rim leaves the turn open: {:.2f} mm RMS here, {:.2f} mm turned {:.0f}° about it",
-                      1e3 * out.icpRms, 1e3 * rms, turn * 180 / std::numbers::pi);
-      out.registered = false;
-      break;
-    }
-  }
-  return out;
+  std::vector<Probe> probes;
+  for (double turn : {-p.rimTurnProbe, p.rimTurnProbe})
+    probes.push_back(
+        {Eigen::Translation3d(rc.x(), rc.y(), 0) * Eigen::AngleAxisd(turn, Eigen::Vector3d::UnitZ()) *
+             Eigen::Translation3d(-rc.x(), -rc.y(), 0),
+         fmt::format("turned {:.0f}° about it", turn * 180 / std::numbers::pi)});
+  return distinctFromProbes(std::move(out), probes, p.distinctRatio, "the rim leaves the turn open", source,
+                            target, p);
 }
 
 PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchParams& p, StageTimes& times) {
