@@ -2,6 +2,8 @@
 // FPFH baseline), ICP from their hypotheses, and the judgement of the fit.
 #include "registration/pair.hpp"
 
+#include "pave/geometry.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -114,10 +116,10 @@ PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTr
 
 // `h` raised and tilted onto the target's surface: the differences of height between the target
 // and the moved source, at the pyramid's coarsest level, fitted by a plane (from their median, then
-// least squares over those within 3 robust σ of it, twice). The dense correlation estimates a turn
-// about z and a shift, and frames levelled on planes that a rut tilts lie 20 mm and more apart in
-// height, beyond ICP's reach (IcpParams::maxDistance at that level): a grating pair of a variety
-// sweep, its correlation peak 4 mm off in the plane, went 1.5 m astray from it.
+// least squares over those within 3 robust σ of it, pave::rejectionBand, twice). The dense
+// correlation estimates a turn about z and a shift, and frames levelled on planes that a rut tilts
+// lie 20 mm and more apart in height, beyond ICP's reach (IcpParams::maxDistance at that level): a
+// grating pair of a variety sweep, its correlation peak 4 mm off in the plane, went 1.5 m astray.
 RigidTransform settled(const RigidTransform& h, const Frame& source, const Frame& target,
                        const StitchParams& p) {
   const int f = p.icp.pyramid.empty() ? 1 : *std::max_element(p.icp.pyramid.begin(), p.icp.pyramid.end());
@@ -133,19 +135,17 @@ RigidTransform settled(const RigidTransform& h, const Frame& source, const Frame
       if (t->bilinear(q.x(), q.y(), z)) d.emplace_back(q.x(), q.y(), z - q.z());
     }
   if (d.size() < 16) return h;
-  std::vector<double> dz(d.size());
-  const auto medianOf = [&](const auto& value) {
-    for (std::size_t i = 0; i < d.size(); ++i) dz[i] = value(d[i]);
-    const auto mid = dz.begin() + static_cast<std::ptrdiff_t>(dz.size() / 2);
-    std::nth_element(dz.begin(), mid, dz.end());
-    return *mid;
-  };
-  Eigen::Vector3d plane(medianOf([](const Eigen::Vector3d& e) { return e.z(); }), 0, 0); // a + b x + c y
+  std::vector<double> residual(d.size());
+  for (std::size_t i = 0; i < d.size(); ++i) residual[i] = d[i].z();
+  const auto mid = residual.begin() + static_cast<std::ptrdiff_t>(residual.size() / 2);
+  std::nth_element(residual.begin(), mid, residual.end());
+  Eigen::Vector3d plane(*mid, 0, 0); // a + b x + c y
   for (int pass = 0; pass < 2; ++pass) {
     const auto off = [&](const Eigen::Vector3d& e) {
       return e.z() - plane.dot(Eigen::Vector3d(1, e.x(), e.y()));
     };
-    const double band = 3 * 1.4826 * medianOf([&](const Eigen::Vector3d& e) { return std::abs(off(e)); });
+    for (std::size_t i = 0; i < d.size(); ++i) residual[i] = std::abs(off(d[i]));
+    const double band = rejectionBand(residual, 3.0, 0.0);
     Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
     Eigen::Vector3d b = Eigen::Vector3d::Zero();
     for (const Eigen::Vector3d& e : d)
@@ -378,13 +378,9 @@ PairRegistration byCorrelation(const Frame& source, const Frame& target, const S
   // Only peaks that stand out of chance: over a plain surface every shift fits as well as the right
   // one, and the highest of a million chance peaks is a place like any other.
   const double needed = peaks[0].chance + p.correlation.minSignificance;
-  std::size_t evidence = 0;
   for (const CorrelationPeak& q : peaks)
-    if (q.significance >= needed) {
-      hypotheses.push_back(q.transform);
-      ++evidence;
-    }
-  if (evidence == 0 && hypotheses.empty()) {
+    if (q.significance >= needed) hypotheses.push_back(q.transform);
+  if (hypotheses.empty()) {
     out.reason = fmt::format("no correlation peak stands out of chance: {:.1f} σ at best, where chance "
                              "alone reaches {:.1f} σ (need {:.1f})",
                              peaks[0].significance, peaks[0].chance, needed);
