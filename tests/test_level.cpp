@@ -64,6 +64,37 @@ TEST(Level, AxesAreStableAcrossSmallTilts) {
   }
 }
 
+// The rejection band's σ is the median of a regular subsample of the residuals (a full frame holds
+// 300 000 points): the plane it leaves is the plane of every residual's median, to a few µrad and a
+// µm, and it keeps as many points: a subsample taken from one end of the frame would not.
+TEST(Level, TheRejectionBandFromASubsampleOfResidualsLeavesThePlaneOfThemAll) {
+  const Eigen::Matrix3d tilt =
+      (Eigen::AngleAxisd(0.04, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(0.02, Eigen::Vector3d::UnitY()))
+          .toRotationMatrix();
+  // Rows of a camera frame in scan order, rougher (1 mm against 0.3 mm) and rutted in the later
+  // rows only: a σ from the first rows would reject a fifth of the frame.
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0, 1.0);
+  pave::PointCloud frame;
+  for (int r = 0; r < 500; ++r)
+    for (int c = 0; c < 600; ++c) {
+      const double x = -0.3 + c * 0.001, y = -0.25 + r * 0.001;
+      const double rut = r > 300 && std::abs(x - 0.1) < 0.1 ? 0.02 : 0.0;
+      const double roughness = r > 250 ? 0.001 : 0.0003; // m, σ
+      const Eigen::Vector3d p =
+          tilt * Eigen::Vector3d(x, y, rut + roughness * noise(rng)) + Eigen::Vector3d(0, 0, 0.6);
+      frame.push_back(p.x(), p.y(), p.z());
+    }
+  pave::LevelParams all;
+  all.scaleSamples = frame.size();
+  const pave::Levelling whole = pave::levelPlane(frame, all), sampled = pave::levelPlane(frame);
+  EXPECT_LT(std::acos(std::min(1.0, whole.normal.dot(sampled.normal))), 5e-6);
+  EXPECT_NEAR(whole.coefficients[0], sampled.coefficients[0], 1e-6);
+  EXPECT_NEAR(whole.inlierFraction, sampled.inlierFraction, 0.002);
+  const Eigen::Vector3d trueNormal = tilt * Eigen::Vector3d(0, 0, -1);
+  EXPECT_LT(std::acos(std::min(1.0, sampled.normal.dot(trueNormal))), 1e-4);
+}
+
 TEST(Level, RejectsDegenerateInput) {
   pave::PointCloud line;
   for (int i = 0; i < 10; ++i) line.push_back(i, 0, 1);

@@ -36,6 +36,52 @@ TEST(Registration, KabschRecoversExactMotion) {
   EXPECT_THROW(pave::kabsch(std::span(s).first(2), std::span(t).first(2)), pave::Error);
 }
 
+// Keypoints are where the levels the descriptor reads are strongest: a cell whose energy lies in a
+// coarser level alone (the 32–64 mm level of a 1 mm grid: a cover's edge, a marking's) has nothing
+// the descriptor sees, and is no keypoint, however strong; and every keypoint's descriptor is the
+// block sums of its patch, cell by cell.
+TEST(Registration, KeypointsAreWhereTheDescribedLevelsAreStrongest) {
+  pave::TextureFeatures f;
+  f.rows = 120, f.cols = 140, f.levels = 6;
+  f.values.assign(static_cast<std::size_t>(f.features()) * f.rows * f.cols, 0.0f);
+  const auto set = [&](int r, int c, int k, float v) {
+    f.values[(static_cast<std::size_t>(k) * f.rows + r) * f.cols + c] = v;
+  };
+  std::mt19937_64 rng(5);
+  std::normal_distribution<float> texture(0.0f, 1e-5f);
+  for (int k = 0; k < 5; ++k)
+    for (int r = 0; r < f.rows; ++r)
+      for (int c = 0; c < f.cols; ++c) set(r, c, k, texture(rng));
+  set(40, 50, 1, 4e-4f); // described: level 2
+  set(80, 90, 5, 4e-3f); // level 6 alone, ten times stronger
+  pave::HeightGrid grid(0, 0, 0.001, f.rows, f.cols);
+  std::fill(grid.z.begin(), grid.z.end(), 0.0f);
+  pave::MatchParams p;
+  p.keypoints = 20;
+  ASSERT_EQ(p.detailLevels, 5);
+  const pave::FrameFeatures kp = pave::describeFrame(grid, f, p);
+  ASSERT_GT(kp.size(), 0u);
+  EXPECT_LE(std::hypot(kp.row[0] - 40, kp.col[0] - 50), std::hypot(p.energyWindow, p.energyWindow))
+      << kp.row[0] << ", " << kp.col[0]; // the strongest: its window holds the level-2 cell
+  for (std::size_t i = 0; i < kp.size(); ++i)
+    EXPECT_GT(std::hypot(kp.row[i] - 80, kp.col[i] - 90), p.energyWindow) << i;
+  // The descriptor of a keypoint: each level's sum over each block of the patch.
+  const int size = 2 * p.patchRadius + 1, b = p.patchBlocks, L = 5;
+  ASSERT_EQ(kp.dims, b * b * L);
+  for (std::size_t i = 0; i < std::min<std::size_t>(kp.size(), 5); ++i)
+    for (int br = 0; br < b; ++br)
+      for (int bc = 0; bc < b; ++bc)
+        for (int k = 0; k < L; ++k) {
+          double sum = 0;
+          for (int dr = 0; dr < size; ++dr)
+            for (int dc = 0; dc < size; ++dc)
+              if (dr * b / size == br && dc * b / size == bc)
+                sum += f.at(kp.row[i] - p.patchRadius + dr, kp.col[i] - p.patchRadius + dc, k);
+          EXPECT_NEAR(kp.at(i)[static_cast<std::size_t>((br * b + bc) * L + k)], sum, 1e-9)
+              << i << " block " << br << "," << bc << " level " << k + 1;
+        }
+}
+
 TEST(Registration, RansacFindsMotionAmongSixtyPercentOutliers) {
   std::mt19937_64 rng(2);
   std::uniform_real_distribution<double> u(-0.3, 0.3);

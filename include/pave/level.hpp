@@ -29,6 +29,9 @@ struct LevelParams {
   double rejectSigma = 2.5;       // a point is rejected when |residual| > rejectSigma · σ (σ from the MAD)
   double minRejectDistance = 0.0005; // m, never reject closer than this (sensor noise floor)
   std::size_t maxSamples = 200000;   // points used for the fit (a seeded, regular subsample beyond)
+  // Residuals that give the rejection band's σ (a regular subsample of the fit's points beyond):
+  // the median of 50 000 is within 0.6 % of the whole's (its standard error, 1.25 σ/√n, over σ).
+  std::size_t scaleSamples = 50000;
   // Which side of the plane is up: the side of this point (m, input frame); by default the camera
   // centre, the origin of a camera frame.
   Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();

@@ -67,15 +67,17 @@ Levelling levelPlane(const PointCloud& cloud, const LevelParams& params) {
     for (std::size_t i = 0; i < pts.size(); ++i) use[i] = start.distanceTo(pts[i]) <= params.ransacThreshold;
   Eigen::Vector3d b;
   std::vector<double> residual(pts.size()), absResidual;
+  const std::size_t scaleStep =
+      std::max<std::size_t>(1, pts.size() / std::max<std::size_t>(params.scaleSamples, 1));
   for (int it = 0; it < std::max(1, params.iterations); ++it) {
     if (!fitPlane(pts, use, b))
       throw Error("level", {}, {}, "the points do not span a plane that is a height function of x and y");
     if (it + 1 == params.iterations) break;
-    absResidual.clear();
-    for (std::size_t i = 0; i < pts.size(); ++i) {
+    for (std::size_t i = 0; i < pts.size(); ++i)
       residual[i] = pts[i].z() - (b[0] + b[1] * pts[i].x() + b[2] * pts[i].y());
+    absResidual.clear();
+    for (std::size_t i = 0; i < pts.size(); i += scaleStep)
       if (use[i]) absResidual.push_back(std::abs(residual[i]));
-    }
     const double limit = rejectionBand(absResidual, params.rejectSigma, params.minRejectDistance);
     for (std::size_t i = 0; i < pts.size(); ++i) use[i] = std::abs(residual[i]) <= limit;
   }

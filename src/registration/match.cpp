@@ -53,25 +53,31 @@ double featureDistance(std::span<const float> a, std::span<const float> b, Simil
 
 namespace {
 
-// Detail-band energy of each cell summed over a (2w+1)² window, by a summed-area table.
-std::vector<double> localEnergy(const TextureFeatures& f, int w) {
+// Detail-band energy of each cell, over the finest `levels`, summed over a (2w+1)² window by a
+// summed-area table.
+std::vector<double> localEnergy(const TextureFeatures& f, int levels, int w) {
   const int R = f.rows, C = f.cols;
-  std::vector<double> sat(static_cast<std::size_t>(R + 1) * (C + 1), 0.0);
+  const auto width = static_cast<std::size_t>(C);
+  std::vector<double> sat(static_cast<std::size_t>(R + 1) * (width + 1), 0.0);
+  std::vector<double> cell(width);
   for (int r = 0; r < R; ++r) {
-    double rowSum = 0;
-    for (int c = 0; c < C; ++c) {
-      for (int k = 0; k < f.levels; ++k) rowSum += double(f.at(r, c, k)) * f.at(r, c, k);
-      sat[static_cast<std::size_t>(r + 1) * (C + 1) + c + 1] =
-          sat[static_cast<std::size_t>(r) * (C + 1) + c + 1] + rowSum;
+    std::fill(cell.begin(), cell.end(), 0.0);
+    for (int k = 0; k < levels; ++k) { // plane by plane, along the row
+      const float* v = f.values.data() + (static_cast<std::size_t>(k) * R + r) * width;
+      for (std::size_t c = 0; c < width; ++c) cell[c] += double(v[c]) * v[c];
     }
+    double rowSum = 0;
+    const double* above = sat.data() + static_cast<std::size_t>(r) * (width + 1) + 1;
+    double* here = sat.data() + static_cast<std::size_t>(r + 1) * (width + 1) + 1;
+    for (std::size_t c = 0; c < width; ++c) here[c] = above[c] + (rowSum += cell[c]);
   }
-  std::vector<double> e(static_cast<std::size_t>(R) * C, 0.0);
+  std::vector<double> e(static_cast<std::size_t>(R) * width, 0.0);
   for (int r = 0; r < R; ++r)
     for (int c = 0; c < C; ++c) {
       const int r0 = std::max(0, r - w), r1 = std::min(R, r + w + 1), c0 = std::max(0, c - w),
                 c1 = std::min(C, c + w + 1);
-      const auto at = [&](int rr, int cc) { return sat[static_cast<std::size_t>(rr) * (C + 1) + cc]; };
-      e[static_cast<std::size_t>(r) * C + c] = at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
+      const auto at = [&](int rr, int cc) { return sat[static_cast<std::size_t>(rr) * (width + 1) + cc]; };
+      e[static_cast<std::size_t>(r) * width + c] = at(r1, c1) - at(r0, c1) - at(r1, c0) + at(r0, c0);
     }
   return e;
 }
@@ -197,30 +203,34 @@ std::vector<std::pair<int, float>> matchUnder(const FrameFeatures& src, const Fr
   return out;
 }
 
-// out[i] = max of in[j] over |j − i| ≤ s (within [0, n)), elements `stride` apart: van Herk and
-// Gil–Werman's three passes, O(1) per element whatever s. In blocks of 2s + 1 from 0, a window
-// that holds a block's end spans two blocks and is the block-suffix maximum at its start with the
-// block-prefix maximum at its end; the windows the array's ends clip are taken directly.
-void windowMax(const double* in, double* out, int n, int stride, int s) {
-  const auto at = [stride](int i) { return static_cast<std::size_t>(i) * static_cast<std::size_t>(stride); };
+// out[i] = max of in[j] over |j − i| ≤ s (within [0, n)), for each of `lanes` signals side by side:
+// element i of lane l at i · stride + l. Van Herk and Gil–Werman's three passes, O(1) per element
+// whatever s: in blocks of 2s + 1 from 0, a window that holds a block's end spans two blocks and is
+// the block-suffix maximum at its start with the block-prefix maximum at its end; the windows the
+// array's ends clip are taken directly. The lanes are the inner loop (a grid's columns at once).
+void windowMax(const double* in, double* out, int n, std::size_t stride, std::size_t lanes, int s) {
+  const auto row = [stride](int i) { return static_cast<std::size_t>(i) * stride; };
+  const auto at = [lanes](int i) { return static_cast<std::size_t>(i) * lanes; };
   const int w = 2 * s + 1;
-  std::vector<double> prefix(static_cast<std::size_t>(n)), suffix(static_cast<std::size_t>(n));
+  std::vector<double> prefix(static_cast<std::size_t>(n) * lanes), suffix(prefix.size());
   for (int i = 0; i < n; ++i)
-    prefix[static_cast<std::size_t>(i)] =
-        i % w == 0 ? in[at(i)] : std::max(prefix[static_cast<std::size_t>(i - 1)], in[at(i)]);
+    for (std::size_t l = 0; l < lanes; ++l)
+      prefix[at(i) + l] = i % w == 0 ? in[row(i) + l] : std::max(prefix[at(i - 1) + l], in[row(i) + l]);
   for (int i = n - 1; i >= 0; --i)
-    suffix[static_cast<std::size_t>(i)] = (i + 1) % w == 0 || i == n - 1
-                                              ? in[at(i)]
-                                              : std::max(suffix[static_cast<std::size_t>(i + 1)], in[at(i)]);
+    for (std::size_t l = 0; l < lanes; ++l)
+      suffix[at(i) + l] =
+          (i + 1) % w == 0 || i == n - 1 ? in[row(i) + l] : std::max(suffix[at(i + 1) + l], in[row(i) + l]);
   for (int i = 0; i < n; ++i) {
     const int a = i - s, b = i + s;
-    if (a >= 0 && b < n) {
-      out[at(i)] = std::max(suffix[static_cast<std::size_t>(a)], prefix[static_cast<std::size_t>(b)]);
-      continue;
+    for (std::size_t l = 0; l < lanes; ++l) {
+      if (a >= 0 && b < n) {
+        out[row(i) + l] = std::max(suffix[at(a) + l], prefix[at(b) + l]);
+        continue;
+      }
+      double m = -std::numeric_limits<double>::infinity();
+      for (int j = std::max(0, a); j <= std::min(n - 1, b); ++j) m = std::max(m, in[row(j) + l]);
+      out[row(i) + l] = m;
     }
-    double m = -std::numeric_limits<double>::infinity();
-    for (int j = std::max(0, a); j <= std::min(n - 1, b); ++j) m = std::max(m, in[at(j)]);
-    out[at(i)] = m;
   }
 }
 
@@ -233,17 +243,23 @@ FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, co
   if (f.rows == 0 || f.levels < 1) return out;
   const int R = f.rows, C = f.cols;
   const int margin = (p.descriptor == Descriptor::Neighbourhood ? p.patchRadius : 0) + p.border;
-  const std::vector<double> energy = localEnergy(f, p.energyWindow);
+  // Keypoints where the texture that the descriptor describes is strongest.
+  const int levels = std::min(f.levels, std::max(1, p.detailLevels));
+  const std::vector<double> energy =
+      localEnergy(f, p.descriptor == Descriptor::Cell ? f.levels : levels, p.energyWindow);
 
   // Keypoints: cells that are the energy maximum within the suppression radius, strongest first.
   std::vector<std::pair<double, int>> candidates;
   const int s = std::max(1, p.suppression);
   // The largest energy within the suppression square, by a separable running maximum.
   std::vector<double> rowMax(energy.size()), localMax(energy.size());
+  const auto width = static_cast<std::size_t>(C);
   for (int r = 0; r < R; ++r)
-    windowMax(energy.data() + static_cast<std::size_t>(r) * C,
-              rowMax.data() + static_cast<std::size_t>(r) * C, C, 1, s);
-  for (int c = 0; c < C; ++c) windowMax(rowMax.data() + c, localMax.data() + c, R, C, s);
+    windowMax(energy.data() + static_cast<std::size_t>(r) * width,
+              rowMax.data() + static_cast<std::size_t>(r) * width, C, 1, 1, s);
+  constexpr std::size_t kStrip = 64; // columns side by side down the grid, their passes in cache
+  for (std::size_t c0 = 0; c0 < width; c0 += kStrip)
+    windowMax(rowMax.data() + c0, localMax.data() + c0, R, width, std::min(kStrip, width - c0), s);
   for (int r = margin; r < R - margin; ++r)
     for (int c = margin; c < C - margin; ++c) {
       const double e = energy[static_cast<std::size_t>(r) * C + c];
@@ -258,10 +274,14 @@ FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, co
                     });
   candidates.resize(keep);
 
-  const int levels = std::min(f.levels, std::max(1, p.detailLevels));
   const int blocks = std::max(1, p.patchBlocks);
   out.dims = p.descriptor == Descriptor::Cell ? f.features() : blocks * blocks * levels;
   out.descriptor.assign(keep * static_cast<std::size_t>(out.dims), 0.0f);
+  const int size = 2 * p.patchRadius + 1; // a neighbourhood patch's side, cells
+  std::vector<int> firstColumn(static_cast<std::size_t>(blocks) + 1, size); // of each block's columns
+  for (int dc = size - 1; dc >= 0; --dc) firstColumn[static_cast<std::size_t>(dc * blocks / size)] = dc;
+  for (std::size_t b = static_cast<std::size_t>(blocks); b-- > 0;) // a block without columns: empty
+    firstColumn[b] = std::min(firstColumn[b], firstColumn[b + 1]);
   for (std::size_t i = 0; i < keep; ++i) {
     const int r = candidates[i].second / C, c = candidates[i].second % C;
     out.row.push_back(r);
@@ -273,13 +293,22 @@ FrameFeatures describeFrame(const HeightGrid& grid, const TextureFeatures& f, co
       for (int k = 0; k < f.features(); ++k) d[k] = f.at(r, c, k);
       continue;
     }
-    // Block means of each detail level over the patch: texture around the cell, not at it.
-    const int size = 2 * p.patchRadius + 1;
-    for (int dr = 0; dr < size; ++dr)
-      for (int dc = 0; dc < size; ++dc) {
-        const int br = dr * blocks / size, bc = dc * blocks / size;
-        for (int k = 0; k < levels; ++k)
-          d[(br * blocks + bc) * levels + k] += f.at(r - p.patchRadius + dr, c - p.patchRadius + dc, k);
+    // Block means of each detail level over the patch: texture around the cell, not at it. Level by
+    // level (each is a plane of its own) and row by row, each block's run of columns summed at
+    // once: every block sums its cells in row order, as cell by cell.
+    for (int k = 0; k < levels; ++k)
+      for (int dr = 0; dr < size; ++dr) {
+        const float* row = f.values.data() +
+                           (static_cast<std::size_t>(k) * R + (r - p.patchRadius + dr)) * C +
+                           (c - p.patchRadius);
+        float* blockRow = d + (dr * blocks / size) * blocks * levels + k;
+        for (int bc = 0; bc < blocks; ++bc) {
+          float sum = blockRow[bc * levels];
+          for (int dc = firstColumn[static_cast<std::size_t>(bc)];
+               dc < firstColumn[static_cast<std::size_t>(bc) + 1]; ++dc)
+            sum += row[dc];
+          blockRow[bc * levels] = sum;
+        }
       }
   }
   return out;

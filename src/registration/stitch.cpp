@@ -74,11 +74,12 @@ struct FrameSurface {
 
   // The section height of the surface over section point (x, y), from a guess h, by fixed-point
   // steps: frames differ by ~1° of tilt, so a height error e moves the footprint by e·sin 1° and
-  // each step shrinks the error ~50-fold on slopes up to 0.3; two steps from a neighbour's height
-  // reach µm.
-  bool height(const Eigen::Vector2d& xy, double& h) const {
+  // each step shrinks the error ~50-fold on slopes up to 0.3. Two steps from a guess 10 mm off
+  // reach 4 µm; one from the height of the frame's own surface a cell away (at most 0.3 mm off)
+  // reaches 6 µm, and 0.2 µm where the slope is under 0.01.
+  bool height(const Eigen::Vector2d& xy, double& h, int steps) const {
     const Eigen::Vector3d flat = back.leftCols<2>() * xy + backShift;
-    for (int it = 0; it < 2; ++it) {
+    for (int it = 0; it < steps; ++it) {
       const Eigen::Vector3d local = flat + h * back.col(2);
       double z = 0;
       if (!grid->bilinear(local.x(), local.y(), z)) return false;
@@ -106,6 +107,7 @@ void claimCells(Section& s, CellOwners& owners, const SectionFrames& in, const s
         rowFrames.push_back(k);
     std::vector<std::pair<float, int>> near; // (squared distance to the centre, frame)
     double h = 0;                            // warm start from the row's previous cell
+    int of = -1;                             // the frame whose surface h is on (−1: none)
     for (int c = 0; c < cols; ++c) {
       const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
       near.clear();
@@ -119,15 +121,16 @@ void claimCells(Section& s, CellOwners& owners, const SectionFrames& in, const s
       bool found = false;
       for (const auto& [d, k] : near) {
         double z = h;
-        if (!surfaces[static_cast<std::size_t>(k)].height(xy, z)) continue;
+        if (!surfaces[static_cast<std::size_t>(k)].height(xy, z, k == of ? 1 : 2)) continue;
         const std::size_t i = static_cast<std::size_t>(r) * cols + c;
         owners[i] = static_cast<std::int8_t>(k);
         s.grid.z[i] = static_cast<float>(z);
         h = z;
+        of = k;
         found = true;
         break;
       }
-      if (!found) h = 0;
+      if (!found) h = 0, of = -1;
     }
   });
 }
@@ -228,7 +231,13 @@ std::string describeForRegistration(Frame& f, const StitchParams& p) {
   HeightGrid filled = f.raster.grid;
   for (float& z : filled.z)
     if (std::isnan(z)) z = 0; // residual holes: level ground, after levelling
-  const TextureFeatures texture = textureFeatures(filled, p.texture);
+  // Only the levels the registration reads: a neighbourhood descriptor and the band images use the
+  // finest few, and each level costs a full-size reconstruction along each axis (a level's values
+  // do not depend on how many are decomposed past it).
+  TextureParams levels = p.texture;
+  if (p.match.descriptor == Descriptor::Neighbourhood)
+    levels.levels = std::min(levels.levels, std::max(p.match.detailLevels, p.correlation.lastLevel));
+  const TextureFeatures texture = textureFeatures(filled, levels);
   f.features = describeFrame(f.raster.grid, texture, p.match);
   if (p.denseFallback) f.bands = correlationBands(f.raster.grid, texture, p.correlation);
   if (p.coverRims) f.rim = findCoverRim(f.raster.grid, p.rim);
