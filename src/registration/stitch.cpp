@@ -234,10 +234,10 @@ std::string describeForRegistration(Frame& f, const StitchParams& p) {
   // Only the levels the registration reads: a neighbourhood descriptor and the band images use the
   // finest few, and each level costs a full-size reconstruction along each axis (a level's values
   // do not depend on how many are decomposed past it).
-  TextureParams levels = p.texture;
+  TextureParams decomposed = p.texture;
   if (p.match.descriptor == Descriptor::Neighbourhood)
-    levels.levels = std::min(levels.levels, std::max(p.match.detailLevels, p.correlation.lastLevel));
-  const TextureFeatures texture = textureFeatures(filled, levels);
+    decomposed.levels = std::min(decomposed.levels, std::max(p.match.detailLevels, p.correlation.lastLevel));
+  const TextureFeatures texture = textureFeatures(filled, decomposed);
   f.features = describeFrame(f.raster.grid, texture, p.match);
   if (p.denseFallback) f.bands = correlationBands(f.raster.grid, texture, p.correlation);
   if (p.coverRims) f.rim = findCoverRim(f.raster.grid, p.rim);
