@@ -128,6 +128,10 @@ struct RansacPlane {
 // Deterministic for a seed; not thread-parallel.
 RansacPlane ransacPlane(std::span<const Eigen::Vector3d> points, const RansacPlaneParams& params = {});
 
+// The upper median: the element at size / 2 of the values in order (0 when there is none).
+// Reorders `values` (a partial sort).
+double upperMedian(std::vector<double>& values);
+
 // The inlier band of one fit–reject–refit round after a RANSAC start (as pave::levelPlane):
 // max(rejectSigma · σ, minDistance), σ = 1.4826 · the median of the absolute residuals of the
 // current inliers (the MAD about a fitted surface). Reorders `absResiduals`, which must not be empty.

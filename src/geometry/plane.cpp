@@ -1,5 +1,5 @@
 // Robust planes: the bisquare (IRLS) plane (UAV paper §3.3, refs. [68, 69]), and the RANSAC plane
-// (Fischler & Bolles 1981) with the band of its fit–reject–refit.
+// (Fischler & Bolles 1981) with the band of its fit–reject–refit, and the upper median they take σ from.
 #include "pave/geometry.hpp"
 
 #include "pave/core.hpp"
@@ -13,14 +13,14 @@
 
 namespace pave {
 
-namespace {
-
-double median(std::vector<double>& v) {
+double upperMedian(std::vector<double>& v) {
   if (v.empty()) return 0;
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
 }
+
+namespace {
 
 // Eq. (1) of the plane through a with normal n (n_z ≠ 0).
 Eigen::Vector3d heightCoefficients(const Eigen::Vector3d& a, const Eigen::Vector3d& n) {
@@ -82,7 +82,7 @@ RansacPlane ransacPlane(std::span<const Eigen::Vector3d> pts, const RansacPlaneP
 }
 
 double rejectionBand(std::vector<double>& absResiduals, double rejectSigma, double minDistance) {
-  const double sigma = 1.4826 * median(absResiduals);
+  const double sigma = 1.4826 * upperMedian(absResiduals);
   return std::max(rejectSigma * sigma, minDistance);
 }
 
@@ -122,7 +122,7 @@ RobustPlane fitBisquarePlane(std::span<const double> x, std::span<const double> 
     for (std::size_t i = 0; i < n; ++i)
       residual[i] = z[i] - (coef[0] + coef[1] * (x[i] - out.centre.x()) + coef[2] * (y[i] - out.centre.y()));
     for (std::size_t i = 0; i < n; ++i) scratch[i] = std::abs(residual[i]);
-    out.scale = std::max(1.4826 * median(scratch), p.minScale);
+    out.scale = std::max(1.4826 * upperMedian(scratch), p.minScale);
     if (converged) break;
     if (it < p.l1Iterations) { // least absolute deviations first: a start the outliers do not pull
       for (std::size_t i = 0; i < n; ++i) w[i] = 1 / std::max(std::abs(residual[i]), p.minScale);

@@ -137,9 +137,7 @@ RigidTransform settled(const RigidTransform& h, const Frame& source, const Frame
   if (d.size() < 16) return h;
   std::vector<double> residual(d.size());
   for (std::size_t i = 0; i < d.size(); ++i) residual[i] = d[i].z();
-  const auto mid = residual.begin() + static_cast<std::ptrdiff_t>(residual.size() / 2);
-  std::nth_element(residual.begin(), mid, residual.end());
-  Eigen::Vector3d plane(*mid, 0, 0); // a + b x + c y
+  Eigen::Vector3d plane(upperMedian(residual), 0, 0); // a + b x + c y
   for (int pass = 0; pass < 2; ++pass) {
     const auto off = [&](const Eigen::Vector3d& e) {
       return e.z() - plane.dot(Eigen::Vector3d(1, e.x(), e.y()));

@@ -3,6 +3,8 @@
 // (see segment.hpp).
 #include "pave/segment.hpp"
 
+#include "pave/geometry.hpp"
+
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
@@ -16,12 +18,6 @@ namespace pave {
 namespace {
 
 [[noreturn]] void fail(const std::string& message) { throw Error("reference", {}, {}, message); }
-
-double medianOf(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 // One data cell: its four nodes and their bilinear weights, its height.
 struct Sample {
@@ -102,9 +98,9 @@ double cellNoise(const HeightGrid& cells, const IntactSurfaceParams& p) {
     if (r + lag < cells.rows && !std::isnan(cells.at(r + lag, c))) diff.push_back(cells.at(r + lag, c) - z);
   }
   if (diff.empty()) return p.minSigma;
-  const double median = medianOf(diff);
+  const double median = upperMedian(diff);
   for (double& v : diff) v = std::abs(v - median);
-  return std::max(p.minSigma, 1.4826 * medianOf(diff) / std::sqrt(2.0));
+  return std::max(p.minSigma, 1.4826 * upperMedian(diff) / std::sqrt(2.0));
 }
 
 // The thin-plate penalty's pattern on a W × H lattice: second differences along x and y, and the
@@ -221,7 +217,7 @@ IntactSurface fitIntactSurface(const HeightGrid& cells, const IntactSurfaceParam
   std::vector<double> band;
   for (const double r : residual)
     if (std::abs(r) < p.tuning * sigma) ++inliers, band.push_back(std::abs(r));
-  out.sigma = band.empty() ? sigma : std::max(p.minSigma, 1.4826 * medianOf(band));
+  out.sigma = band.empty() ? sigma : std::max(p.minSigma, 1.4826 * upperMedian(band));
   out.inlierFraction = static_cast<double>(inliers) / static_cast<double>(data.size());
   return out;
 }
