@@ -151,6 +151,31 @@ TEST(Registration, GridIcpConvergesFromMillimetresToMicrometres) {
   EXPECT_NEAR(r.overlap, 0.52, 0.1);
 }
 
+// ICP stops when an update moves no sample by more than its convergence. Stopping at a tenth of the
+// noise (0.01 mm over 0.1 mm; a stitch stops at half that, StitchParams::icpConvergence) ends
+// within twice that of the fit that goes on to 1 µm, and in fewer iterations; a stop that ignored
+// the turn's arc across the grid (2.7 times it), or one after a step, fails it.
+TEST(Registration, GridIcpStoppedAtATenthOfTheNoiseEndsWhereTheMicrometreFitDoes) {
+  const Texture surface(7);
+  const pave::RigidTransform truth = motion(0.02, -0.01, 0.012, {0.12, 0.02, 0.001});
+  pave::HeightGrid target = observe(surface, pave::RigidTransform::Identity(), 0.0, 0.3);
+  pave::HeightGrid source = observe(surface, truth, 0.0, 0.3);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<float> noise(0.0f, 1e-4f);
+  for (float& z : target.z) z += noise(rng);
+  for (float& z : source.z) z += noise(rng);
+  const pave::RigidTransform start = motion(0.0, 0.0, 0.003, {0.003, -0.002, 0.0005}) * truth;
+  pave::IcpParams tight, loose;
+  tight.convergence = 1e-6;
+  loose.convergence = 1e-5;
+  const pave::IcpResult a = pave::icpPointToPlane(source, target, start, tight);
+  const pave::IcpResult b = pave::icpPointToPlane(source, target, start, loose);
+  EXPECT_LT(maxPointError(a.transform, truth, 0.15), 1e-4);
+  EXPECT_LT(maxPointError(b.transform, a.transform, 0.15), 2 * loose.convergence);
+  EXPECT_LT(b.iterations, a.iterations);
+  EXPECT_GT(b.iterations, 3); // three pyramid levels, each a step at least
+}
+
 // A frame's pyramid is made once for its many ICP runs: the same fit as from the grids, and a run
 // whose params name a level the pyramid lacks makes it (the screen's, the residual probe's).
 TEST(Registration, GridIcpOnPyramidsIsTheIcpOnTheGrids) {

@@ -19,6 +19,7 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace pave {
@@ -209,8 +210,13 @@ struct HeightGrid {
     if (gy) *gy = (bottom - top) * inv;
     return true;
   }
-  // Cell containing world point (x, y), or nullopt when outside.
-  std::optional<std::pair<int, int>> cellOf(double x, double y) const;
+  // Cell containing world point (x, y), or nullopt when outside. Inline: the section merge calls it
+  // for every point of every frame.
+  std::optional<std::pair<int, int>> cellOf(double px, double py) const {
+    const double c = std::floor((px - x0) / cell), r = std::floor((py - y0) / cell);
+    if (!(c >= 0 && r >= 0 && c < cols && r < rows)) return std::nullopt;
+    return std::pair<int, int>{static_cast<int>(r), static_cast<int>(c)};
+  }
 };
 
 // A rigid motion p' = R p + t (metres). Eigen's isometry, so composition is `a * b`.

@@ -126,7 +126,7 @@ struct IcpParams {
   // (2 more of 306 development pairs refused), at the middle level it costs nothing measurable.
   int stride = 2;
   double maxDistance = 0.004; // m, point-to-plane residuals beyond this are ignored (trimmed)
-  double convergence = 1e-6;  // m or rad, stop when the update is smaller (1 µm: a tenth of the noise)
+  double convergence = 1e-6;  // m, stop when an update moves no sample by more (1 µm: a tenth of the noise)
   double maxSlope = 0.5;      // target cells steeper than this (|∇z|) are edges, not planes
 };
 
@@ -426,6 +426,11 @@ struct StitchParams {
   double acceptIcpRms = 1.6; // floors: a hypothesis refined to this RMS is taken without trying the next
   // The floor is taken as at least this (m): a noise-free grid's is 0, and its right fits leave µm.
   double minNoiseFloor = 1e-5;
+  // ICP stops when an update moves no sample by more than this many floors (IcpParams::convergence,
+  // here 5 µm over a 0.1 mm floor). Its last steps creep along the directions the texture barely
+  // fixes: stopping at 1 µm took 1.5–2 times the iterations for the same P-P on the scenarios (at
+  // 0.1 floors, manhole's was 1 µm worse).
+  double icpConvergence = 0.05;
   // More coarse hypotheses than this (dense correlation gives 24) are screened by ICP at the
   // pyramid's coarsest level alone, at most screenIterations; the best refineHypotheses distinct
   // fits of the screen, best first, are refined through the finer levels, and the rest of the screen's

@@ -135,12 +135,6 @@ HeightGrid::HeightGrid(double x0_, double y0_, double cell_, int rows_, int cols
   if (rows_ < 0 || cols_ < 0 || !(cell_ > 0)) throw Error("grid", {}, {}, "invalid grid size or cell");
 }
 
-std::optional<std::pair<int, int>> HeightGrid::cellOf(double px, double py) const {
-  const double c = std::floor((px - x0) / cell), r = std::floor((py - y0) / cell);
-  if (!(c >= 0 && r >= 0 && c < cols && r < rows)) return std::nullopt;
-  return std::pair<int, int>{static_cast<int>(r), static_cast<int>(c)};
-}
-
 Eigen::Vector3d suggestedOrigin(const Eigen::Vector3d& first) {
   Eigen::Vector3d o = Eigen::Vector3d::Zero();
   for (int k = 0; k < 3; ++k)

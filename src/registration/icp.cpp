@@ -138,13 +138,24 @@ RigidTransform motionOf(const Vector6& x, const Eigen::Vector3d& c) {
   return step;
 }
 
+// The most a motion moves a point within `radius` of c: its translation there plus its turn's arc.
+double largestMove(const RigidTransform& M, const Eigen::Vector3d& c, double radius) {
+  return (M * c - c).norm() + Eigen::AngleAxisd(M.linear()).angle() * radius;
+}
+
 // Gauss–Newton iterations at one pyramid level, from result.transform; at the finest level they
-// also give the fit's RMS, overlap and samples.
+// also give the fit's RMS, overlap and samples. They stop when a step moves no sample by more than
+// p.convergence, or when a step returns to where the one before last was: the trimmed samples
+// then flip between two sets, each giving the other's solution, and no step brings them closer.
 void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
                   double limit, bool finest, const IcpParams& p) {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();
   for (const auto& q : pts) centre += q;
   centre /= static_cast<double>(pts.size());
+  double radius = 0;
+  for (const auto& q : pts) radius = std::max(radius, (q - centre).squaredNorm());
+  radius = std::sqrt(radius);
+  RigidTransform beforeLast = result.transform;
   for (int it = 0; it < p.iterations; ++it) {
     const RigidTransform T = result.transform;
     const Eigen::Vector3d c = T * centre;
@@ -161,8 +172,11 @@ void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, co
     if (sum.used < 6) break;
     const Vector6 x = update(sum);
     if (!x.allFinite()) break;
-    result.transform = motionOf(x, c) * T;
-    if (x.head<3>().norm() < p.convergence && x.tail<3>().norm() < p.convergence) break;
+    const RigidTransform step = motionOf(x, c);
+    result.transform = step * T;
+    if (largestMove(step, c, radius) < p.convergence) break;
+    if (it > 0 && largestMove(result.transform * beforeLast.inverse(), c, radius) < p.convergence) break;
+    beforeLast = T;
   }
 }
 

@@ -76,6 +76,14 @@ Limits limitsOf(const Frame& source, const Frame& target, const StitchParams& p)
   return {floor, p.maxIcpRms * floor, p.acceptIcpRms * floor, p.maxDistinctIcpRms * floor};
 }
 
+// ICP for this pair: it stops when an update moves no sample by more than StitchParams'
+// icpConvergence floors (and never before IcpParams::convergence).
+IcpParams icpFor(const Limits& limits, const StitchParams& p) {
+  IcpParams icp = p.icp;
+  icp.convergence = std::max(p.icp.convergence, p.icpConvergence * limits.floor);
+  return icp;
+}
+
 // Accepts or refuses a refined motion (RMS up to maxRms, m), with the reason.
 PairRegistration judge(PairRegistration out, const IcpResult& icp, const RigidTransform& coarse,
                        const Frame& source, const Frame& target, const StitchParams& p, double maxRms) {
@@ -208,9 +216,9 @@ std::vector<IcpStart> icpStarts(const std::vector<RigidTransform>& hypotheses, c
     for (const RigidTransform& h : hypotheses) starts.push_back({h, lift(h), 0.0});
     return starts;
   }
-  IcpParams screen = p.icp;
-  screen.pyramid = {p.icp.pyramid.front()};
-  screen.iterations = std::min(p.icp.iterations, p.screenIterations);
+  IcpParams screen = fine;
+  screen.pyramid = {fine.pyramid.front()};
+  screen.iterations = std::min(fine.iterations, p.screenIterations);
   fine.pyramid.erase(fine.pyramid.begin());
   std::vector<std::pair<IcpResult, RigidTransform>> screened;
   for (const RigidTransform& h : hypotheses)
@@ -264,7 +272,7 @@ PairRegistration refineBest(PairRegistration out, const std::vector<RigidTransfo
   };
   const Limits limits = limitsOf(source, target, p);
   out.noiseFloor = limits.floor;
-  IcpParams fine = p.icp;
+  IcpParams fine = icpFor(limits, p);
   const std::vector<IcpStart> starts =
       icpStarts(hypotheses, source, target, p, fine, evidence == Evidence::Correlation);
   std::vector<Fit> usable;
@@ -463,9 +471,10 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
                               StageTimes& times) {
   if (p.method == RegistrationMethod::Icp) {
     const Stopwatch t;
-    const IcpResult icp = icpPointToPlane(source.pyramid, target.pyramid, RigidTransform::Identity(), p.icp);
-    times.icp += t.seconds();
     const Limits limits = limitsOf(source, target, p);
+    const IcpResult icp =
+        icpPointToPlane(source.pyramid, target.pyramid, RigidTransform::Identity(), icpFor(limits, p));
+    times.icp += t.seconds();
     PairRegistration out;
     out.noiseFloor = limits.floor;
     return judge(out, icp, RigidTransform::Identity(), source, target, p, limits.maxRms);

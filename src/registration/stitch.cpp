@@ -101,22 +101,30 @@ void claimCells(Section& s, CellOwners& owners, const SectionFrames& in, const s
     surfaces.emplace_back(in.frame(k).raster.grid, in.motion(k));
   }
   tbb::parallel_for(0, s.grid.rows, [&](int r) {
-    std::vector<int> rowFrames; // the frames whose box holds row r
+    std::vector<int> rowFrames; // the frames whose box holds row r, by their first column
     for (int k = 0; k < n; ++k)
       if (r >= boxes[static_cast<std::size_t>(k)].r0 && r < boxes[static_cast<std::size_t>(k)].r1)
         rowFrames.push_back(k);
+    std::stable_sort(rowFrames.begin(), rowFrames.end(), [&](int a, int b) {
+      return boxes[static_cast<std::size_t>(a)].c0 < boxes[static_cast<std::size_t>(b)].c0;
+    });
+    // The frames whose box holds column c, as c sweeps along the row: a long sweep's row crosses
+    // every frame's box, and only two or three hold a cell.
+    std::vector<int> open;
+    std::size_t opened = 0;
     std::vector<std::pair<float, int>> near; // (squared distance to the centre, frame)
     double h = 0;                            // warm start from the row's previous cell
     int of = -1;                             // the frame whose surface h is on (−1: none)
     for (int c = 0; c < cols; ++c) {
+      for (; opened < rowFrames.size() && boxes[static_cast<std::size_t>(rowFrames[opened])].c0 <= c;
+           ++opened)
+        open.push_back(rowFrames[opened]);
+      std::erase_if(open, [&](int k) { return boxes[static_cast<std::size_t>(k)].c1 <= c; });
       const Eigen::Vector2d xy = s.grid.cellCentre(r, c);
       near.clear();
-      for (int k : rowFrames) {
-        const CellBox& b = boxes[static_cast<std::size_t>(k)];
-        if (c >= b.c0 && c < b.c1)
-          near.emplace_back(static_cast<float>((xy - feet[static_cast<std::size_t>(k)].centre).squaredNorm()),
-                            k);
-      }
+      for (int k : open)
+        near.emplace_back(static_cast<float>((xy - feet[static_cast<std::size_t>(k)].centre).squaredNorm()),
+                          k);
       std::sort(near.begin(), near.end());
       bool found = false;
       for (const auto& [d, k] : near) {
