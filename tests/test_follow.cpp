@@ -192,6 +192,33 @@ TEST(StitchFollow, SigintEndsTheSweepAndItsSectionIsWrittenWhole) {
     EXPECT_NE(e.path().filename().string()[0], '.') << "a temporary left: " << e.path();
 }
 
+// Frames that are all there when the sweep starts are read ahead of the stitch, in name order; a bad
+// one after them ends the sweep after them, by name, and nothing is written: the frame is refused
+// while the watcher that read it ahead may be waiting for the next, which it must not outlive.
+TEST(StitchFollow, FramesReadAheadComeInNameOrderAndABadOneAfterThemEndsTheSweepByName) {
+  Sweep s;
+  const fs::path camera = madeDirectory(s.dir / "camera"), out = s.dir / "follow.ply";
+  for (int i = 2; i >= 0; --i) fs::copy_file(s.frames[i], camera / s.frames[i].filename());
+  writeBytes(camera / "frame_003.ply",
+             "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+             "property float y\nproperty float z\nend_header\n0 0 1\n1 0 1\n0 1 1\n");
+  const pave::test::CliRun r =
+      pavecloud("stitch --follow " + camera.string() + " --idle 0.5 -o " + out.string(), s.dir);
+  EXPECT_NE(r.status, 0);
+  std::size_t at = 0;
+  for (int i = 0; i < 3; ++i) {
+    const std::string taken =
+        "frame " + std::to_string(i + 1) + " " + (camera / s.frames[i].filename()).string();
+    const std::size_t found = r.err.find(taken, at);
+    ASSERT_NE(found, std::string::npos) << taken << " after " << at << " in\n" << r.err;
+    at = found;
+  }
+  const std::string last = r.err.substr(r.err.rfind('\n', r.err.size() - 2) + 1);
+  EXPECT_NE(last.find("frame_003.ply"), std::string::npos) << r.err;
+  EXPECT_NE(last.find("at least 100 points"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 TEST(StitchFollow, AFrameThatNeverReadsWholeIsRefusedByNameAndNothingIsWritten) {
   pave::test::Scratch dir;
   const fs::path camera = dir / "camera", out = dir / "follow.ply";

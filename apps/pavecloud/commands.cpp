@@ -32,9 +32,6 @@ void addStrictFlag(CLI::App& cmd, ReadOptions& options) {
       "refuse a cloud holding invalid points (NaN, inf, exactly (0, 0, 0)) instead of dropping them");
 }
 
-namespace {
-
-// The reader's lines about a cloud read from `file`: its dropped points and its notes.
 std::string readLines(const PointCloud& cloud, const std::string& file) {
   std::string out;
   if (const std::string dropped = droppedSummary(cloud, file); !dropped.empty())
@@ -42,8 +39,6 @@ std::string readLines(const PointCloud& cloud, const std::string& file) {
   for (const std::string& note : cloud.notes) out += "read: " + file + ": " + note + '\n';
   return out;
 }
-
-} // namespace
 
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals) {
   PointCloud cloud = readCloud(file, options);

@@ -30,6 +30,9 @@ void addStrictFlag(CLI::App& cmd, ReadOptions& options);
 // log how many in one line ("read: FILE: 12 invalid points dropped (...); 9988 kept"), and the reader's
 // notes one a line ("read: FILE: header bounds ...").
 PointCloud readInput(const std::string& file, const ReadOptions& options, const Globals& globals);
+// The reader's lines about a cloud read from `file` (what readInput logs): its dropped points and its
+// notes.
+std::string readLines(const PointCloud& cloud, const std::string& file);
 
 // A sweep's frames, each read as readInput (side by side, their lines and the first error in order);
 // a frame of fewer than 100 points is refused (pave::Error of `command`, naming the frame).

@@ -7,8 +7,12 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <csignal>
+#include <deque>
+#include <exception>
 #include <filesystem>
+#include <mutex>
 #include <set>
 #include <thread>
 
@@ -75,6 +79,130 @@ std::optional<FileState> stateOf(const fs::path& file) {
   return s;
 }
 
+// A frame the watcher has read, with the lines its reading logs.
+struct Arrival {
+  std::string file;
+  PointCloud cloud;
+  std::string lines;
+};
+
+// Watches the directory on a thread of its own and reads each frame once it has settled, up to
+// kAhead frames ahead of the stitch: the wait for a frame to settle and its parsing overlap the
+// preparation of the frames before, so the frames come as fast as the stitch takes them.
+class FrameWatcher {
+public:
+  FrameWatcher(const FollowOptions& o, const ReadOptions& read)
+      : o_(o), read_(read), thread_([this] { watch(); }) {}
+  ~FrameWatcher() {
+    {
+      const std::lock_guard lock(m_);
+      stop_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+  FrameWatcher(const FrameWatcher&) = delete;
+  FrameWatcher& operator=(const FrameWatcher&) = delete;
+
+  // The next frame in name order; none once the sweep has ended (idle, or a signal). A frame that
+  // does not read rethrows its error here, after the frames before it.
+  std::optional<Arrival> next() {
+    std::unique_lock lock(m_);
+    changed_.wait(lock, [this] { return !ready_.empty() || ended_; });
+    if (ready_.empty()) {
+      if (error_) std::rethrow_exception(error_);
+      return std::nullopt;
+    }
+    Arrival a = std::move(ready_.front());
+    ready_.pop_front();
+    changed_.notify_all();
+    return a;
+  }
+
+private:
+  static constexpr std::size_t kAhead = 2;
+
+  void watch() {
+    try {
+      follow();
+    } catch (...) {
+      const std::lock_guard lock(m_);
+      error_ = std::current_exception();
+    }
+    {
+      const std::lock_guard lock(m_);
+      ended_ = true;
+    }
+    changed_.notify_all();
+  }
+
+  // Waits while kAhead frames wait to be taken; false when the watcher is to stop.
+  bool roomAhead() {
+    std::unique_lock lock(m_);
+    const auto poll = std::chrono::milliseconds(5);
+    while (ready_.size() >= kAhead && !stop_ && !sweepEnded.load()) changed_.wait_for(lock, poll);
+    return !stop_ && !sweepEnded.load();
+  }
+
+  void follow() {
+    const auto poll = std::chrono::milliseconds(5);
+    const auto seconds = [](Clock::duration d) { return std::chrono::duration<double>(d).count(); };
+    std::set<fs::path> taken;
+    Clock::time_point lastNews = Clock::now();  // a frame taken, or a file that changed
+    std::optional<fs::path> pending;            // the frame being waited for
+    std::optional<FileState> seen;              // its state when last looked at
+    Clock::time_point seenSince = Clock::now(); // since when it has been so
+    while (roomAhead()) {
+      const Clock::time_point now = Clock::now();
+      const std::optional<fs::path> next = nextFrame(o_.dir, o_.pattern, taken);
+      if (next != pending) pending = next, seen.reset();
+      if (!pending) {
+        if (!taken.empty() && seconds(now - lastNews) >= o_.idle) return; // the sweep has ended
+        std::this_thread::sleep_for(poll);
+        continue;
+      }
+      const std::optional<FileState> state = stateOf(*pending);
+      if (state != seen) { // new, or still being written
+        seen = state;
+        seenSince = lastNews = now;
+        std::this_thread::sleep_for(poll);
+        continue;
+      }
+      if (seconds(now - seenSince) < o_.settle) {
+        std::this_thread::sleep_for(poll);
+        continue;
+      }
+      Arrival a{pending->string(), {}, {}};
+      try {
+        a.cloud = readCloud(a.file, read_);
+      } catch (const Error&) {
+        // Unchanged but unreadable: a writer that paused mid-file, or a broken frame once idle has passed.
+        if (seconds(now - seenSince) >= o_.idle) throw;
+        std::this_thread::sleep_for(poll);
+        continue;
+      }
+      a.lines = readLines(a.cloud, a.file);
+      taken.insert(*pending);
+      pending.reset();
+      {
+        const std::lock_guard lock(m_);
+        ready_.push_back(std::move(a));
+      }
+      changed_.notify_all();
+      lastNews = Clock::now();
+    }
+  }
+
+  const FollowOptions& o_;
+  const ReadOptions& read_;
+  std::mutex m_;
+  std::condition_variable changed_;
+  std::deque<Arrival> ready_;
+  bool ended_ = false, stop_ = false;
+  std::exception_ptr error_;
+  std::thread thread_; // last: it starts once the rest is made
+};
+
 } // namespace
 
 Followed followSweep(const FollowOptions& o, const StitchParams& params, const ReadOptions& read,
@@ -83,13 +211,6 @@ Followed followSweep(const FollowOptions& o, const StitchParams& params, const R
   const EndOfSweepOnSignal endOnSignal;
   SweepStitcher stitcher(params);
   Followed out;
-  std::set<fs::path> taken;
-  const auto poll = std::chrono::milliseconds(5);
-  Clock::time_point lastNews = Clock::now();  // a frame taken, or a file that changed
-  std::optional<fs::path> pending;            // the frame being waited for
-  std::optional<FileState> seen;              // its state when last looked at
-  Clock::time_point seenSince = Clock::now(); // since when it has been so
-  const auto seconds = [](Clock::duration d) { return std::chrono::duration<double>(d).count(); };
   std::size_t reported = 1; // frames whose registration has been reported
   const auto report = [&](std::size_t i, const PairRegistration& pair) {
     if (!pair.registered) std::cerr << notRegisteredLine(out.files[i], out.files[i - 1], pair.reason);
@@ -97,42 +218,15 @@ Followed followSweep(const FollowOptions& o, const StitchParams& params, const R
                   << '\n';
     reported = i + 1;
   };
-  while (!sweepEnded.load()) {
-    const Clock::time_point now = Clock::now();
-    const std::optional<fs::path> next = nextFrame(o.dir, o.pattern, taken);
-    if (next != pending) pending = next, seen.reset();
-    if (!pending) {
-      if (!out.files.empty() && seconds(now - lastNews) >= o.idle) break; // the sweep has ended
-      std::this_thread::sleep_for(poll);
-      continue;
+  {
+    FrameWatcher watcher(o, read);
+    while (std::optional<Arrival> a = watcher.next()) {
+      globals.log() << a->lines;
+      if (a->cloud.size() < 100) throw Error("stitch", a->file, {}, "a frame needs at least 100 points");
+      out.files.push_back(a->file);
+      globals.log() << "stitch: frame " << out.files.size() << " " << out.files.back() << '\n';
+      for (const auto& [i, pair] : stitcher.add(a->cloud)) report(i, pair);
     }
-    const std::optional<FileState> state = stateOf(*pending);
-    if (state != seen) { // new, or still being written
-      seen = state;
-      seenSince = lastNews = now;
-      std::this_thread::sleep_for(poll);
-      continue;
-    }
-    if (seconds(now - seenSince) < o.settle) {
-      std::this_thread::sleep_for(poll);
-      continue;
-    }
-    PointCloud frame;
-    try {
-      frame = readInput(pending->string(), read, globals);
-    } catch (const Error&) {
-      // Unchanged but unreadable: a writer that paused mid-file, or a broken frame once idle has passed.
-      if (seconds(now - seenSince) >= o.idle) throw;
-      std::this_thread::sleep_for(poll);
-      continue;
-    }
-    if (frame.size() < 100) throw Error("stitch", pending->string(), {}, "a frame needs at least 100 points");
-    out.files.push_back(pending->string());
-    taken.insert(*pending);
-    globals.log() << "stitch: frame " << out.files.size() << " " << out.files.back() << '\n';
-    for (const auto& [i, pair] : stitcher.add(frame)) report(i, pair);
-    pending.reset();
-    lastNews = Clock::now();
   }
   if (out.files.empty()) throw Error("stitch", o.dir, {}, "no frame arrived before the sweep ended");
   out.stitched = stitcher.finish();
