@@ -126,8 +126,10 @@ struct IcpParams {
   // (2 more of 306 development pairs refused), at the middle level it costs nothing measurable.
   int stride = 2;
   double maxDistance = 0.004; // m, point-to-plane residuals beyond this are ignored (trimmed)
-  double convergence = 1e-6;  // m, stop when an update moves no sample by more (1 µm: a tenth of the noise)
-  double maxSlope = 0.5;      // target cells steeper than this (|∇z|) are edges, not planes
+  // m, stop when an update moves no sample by more (a stitch stops at StitchParams::icpConvergence
+  // noise floors, never below this)
+  double convergence = 1e-6;
+  double maxSlope = 0.5; // target cells steeper than this (|∇z|) are edges, not planes
 };
 
 struct IcpResult {
