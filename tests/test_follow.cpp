@@ -219,6 +219,25 @@ TEST(StitchFollow, FramesReadAheadComeInNameOrderAndABadOneAfterThemEndsTheSweep
   EXPECT_FALSE(fs::exists(out));
 }
 
+// A frame that reads but cannot be levelled (its points on a line) fails in its preparation, which
+// runs beside the next frame's: the error still ends the command, once, and nothing is written.
+TEST(StitchFollow, AFrameThatCannotBeLevelledEndsTheSweepAndNothingIsWritten) {
+  Sweep s;
+  const fs::path camera = madeDirectory(s.dir / "camera"), out = s.dir / "follow.ply";
+  fs::copy_file(s.frames[0], camera / "a0.ply");
+  std::string line = "ply\nformat ascii 1.0\nelement vertex 150\nproperty float x\nproperty float y\n"
+                     "property float z\nend_header\n";
+  for (int i = 0; i < 150; ++i) line += std::to_string(0.01 * i) + " 0 1\n";
+  writeBytes(camera / "a1.ply", line);
+  fs::copy_file(s.frames[1], camera / "a2.ply");
+  const pave::test::CliRun r =
+      pavecloud("stitch -q --follow " + camera.string() + " --idle 0.5 -o " + out.string(), s.dir);
+  EXPECT_NE(r.status, 0);
+  EXPECT_NE(r.err.find("do not span a plane"), std::string::npos) << r.err;
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
 TEST(StitchFollow, AFrameThatNeverReadsWholeIsRefusedByNameAndNothingIsWritten) {
   pave::test::Scratch dir;
   const fs::path camera = dir / "camera", out = dir / "follow.ply";

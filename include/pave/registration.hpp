@@ -520,10 +520,11 @@ struct Stitched {
 Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
 
 // A sweep stitched as its frames arrive (a camera's output, `pavecloud stitch --follow`): add()
-// levels, rasterises and describes a frame and starts its registration onto the one before in the
-// background, so that the next frame is read and prepared while it registers, and only the merge is
-// left for finish(). The same stitch as stitchFrames of the frames added, whose stages run over all
-// frames at once; the stage times of the registrations are their own, summed.
+// starts a frame's preparation (levelling, rasterising, describing) in the background, two frames
+// side by side at most (it waits, taking part in the work, for the frame two before), and each
+// registration once both its frames are prepared, so that only the merge is left for finish(). The
+// same stitch as stitchFrames of the frames added, whose stages run over all frames at once; the
+// stage times are each frame's and each registration's own, summed.
 class SweepStitcher {
 public:
   explicit SweepStitcher(StitchParams params = {});
@@ -532,10 +533,11 @@ public:
   SweepStitcher& operator=(SweepStitcher&&) noexcept;
 
   // The registrations finished since the last call, in frame order, each with its frame's index
-  // (from 1: frame i onto frame i − 1).
+  // (from 1: frame i onto frame i − 1). Throws what the preparation of an earlier frame threw.
   std::vector<std::pair<std::size_t, PairRegistration>> add(const PointCloud& frame);
-  // Waits for the registrations in flight; the sections of the frames added. The stitcher then
-  // starts a new sweep. Throws without frames, or what a registration threw.
+  // Waits for the preparations and registrations in flight; the sections of the frames added. The
+  // stitcher then starts a new sweep. Throws without frames, or what a preparation or a registration
+  // threw.
   Stitched finish();
 
 private:

@@ -10,6 +10,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <mutex>
 
 namespace pave {
 
@@ -336,32 +337,82 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
 
 struct SweepStitcher::State {
   StitchParams params;
-  // Reserved to kMaxFrames, never moved: the registrations in flight hold references to their frames.
+  // Reserved to kMaxFrames, never moved: the tasks in flight hold references to their elements.
+  std::vector<PointCloud> inputs; // each frame's input until it is levelled
   std::vector<Frame> frames;
-  std::vector<StageTimes> pairTimes;
+  std::vector<StageTimes> frameTimes, pairTimes; // the preparation's, the registration's
+  std::vector<std::string> notes;                // the wavelet's, per frame
+  std::unique_ptr<std::atomic<bool>[]> prepared { new std::atomic<bool>[kMaxFrames] {} };   // frame i
+  std::unique_ptr<std::atomic<bool>[]> launched { new std::atomic<bool>[kMaxFrames] {} };   // pair i
   std::unique_ptr<std::atomic<bool>[]> registered { new std::atomic<bool>[kMaxFrames] {} }; // pair i done
   std::size_t reported = 1; // pairs [1, reported) have been returned by add
-  Stitched out;             // pairs (reserved too), notes and the preparation's times
-  tbb::task_group registering;
+  Stitched out;             // pairs (reserved too)
+  std::mutex launching;
+  // Frame i is prepared in preparing[i % 2]: add waits for the frame two before, taking part in the
+  // work meanwhile (a thread waiting on a task group runs tasks), so two frames are prepared side by
+  // side at most and a camera faster than the stitch does not pile its frames up here.
+  tbb::task_group preparing[2], registering;
 
   State() { reset(); }
-  ~State() { // a stitcher dropped mid-sweep (a bad frame): its registrations end first
-    registering.cancel();
-    try {
-      registering.wait();
-    } catch (...) {
+  ~State() { // a stitcher dropped mid-sweep (a bad frame): its tasks end first
+    for (tbb::task_group* g : {&preparing[0], &preparing[1], &registering}) {
+      g->cancel();
+      try {
+        g->wait();
+      } catch (...) {
+      }
     }
   }
   State(const State&) = delete;
   State& operator=(const State&) = delete;
   void reset() {
+    inputs.clear();
+    inputs.reserve(kMaxFrames);
     frames.clear();
     frames.reserve(kMaxFrames);
+    frameTimes.assign(kMaxFrames, {});
     pairTimes.assign(kMaxFrames, {});
-    for (std::size_t i = 0; i < kMaxFrames; ++i) registered[i].store(false);
+    notes.assign(kMaxFrames, {});
+    for (std::size_t i = 0; i < kMaxFrames; ++i) {
+      prepared[i].store(false);
+      launched[i].store(false);
+      registered[i].store(false);
+    }
     reported = 1;
     out = {};
     out.pairs.reserve(kMaxFrames);
+  }
+
+  // Frame i levelled, rasterised and described; then the registrations it completes start.
+  void prepare(std::size_t i) {
+    Frame& f = frames[i];
+    StageTimes& t = frameTimes[i];
+    Stopwatch w;
+    levelFrame(f, inputs[i], params);
+    t.level = w.seconds();
+    inputs[i] = {};
+    w.restart();
+    rasterizeFrame(f, params);
+    t.raster = w.seconds();
+    w.restart();
+    notes[i] = describeForRegistration(f, params);
+    t.features = w.seconds();
+    prepared[i].store(true, std::memory_order_release);
+    if (i > 0) launch(i);
+    if (i + 1 < kMaxFrames) launch(i + 1);
+  }
+
+  // Pair i (frame i onto i − 1) starts once both its frames are prepared, once: by whichever of the
+  // two was prepared last.
+  void launch(std::size_t i) {
+    const std::lock_guard lock(launching);
+    if (!prepared[i].load(std::memory_order_acquire) || !prepared[i - 1].load(std::memory_order_acquire) ||
+        launched[i].exchange(true))
+      return;
+    registering.run([this, i] {
+      out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], params, pairTimes[i]);
+      registered[i].store(true, std::memory_order_release);
+    });
   }
 };
 
@@ -375,26 +426,13 @@ SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
 std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const PointCloud& input) {
   State& s = *state_;
   if (s.frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
-  const StitchParams& p = s.params;
-  Frame& f = s.frames.emplace_back();
-  Stopwatch t;
-  levelFrame(f, input, p);
-  s.out.times.level += t.seconds();
-  t.restart();
-  rasterizeFrame(f, p);
-  s.out.times.raster += t.seconds();
-  t.restart();
-  const std::string note = describeForRegistration(f, p);
-  s.out.times.features += t.seconds();
-  if (s.frames.size() == 1 && !note.empty()) s.out.notes.push_back("wavelet: " + note);
+  const std::size_t i = s.frames.size();
+  tbb::task_group& group = s.preparing[i % 2];
+  group.wait(); // the frame two before; what its preparation threw
+  s.inputs.push_back(input);
+  s.frames.emplace_back();
   s.out.pairs.emplace_back();
-  if (const std::size_t i = s.frames.size() - 1; i > 0)
-    // The task touches only its own elements (taken here, not through the vectors that grow).
-    s.registering.run([source = &s.frames[i], target = &s.frames[i - 1], out = &s.out.pairs[i],
-                       times = &s.pairTimes[i], done = &s.registered[i], params = &s.params] {
-      *out = stitch::registerPair(*source, *target, *params, *times);
-      done->store(true, std::memory_order_release);
-    });
+  group.run([&s, i] { s.prepare(i); });
   std::vector<std::pair<std::size_t, PairRegistration>> done;
   for (; s.reported < s.frames.size() && s.registered[s.reported].load(std::memory_order_acquire);
        ++s.reported)
@@ -405,8 +443,15 @@ std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const P
 Stitched SweepStitcher::finish() {
   State& s = *state_;
   if (s.frames.empty()) throw Error("stitch", {}, {}, "no frames");
+  for (tbb::task_group& g : s.preparing) g.wait();
   s.registering.wait();
   Stitched out = std::move(s.out);
+  for (std::size_t i = 0; i < s.frames.size(); ++i) {
+    out.times.level += s.frameTimes[i].level;
+    out.times.raster += s.frameTimes[i].raster;
+    out.times.features += s.frameTimes[i].features;
+  }
+  if (!s.notes[0].empty()) out.notes.push_back("wavelet: " + s.notes[0]);
   addPairStages(out.times, s.pairTimes, 1.0);
   assemble(out, s.frames, s.params);
   s.reset();
