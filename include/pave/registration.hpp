@@ -516,15 +516,18 @@ struct Stitched {
   StageTimes times;
 };
 
-// Throws pave::Error when `frames` is empty or a frame has fewer than 3 points.
+// Every frame levelled, rasterised and described side by side, and each pair registered as soon as
+// both its frames are (SweepStitcher's stages with no frame waiting); the stage times are scaled to
+// the wall time they took together. Throws pave::Error when `frames` is empty or a frame has fewer
+// than 3 points.
 Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
 
 // A sweep stitched as its frames arrive (a camera's output, `pavecloud stitch --follow`): add()
 // starts a frame's preparation (levelling, rasterising, describing) in the background, two frames
 // side by side at most (it waits, taking part in the work, for the frame two before), and each
-// registration once both its frames are prepared, so that only the merge is left for finish(). The
-// same stitch as stitchFrames of the frames added, whose stages run over all frames at once; the
-// stage times are each frame's and each registration's own, summed.
+// registration once both its frames are prepared, so that only the merge is left for finish().
+// stitchFrames is the same with every frame prepared side by side; here the stage times are each
+// frame's and each registration's own, summed.
 class SweepStitcher {
 public:
   explicit SweepStitcher(StitchParams params = {});
@@ -543,6 +546,7 @@ public:
 private:
   struct State;
   std::unique_ptr<State> state_;
+  friend Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params);
 };
 
 } // namespace pave

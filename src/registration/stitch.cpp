@@ -279,20 +279,18 @@ void assemble(Stitched& out, const std::vector<Frame>& frames, const StitchParam
   out.times.merge += t.seconds();
 }
 
-// The pair stages (match, RANSAC, correlation, ICP) of each pair's own times, summed over the pairs.
-double pairStageSum(const std::vector<StageTimes>& pairs) {
-  double sum = 0;
-  for (const StageTimes& t : pairs) sum += t.match + t.ransac + t.correlation + t.icp;
-  return sum;
-}
-
-// Adds the pairs' stage times, each summed over the pairs and times `scale`, to `to`.
-void addPairStages(StageTimes& to, const std::vector<StageTimes>& pairs, double scale) {
+// Adds each frame's preparation stages and each pair's registration stages to `to`.
+void addStages(StageTimes& to, const std::vector<StageTimes>& frames, const std::vector<StageTimes>& pairs) {
+  for (const StageTimes& t : frames) {
+    to.level += t.level;
+    to.raster += t.raster;
+    to.features += t.features;
+  }
   for (const StageTimes& t : pairs) {
-    to.match += scale * t.match;
-    to.ransac += scale * t.ransac;
-    to.correlation += scale * t.correlation;
-    to.icp += scale * t.icp;
+    to.match += t.match;
+    to.ransac += t.ransac;
+    to.correlation += t.correlation;
+    to.icp += t.icp;
   }
 }
 
@@ -300,45 +298,12 @@ constexpr std::size_t kMaxFrames = 127; // a section's cell owners are 8-bit
 
 } // namespace
 
-Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& p) {
-  if (input.empty()) throw Error("stitch", {}, {}, "no frames");
-  if (input.size() > kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
-  Stitched out;
-  const std::size_t n = input.size();
-  std::vector<Frame> frames(n);
-  Stopwatch t;
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) { levelFrame(frames[i], input[i], p); });
-  out.times.level = t.seconds();
-  t.restart();
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) { rasterizeFrame(frames[i], p); });
-  out.times.raster = t.seconds();
-  t.restart();
-  std::string note;
-  tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) {
-    std::string ni = describeForRegistration(frames[i], p);
-    if (i == 0) note = std::move(ni);
-  });
-  out.times.features = t.seconds();
-  if (!note.empty()) out.notes.push_back("wavelet: " + note);
-  // The pairs side by side: each is independent of the others, and the feature match is serial.
-  // Each pair's stage times are its own; their sums are scaled to the pairs' wall time, so that the
-  // stages still add up to the section's.
-  out.pairs.resize(n);
-  std::vector<StageTimes> pairTimes(n);
-  t.restart();
-  tbb::parallel_for(std::size_t{1}, n, [&](std::size_t i) {
-    out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], p, pairTimes[i]);
-  });
-  const double wall = t.seconds(), busy = pairStageSum(pairTimes);
-  addPairStages(out.times, pairTimes, busy > 0 ? wall / busy : 0);
-  assemble(out, frames, p);
-  return out;
-}
-
 struct SweepStitcher::State {
   StitchParams params;
-  // Reserved to kMaxFrames, never moved: the tasks in flight hold references to their elements.
-  std::vector<PointCloud> inputs; // each frame's input until it is levelled
+  // Sized or reserved to kMaxFrames, never moved: the tasks in flight hold references to their
+  // elements.
+  std::vector<PointCloud> copies;       // the frames add() was given, each until it is levelled
+  std::vector<const PointCloud*> input; // each frame's: its copy, or stitchFrames' own
   std::vector<Frame> frames;
   std::vector<StageTimes> frameTimes, pairTimes; // the preparation's, the registration's
   std::vector<std::string> notes;                // the wavelet's, per frame
@@ -348,17 +313,23 @@ struct SweepStitcher::State {
   std::size_t reported = 1; // pairs [1, reported) have been returned by add
   Stitched out;             // pairs (reserved too)
   std::mutex launching;
-  // Frame i is prepared in preparing[i % 2]: add waits for the frame two before, taking part in the
-  // work meanwhile (a thread waiting on a task group runs tasks), so two frames are prepared side by
-  // side at most and a camera faster than the stitch does not pile its frames up here.
-  tbb::task_group preparing[2], registering;
+  // Frame i is prepared in preparing[i % window]: a frame waits for the one `window` before, taking
+  // part in the work meanwhile (a thread waiting on a task group runs tasks), so that a camera faster
+  // than the stitch does not pile its frames up here.
+  std::size_t window;
+  std::unique_ptr<tbb::task_group[]> preparing;
+  tbb::task_group registering;
 
-  State() { reset(); }
+  State(StitchParams p, std::size_t w)
+      : params(std::move(p)), window(std::max<std::size_t>(1, w)), preparing(new tbb::task_group[window]) {
+    reset();
+  }
   ~State() { // a stitcher dropped mid-sweep (a bad frame): its tasks end first
-    for (tbb::task_group* g : {&preparing[0], &preparing[1], &registering}) {
-      g->cancel();
+    for (std::size_t k = 0; k <= window; ++k) {
+      tbb::task_group& g = k < window ? preparing[k] : registering;
+      g.cancel();
       try {
-        g->wait();
+        g.wait();
       } catch (...) {
       }
     }
@@ -366,8 +337,10 @@ struct SweepStitcher::State {
   State(const State&) = delete;
   State& operator=(const State&) = delete;
   void reset() {
-    inputs.clear();
-    inputs.reserve(kMaxFrames);
+    copies.clear();
+    copies.resize(kMaxFrames);
+    input.clear();
+    input.reserve(kMaxFrames);
     frames.clear();
     frames.reserve(kMaxFrames);
     frameTimes.assign(kMaxFrames, {});
@@ -388,9 +361,9 @@ struct SweepStitcher::State {
     Frame& f = frames[i];
     StageTimes& t = frameTimes[i];
     Stopwatch w;
-    levelFrame(f, inputs[i], params);
+    levelFrame(f, *input[i], params);
     t.level = w.seconds();
-    inputs[i] = {};
+    copies[i] = {};
     w.restart();
     rasterizeFrame(f, params);
     t.raster = w.seconds();
@@ -414,25 +387,69 @@ struct SweepStitcher::State {
       registered[i].store(true, std::memory_order_release);
     });
   }
+
+  // Starts the next frame's preparation, from `frame` (which must outlive it), or from a copy of
+  // `copy` when `frame` is null.
+  void start(const PointCloud* frame, const PointCloud* copy) {
+    if (frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
+    const std::size_t i = frames.size();
+    tbb::task_group& group = preparing[i % window];
+    group.wait(); // the frame `window` before; what its preparation threw
+    if (!frame) {
+      copies[i] = *copy;
+      frame = &copies[i];
+    }
+    input.push_back(frame);
+    frames.emplace_back();
+    out.pairs.emplace_back();
+    group.run([this, i] { prepare(i); });
+  }
+
+  // Waits for every preparation and registration; the sections, their stages as each frame and
+  // pair took them, summed, and the merge.
+  Stitched finish() {
+    if (frames.empty()) throw Error("stitch", {}, {}, "no frames");
+    for (std::size_t k = 0; k < window; ++k) preparing[k].wait();
+    registering.wait();
+    Stitched s = std::move(out);
+    addStages(s.times, frameTimes, pairTimes);
+    if (!notes[0].empty()) s.notes.push_back("wavelet: " + notes[0]);
+    assemble(s, frames, params);
+    reset();
+    return s;
+  }
 };
 
-SweepStitcher::SweepStitcher(StitchParams params) : state_(std::make_unique<State>()) {
-  state_->params = std::move(params);
+Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& p) {
+  if (input.empty()) throw Error("stitch", {}, {}, "no frames");
+  if (input.size() > kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
+  // Every frame prepared side by side, each pair registered as soon as both its frames are: the
+  // frames' own and the pairs' own stage times are scaled to the wall time they took together, so
+  // that the stages add up to the stitch's.
+  const Stopwatch t;
+  SweepStitcher::State s(p, input.size());
+  for (const PointCloud& frame : input) s.start(&frame, nullptr);
+  for (std::size_t k = 0; k < s.window; ++k) s.preparing[k].wait();
+  s.registering.wait();
+  const double wall = t.seconds();
+  double busy = 0;
+  for (const StageTimes& st : s.frameTimes) busy += st.level + st.raster + st.features;
+  for (const StageTimes& st : s.pairTimes) busy += st.match + st.ransac + st.correlation + st.icp;
+  for (std::vector<StageTimes>* times : {&s.frameTimes, &s.pairTimes})
+    for (StageTimes& st : *times)
+      for (double* v : {&st.level, &st.raster, &st.features, &st.match, &st.ransac, &st.correlation, &st.icp})
+        *v *= busy > 0 ? wall / busy : 0;
+  return s.finish();
 }
+
+SweepStitcher::SweepStitcher(StitchParams params) : state_(std::make_unique<State>(std::move(params), 2)) {}
 SweepStitcher::~SweepStitcher() = default;
 SweepStitcher::SweepStitcher(SweepStitcher&&) noexcept = default;
 SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
 
-std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const PointCloud& input) {
+std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const PointCloud& frame) {
   State& s = *state_;
-  if (s.frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
-  const std::size_t i = s.frames.size();
-  tbb::task_group& group = s.preparing[i % 2];
-  group.wait(); // the frame two before; what its preparation threw
-  s.inputs.push_back(input);
-  s.frames.emplace_back();
-  s.out.pairs.emplace_back();
-  group.run([&s, i] { s.prepare(i); });
+  s.start(nullptr, &frame);
   std::vector<std::pair<std::size_t, PairRegistration>> done;
   for (; s.reported < s.frames.size() && s.registered[s.reported].load(std::memory_order_acquire);
        ++s.reported)
@@ -440,22 +457,6 @@ std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const P
   return done;
 }
 
-Stitched SweepStitcher::finish() {
-  State& s = *state_;
-  if (s.frames.empty()) throw Error("stitch", {}, {}, "no frames");
-  for (tbb::task_group& g : s.preparing) g.wait();
-  s.registering.wait();
-  Stitched out = std::move(s.out);
-  for (std::size_t i = 0; i < s.frames.size(); ++i) {
-    out.times.level += s.frameTimes[i].level;
-    out.times.raster += s.frameTimes[i].raster;
-    out.times.features += s.frameTimes[i].features;
-  }
-  if (!s.notes[0].empty()) out.notes.push_back("wavelet: " + s.notes[0]);
-  addPairStages(out.times, s.pairTimes, 1.0);
-  assemble(out, s.frames, s.params);
-  s.reset();
-  return out;
-}
+Stitched SweepStitcher::finish() { return state_->finish(); }
 
 } // namespace pave
