@@ -405,12 +405,16 @@ struct SweepStitcher::State {
     group.run([this, i] { prepare(i); });
   }
 
-  // Waits for every preparation and registration; the sections, their stages as each frame and
-  // pair took them, summed, and the merge.
-  Stitched finish() {
-    if (frames.empty()) throw Error("stitch", {}, {}, "no frames");
+  // Waits for every preparation and registration; throws what one of them threw.
+  void settle() {
     for (std::size_t k = 0; k < window; ++k) preparing[k].wait();
     registering.wait();
+  }
+
+  // The sections, their stages as each frame and pair took them, summed, and the merge.
+  Stitched finish() {
+    if (frames.empty()) throw Error("stitch", {}, {}, "no frames");
+    settle();
     Stitched s = std::move(out);
     addStages(s.times, frameTimes, pairTimes);
     if (!notes[0].empty()) s.notes.push_back("wavelet: " + notes[0]);
@@ -429,8 +433,7 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   const Stopwatch t;
   SweepStitcher::State s(p, input.size());
   for (const PointCloud& frame : input) s.start(&frame, nullptr);
-  for (std::size_t k = 0; k < s.window; ++k) s.preparing[k].wait();
-  s.registering.wait();
+  s.settle();
   const double wall = t.seconds();
   double busy = 0;
   for (const StageTimes& st : s.frameTimes) busy += st.level + st.raster + st.features;
