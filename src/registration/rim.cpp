@@ -20,18 +20,28 @@ std::vector<Eigen::Vector2d> trenchCells(const HeightGrid& g, const CoverRimPara
   std::vector<int> reaches;
   for (double reach : p.trenchReaches)
     reaches.push_back(std::max(1, static_cast<int>(std::lround(reach / g.cell))));
-  const auto deeper = [&](float z, int r0, int c0, int r1, int c1) {
-    if (!g.inside(r0, c0) || !g.inside(r1, c1) || !g.filled(r0, c0) || !g.filled(r1, c1)) return false;
-    return z <= std::min(g.at(r0, c0), g.at(r1, c1)) - p.trenchDepth;
-  };
-  for (int r = 0; r < g.rows; ++r)
-    for (int c = 0; c < g.cols; ++c) {
-      if (!g.filled(r, c)) continue;
-      const float z = g.at(r, c);
-      if (std::any_of(reaches.begin(), reaches.end(),
-                      [&](int w) { return deeper(z, r, c - w, r, c + w) || deeper(z, r - w, c, r + w, c); }))
-        out.push_back(g.cellCentre(r, c));
+  const double depth = p.trenchDepth;
+  // Row by row, each reach's test over the whole row at once (an empty cell, NaN, fails every test).
+  std::vector<unsigned char> gap(static_cast<std::size_t>(g.cols));
+  for (int r = 0; r < g.rows; ++r) {
+    const float* row = g.z.data() + static_cast<std::size_t>(r) * g.cols;
+    std::fill(gap.begin(), gap.end(), 0);
+    for (int w : reaches) {
+      for (int c = w; c + w < g.cols; ++c) {
+        const double z = row[c];
+        gap[static_cast<std::size_t>(c)] |= (z <= row[c - w] - depth) & (z <= row[c + w] - depth);
+      }
+      if (r < w || r + w >= g.rows) continue;
+      const float *up = row - static_cast<std::ptrdiff_t>(w) * g.cols,
+                  *down = row + static_cast<std::ptrdiff_t>(w) * g.cols;
+      for (int c = 0; c < g.cols; ++c) {
+        const double z = row[c];
+        gap[static_cast<std::size_t>(c)] |= (z <= up[c] - depth) & (z <= down[c] - depth);
+      }
     }
+    for (int c = 0; c < g.cols; ++c)
+      if (gap[static_cast<std::size_t>(c)]) out.push_back(g.cellCentre(r, c));
+  }
   return out;
 }
 
