@@ -307,12 +307,11 @@ struct SweepStitcher::State {
   std::vector<Frame> frames;
   std::vector<StageTimes> frameTimes, pairTimes; // the preparation's, the registration's
   std::vector<std::string> notes;                // the wavelet's, per frame
-  std::unique_ptr<std::atomic<bool>[]> prepared { new std::atomic<bool>[kMaxFrames] {} };   // frame i
-  std::unique_ptr<std::atomic<bool>[]> launched { new std::atomic<bool>[kMaxFrames] {} };   // pair i
   std::unique_ptr<std::atomic<bool>[]> registered { new std::atomic<bool>[kMaxFrames] {} }; // pair i done
   std::size_t reported = 1; // pairs [1, reported) have been returned by add
   Stitched out;             // pairs (reserved too)
   std::mutex launching;
+  std::vector<char> prepared; // frame i (under launching)
   // Frame i is prepared in preparing[i % window]: a frame waits for the one `window` before, taking
   // part in the work meanwhile (a thread waiting on a task group runs tasks), so that a camera faster
   // than the stitch does not pile its frames up here.
@@ -346,11 +345,8 @@ struct SweepStitcher::State {
     frameTimes.assign(kMaxFrames, {});
     pairTimes.assign(kMaxFrames, {});
     notes.assign(kMaxFrames, {});
-    for (std::size_t i = 0; i < kMaxFrames; ++i) {
-      prepared[i].store(false);
-      launched[i].store(false);
-      registered[i].store(false);
-    }
+    prepared.assign(kMaxFrames, 0);
+    for (std::size_t i = 0; i < kMaxFrames; ++i) registered[i].store(false);
     reported = 1;
     out = {};
     out.pairs.reserve(kMaxFrames);
@@ -370,18 +366,15 @@ struct SweepStitcher::State {
     w.restart();
     notes[i] = describeForRegistration(f, params);
     t.features = w.seconds();
-    prepared[i].store(true, std::memory_order_release);
-    if (i > 0) launch(i);
-    if (i + 1 < kMaxFrames) launch(i + 1);
+    // Each pair starts once both its frames are prepared: by whichever of the two is prepared last.
+    const std::lock_guard lock(launching);
+    prepared[i] = 1;
+    if (i > 0 && prepared[i - 1]) launch(i);
+    if (i + 1 < kMaxFrames && prepared[i + 1]) launch(i + 1);
   }
 
-  // Pair i (frame i onto i − 1) starts once both its frames are prepared, once: by whichever of the
-  // two was prepared last.
+  // Pair i: frame i onto frame i − 1.
   void launch(std::size_t i) {
-    const std::lock_guard lock(launching);
-    if (!prepared[i].load(std::memory_order_acquire) || !prepared[i - 1].load(std::memory_order_acquire) ||
-        launched[i].exchange(true))
-      return;
     registering.run([this, i] {
       out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], params, pairTimes[i]);
       registered[i].store(true, std::memory_order_release);
@@ -435,14 +428,12 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   for (const PointCloud& frame : input) s.start(&frame, nullptr);
   s.settle();
   const double wall = t.seconds();
-  double busy = 0;
-  for (const StageTimes& st : s.frameTimes) busy += st.level + st.raster + st.features;
-  for (const StageTimes& st : s.pairTimes) busy += st.match + st.ransac + st.correlation + st.icp;
-  for (std::vector<StageTimes>* times : {&s.frameTimes, &s.pairTimes})
-    for (StageTimes& st : *times)
-      for (double* v : {&st.level, &st.raster, &st.features, &st.match, &st.ransac, &st.correlation, &st.icp})
-        *v *= busy > 0 ? wall / busy : 0;
-  return s.finish();
+  Stitched out = s.finish();
+  StageTimes& st = out.times;
+  const double busy = st.total() - st.merge;
+  for (double* v : {&st.level, &st.raster, &st.features, &st.match, &st.ransac, &st.correlation, &st.icp})
+    *v *= busy > 0 ? wall / busy : 0;
+  return out;
 }
 
 SweepStitcher::SweepStitcher(StitchParams params) : state_(std::make_unique<State>(std::move(params), 2)) {}
