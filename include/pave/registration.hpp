@@ -134,10 +134,9 @@ struct IcpParams {
 
 struct IcpResult {
   RigidTransform transform = RigidTransform::Identity(); // source → target
-  double rms = 0;            // m, RMS point-to-plane residual of the used samples, finest level (∞: none)
-  double overlap = 0;        // fraction of source samples over target cells (finest level)
-  double medianResidual = 0; // m, median |point-to-plane residual| of those samples, untrimmed
-  std::size_t samples = 0;   // samples used at the finest level
+  double rms = 0;          // m, RMS point-to-plane residual of the used samples, finest level (∞: none)
+  double overlap = 0;      // fraction of source samples over target cells (finest level)
+  std::size_t samples = 0; // samples used at the finest level
   // Fraction of the source samples over the target's planar cells (not steeper than maxSlope) whose
   // residual is within maxDistance, finest level: near 1 where the surfaces agree.
   double agreement = 0;

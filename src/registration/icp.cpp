@@ -11,7 +11,6 @@
 #include <array>
 #include <cmath>
 #include <limits>
-#include <optional>
 #include <vector>
 
 namespace pave {
@@ -180,23 +179,6 @@ void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, co
   }
 }
 
-// The median |residual| under the final motion, untrimmed: the noise floor where the surfaces
-// agree, larger where a smooth surface was merely laid flat on another. None without a sample.
-std::optional<float> medianResidual(const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
-                                    const RigidTransform& T, const IcpParams& p) {
-  std::vector<float> residuals;
-  for (const Eigen::Vector3d& q0 : pts) {
-    const Eigen::Vector3d q = T * q0;
-    double z, gx, gy;
-    if (tgt.bilinear(q.x(), q.y(), z, &gx, &gy) && gx * gx + gy * gy <= p.maxSlope * p.maxSlope)
-      residuals.push_back(static_cast<float>(std::abs(q.z() - z) / std::sqrt(1 + gx * gx + gy * gy)));
-  }
-  if (residuals.empty()) return std::nullopt;
-  const auto mid = residuals.begin() + static_cast<std::ptrdiff_t>(residuals.size() / 2);
-  std::nth_element(residuals.begin(), mid, residuals.end());
-  return *mid;
-}
-
 } // namespace
 
 double noiseFloor(const HeightGrid& g, double maxSlope) {
@@ -245,23 +227,18 @@ IcpResult icpPointToPlane(const GridPyramid& source, const GridPyramid& target, 
   result.transform = initial;
   if (!source.level(1) || !target.level(1)) return result;
   HeightGrid madeSource, madeTarget; // levels the pyramids lack
-  const HeightGrid* tgt = nullptr;
-  std::vector<Eigen::Vector3d> pts;
   for (std::size_t level = 0; level < p.pyramid.size(); ++level) {
     const int f = std::max(1, p.pyramid[level]);
     const HeightGrid* src = source.level(f);
     if (!src) src = &(madeSource = coarsen(*source.level(1), f));
-    tgt = target.level(f);
+    const HeightGrid* tgt = target.level(f);
     if (!tgt) tgt = &(madeTarget = coarsen(*target.level(1), f));
     // The coarsest level, coarser than the grid, takes all its cells (IcpParams::stride).
     const bool all = f > 1 && f == *std::max_element(p.pyramid.begin(), p.pyramid.end());
-    pts = sourceSamples(*src, all ? 1 : std::max(1, p.stride));
+    const std::vector<Eigen::Vector3d> pts = sourceSamples(*src, all ? 1 : std::max(1, p.stride));
     if (pts.size() < 6) continue;
     iterateLevel(result, pts, *tgt, p.maxDistance * f, level + 1 == p.pyramid.size(), p);
   }
-  if (!tgt) return result;
-  if (const std::optional<float> m = medianResidual(pts, *tgt, result.transform, p))
-    result.medianResidual = *m;
   return result;
 }
 
