@@ -106,10 +106,10 @@ TEST(Registration, RansacFindsMotionAmongSixtyPercentOutliers) {
 
 // A textured surface: random-direction waves of 4–40 mm, 0.2 mm each, on a gentle slope.
 struct Texture {
-  std::vector<Eigen::Vector4d> waves; // kx, ky, phase, amplitude
-  explicit Texture(std::uint64_t seed) {
+  std::vector<Eigen::Vector4d> waves;                             // kx, ky, phase, amplitude
+  explicit Texture(std::uint64_t seed, double shortest = 0.004) { // m, the shortest wavelength
     std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> dir(0, 2 * std::numbers::pi), len(0.004, 0.040);
+    std::uniform_real_distribution<double> dir(0, 2 * std::numbers::pi), len(shortest, 0.040);
     for (int i = 0; i < 40; ++i) {
       const double a = dir(rng), k = 2 * std::numbers::pi / len(rng);
       waves.emplace_back(k * std::cos(a), k * std::sin(a), dir(rng), 0.0002);
@@ -174,6 +174,78 @@ TEST(Registration, GridIcpStoppedAtATenthOfTheNoiseEndsWhereTheMicrometreFitDoes
   EXPECT_LT(maxPointError(b.transform, a.transform, 0.15), 2 * loose.convergence);
   EXPECT_LT(b.iterations, a.iterations);
   EXPECT_GT(b.iterations, 3); // three pyramid levels, each a step at least
+}
+
+// The points a sensor at pose M (frame → world) measures of the surface, in its own frame, at random
+// places (a camera's pixels do not fall on cell centres), about 1.25 mm apart as a frame's are.
+pave::PointCloud scatter(const Texture& surface, const pave::RigidTransform& M, double size,
+                         std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, size);
+  pave::PointCloud cloud;
+  const int n = static_cast<int>(size * size / (0.00125 * 0.00125));
+  for (int i = 0; i < n; ++i) {
+    const double x = u(rng), y = u(rng);
+    double h = 0;
+    for (int k = 0; k < 6; ++k) {
+      const Eigen::Vector3d w = M * Eigen::Vector3d(x, y, h);
+      h += (surface(w.x(), w.y()) - w.z()) / M.linear()(2, 2);
+    }
+    cloud.push_back(x, y, h);
+  }
+  return cloud;
+}
+
+// The plane of a cell's points is theirs: on a plane, its height and gradient to rounding; across a
+// 3 mm step none, where the points must lie within 0.3 mm of it; along a line none.
+TEST(Registration, TheLocalPlaneOfAFramesPointsIsTheirPlaneAndNoneAcrossAStep) {
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 0.05);
+  pave::PointCloud plane, step, line;
+  for (int i = 0; i < 2000; ++i) {
+    const double x = u(rng), y = u(rng);
+    plane.push_back(x, y, 0.01 + 0.2 * x - 0.1 * y);
+    step.push_back(x, y, x < 0.025 ? 0.0 : 0.003);
+    line.push_back(x, 0.02, 0.0);
+  }
+  const auto fit = [](const pave::PointCloud& c, double x, double y, const pave::LocalPlaneParams& p,
+                      double& z, double& gx, double& gy) {
+    return pave::CellPoints(c, pave::rasterize(c)).plane(x, y, p, z, gx, gy);
+  };
+  pave::LocalPlaneParams p;
+  p.maxRoughness = 3e-4;
+  double z, gx, gy;
+  ASSERT_TRUE(fit(plane, 0.0123, 0.0311, p, z, gx, gy));
+  EXPECT_NEAR(z, 0.01 + 0.2 * 0.0123 - 0.1 * 0.0311, 1e-7); // the points are floats
+  EXPECT_NEAR(gx, 0.2, 1e-4);
+  EXPECT_NEAR(gy, -0.1, 1e-4);
+  EXPECT_TRUE(fit(step, 0.0125, 0.02, p, z, gx, gy)); // one side
+  EXPECT_NEAR(z, 0.0, 1e-9);
+  EXPECT_FALSE(fit(step, 0.0250, 0.02, p, z, gx, gy)); // astride
+  p.maxRoughness = std::numeric_limits<double>::infinity();
+  EXPECT_TRUE(fit(step, 0.0250, 0.02, p, z, gx, gy));
+  EXPECT_FALSE(fit(line, 0.0250, 0.02, p, z, gx, gy));
+}
+
+// ICP on points from a fit 0.5 mm and 3 mrad off ends on the true motion: noise-free points scattered
+// as a camera's are, each partner plane fitted to the target's own points, over texture of 20–40 mm
+// wavelengths. The planes' curvature over 3 × 3 mm leaves 13 µm (a tenth of a camera's noise); the
+// fit of the same points' grids, each cell's height at its centre, ends 0.22 mm off.
+TEST(Registration, IcpOnPointsRecoversTheMotionOfScatteredPointsWhereTheirGridsFitOff) {
+  const Texture surface(4, 0.020);
+  const pave::RigidTransform truth = motion(0.02, -0.01, 0.012, {0.06, 0.02, 0.001});
+  const pave::PointCloud target = scatter(surface, pave::RigidTransform::Identity(), 0.15, 1);
+  const pave::PointCloud source = scatter(surface, truth, 0.15, 2);
+  const pave::Raster targetRaster = pave::rasterize(target), sourceRaster = pave::rasterize(source);
+  const pave::CellPoints t(target, targetRaster), s(source, sourceRaster);
+  const pave::RigidTransform start = motion(0.0, 0.0, 0.003, {0.0004, -0.0003, 0.0001}) * truth;
+  ASSERT_GT(maxPointError(start, truth, 0.075), 4e-4);
+  const pave::IcpResult points = pave::icpOnPoints(s, t, start);
+  EXPECT_LT(maxPointError(points.transform, truth, 0.075), 2e-5);
+  EXPECT_GT(points.samples, 1000u);
+  EXPECT_LT(points.rms, 3e-5);
+  const pave::IcpResult grids = pave::icpPointToPlane(sourceRaster.grid, targetRaster.grid, start);
+  EXPECT_GT(maxPointError(grids.transform, truth, 0.075), 1e-4);
 }
 
 // A frame's pyramid is made once for its many ICP runs: the same fit as from the grids, and a run

@@ -142,42 +142,65 @@ TEST(Stitch, FramesSeeingTwoCoversOfOneRadiusAreRefusedNotLaidRimOnRim) {
   EXPECT_EQ(st.sections.size(), 2u);
 }
 
-TEST(Stitch, APairWhoseSurfacesAgreeNowhereIsRefusedNotTakenAtZeroRms) {
-  // Variety sweep 2 (worn texture, the camera tilted 4° and more): for frames 6 and 7 the dense
-  // correlation's best peak lays frame 7 where ICP uses no sample; its RMS, then 0, passed every test
-  // and the frame was placed 340 mm from the truth.
-  pave::synth::FrameSweepParams p;
-  p.seed = 2;
-  const pave::synth::FrameSweep s = pave::synth::makeFrameSweep(pave::synth::drawFrameSweep(p));
-  ASSERT_GE(s.frames.size(), 8u);
-  const std::vector<pave::PointCloud> frames{s.frames[6].cloud, s.frames[7].cloud};
-  const std::vector<pave::RigidTransform> truth{s.frames[6].cameraToLane, s.frames[7].cameraToLane};
-  const pave::Stitched st = pave::stitchFrames(frames);
-  const pave::RegistrationErrors e = pave::registrationErrors(frames, {st.poses, st.sectionOf}, truth);
-  // Refused, or placed right: never misplaced.
-  EXPECT_EQ(e.summary.registered, e.summary.succeeded) << st.pairs[1].reason;
-  if (st.pairs[1].registered) {
-    EXPECT_GT(st.pairs[1].icpRms, 0);
-  }
-}
-
 // Frames `first` and first + 1 of variety sweep `seed`, stitched and scored against the truth.
 struct VarietyPair {
   pave::Stitched stitched;
   pave::RegistrationErrors errors;
 };
 
-VarietyPair stitchVarietyPair(std::uint64_t seed, std::size_t first) {
+// Frames `first` and first + 1 of variety sweep `seed`, with their true poses.
+struct VarietyFrames {
+  std::vector<pave::PointCloud> frames;
+  std::vector<pave::RigidTransform> truth;
+};
+
+VarietyFrames varietyFrames(std::uint64_t seed, std::size_t first) {
   pave::synth::FrameSweepParams p;
   p.seed = seed;
   const pave::synth::FrameSweep s = pave::synth::makeFrameSweep(pave::synth::drawFrameSweep(p));
   EXPECT_GT(s.frames.size(), first + 1);
-  const std::vector<pave::PointCloud> frames{s.frames[first].cloud, s.frames[first + 1].cloud};
-  const std::vector<pave::RigidTransform> truth{s.frames[first].cameraToLane,
-                                                s.frames[first + 1].cameraToLane};
-  VarietyPair out{pave::stitchFrames(frames), {}};
-  out.errors = pave::registrationErrors(frames, {out.stitched.poses, out.stitched.sectionOf}, truth);
+  return {{s.frames[first].cloud, s.frames[first + 1].cloud},
+          {s.frames[first].cameraToLane, s.frames[first + 1].cameraToLane}};
+}
+
+VarietyPair stitchVarietyPair(const VarietyFrames& v, const pave::StitchParams& params = {}) {
+  VarietyPair out{pave::stitchFrames(v.frames, params), {}};
+  out.errors = pave::registrationErrors(v.frames, {out.stitched.poses, out.stitched.sectionOf}, v.truth);
   return out;
+}
+
+VarietyPair stitchVarietyPair(std::uint64_t seed, std::size_t first) {
+  return stitchVarietyPair(varietyFrames(seed, first));
+}
+
+TEST(Stitch, APairWhoseSurfacesAgreeNowhereIsRefusedNotTakenAtZeroRms) {
+  // Variety sweep 2 (worn texture, the camera tilted 4° and more): for frames 6 and 7 the dense
+  // correlation's best peak lays frame 7 where ICP uses no sample; its RMS, then 0, passed every test
+  // and the frame was placed 340 mm from the truth.
+  const VarietyPair v = stitchVarietyPair(2, 6);
+  // Refused, or placed right: never misplaced.
+  EXPECT_EQ(v.errors.summary.registered, v.errors.summary.succeeded) << v.stitched.pairs[1].reason;
+  if (v.stitched.pairs[1].registered) {
+    EXPECT_GT(v.stitched.pairs[1].icpRms, 0);
+  }
+}
+
+// A grid cell's height sits at the cell's centre, up to half a cell from the point it came from: the
+// fit of the grids left tined pairs (sweep 21, the square cover beside tining of sweep 4) and a dense
+// one (sweep 7) 0.19–0.68 mm from the truth (P-P), the fit of the frames' own points after it
+// 0.006–0.034 mm.
+TEST(Stitch, TheFitRefinedOnTheFramesPointsEndsNearerTheTruthThanTheGridsFit) {
+  pave::StitchParams grids;
+  grids.refineOnPoints = false;
+  for (const auto& [seed, first] : {std::pair<std::uint64_t, std::size_t>{21, 1}, {4, 1}, {7, 1}}) {
+    const VarietyFrames frames = varietyFrames(seed, first);
+    const VarietyPair before = stitchVarietyPair(frames, grids), after = stitchVarietyPair(frames);
+    ASSERT_TRUE(before.stitched.pairs[1].registered && after.stitched.pairs[1].registered)
+        << "sweep " << seed;
+    const double was = before.errors.pairs[0].pointToPoint, is = after.errors.pairs[0].pointToPoint;
+    EXPECT_GT(was, 0.15e-3) << "sweep " << seed;
+    EXPECT_LT(is, 0.06e-3) << "sweep " << seed << ": " << 1e3 * was << " → " << 1e3 * is << " mm";
+  }
 }
 
 // Tined concrete (3 mm grooves 13–26 mm apart): the correlation's peak is blunt along the grooves and

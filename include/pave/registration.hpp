@@ -12,6 +12,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <memory>
 #include <numbers>
 #include <optional>
@@ -166,6 +167,55 @@ private:
 // are made for this run).
 IcpResult icpPointToPlane(const GridPyramid& source, const GridPyramid& target, const RigidTransform& initial,
                           const IcpParams& params = {});
+
+// The plane through a frame's points about a place (CellPoints::plane).
+struct LocalPlaneParams {
+  int window = 1; // cells: the points of the (2·window + 1)² cells about the place
+  int minPoints = 4;
+  // m, the points' RMS distance from their plane (vertical), at most: a window across an edge, or
+  // across a shadow the edge casts, is no plane. A stitch sets it at StitchParams::pointIcpRoughness.
+  double maxRoughness = std::numeric_limits<double>::infinity();
+};
+
+// A frame's own points bucketed by the cells of its raster grid, spikes left out: the surface that
+// ICP on points fits its local planes to, at the points' true positions. A grid cell's height sits at
+// the cell's centre, up to half a cell from the point it came from, which over texture is an error of
+// its slope times that: on weakly textured pairs (tining, a cover's plates) a fit of the grids ended
+// 0.5–0.8 mm from the truth where one of the points ends 0.05–0.2 mm from it.
+class CellPoints {
+public:
+  CellPoints() = default;
+  CellPoints(const PointCloud& cloud, const Raster& raster);
+  bool empty() const { return points_.empty(); }
+  std::size_t size() const { return points_.size(); }
+  // Point k (world x, y and height, m); the points of a cell are consecutive.
+  Eigen::Vector3d point(std::size_t k) const {
+    return {x0_ + points_[k].x(), y0_ + points_[k].y(), points_[k].z()};
+  }
+  // The least-squares plane z(x, y) of the points about world (x, y), as its height there and its
+  // gradient; false where too few points, points along a line, or points off a plane.
+  bool plane(double x, double y, const LocalPlaneParams& p, double& height, double& gx, double& gy) const;
+
+private:
+  double x0_ = 0, y0_ = 0, cell_ = 1;
+  int rows_ = 0, cols_ = 0;
+  std::vector<std::uint32_t> start_;    // the points of cell k: start_[k] .. start_[k + 1]
+  std::vector<Eigen::Vector3f> points_; // m, x and y from (x0_, y0_)
+};
+
+struct PointIcpParams {
+  int iterations = 20;
+  int stride = 3; // every stride-th source point (they are in cell order, so spread evenly)
+  LocalPlaneParams plane;
+  double maxDistance = 0.001; // m, residuals beyond this are ignored (trimmed)
+  double maxSlope = 4.0;      // target planes steeper than this (|∇z|) are walls, not surface
+  double convergence = 1e-6;  // m, stop when an update moves no sample by more
+};
+
+// Point-to-plane ICP of a frame's points onto another's local planes from `initial` (a fit of the
+// frames' grids): the same Gauss–Newton steps and stop rule as on grids.
+IcpResult icpOnPoints(const CellPoints& source, const CellPoints& target, const RigidTransform& initial,
+                      const PointIcpParams& params = {});
 
 // A height grid's noise floor at the cell scale: the RMS of each cell's height less the mean of its
 // four neighbours, over the cells no steeper than maxSlope (0 with none). Of white noise σ it is
@@ -432,6 +482,14 @@ struct StitchParams {
   // fixes: stopping at 1 µm took 1.5–2 times the iterations for the same P-P on the scenarios (at
   // 0.1 floors, manhole's was 1 µm worse).
   double icpConvergence = 0.05;
+  // A registered fit is refined on the frames' own points (icpOnPoints), trimmed at pointIcpTrim
+  // floors, each target plane at most pointIcpRoughness floors rough: a grid cell's height sits at
+  // its centre, up to half a cell from its point. Over the 490 registered pairs of development
+  // variety sweeps 1–70, mean P-P 0.079 → 0.022 mm.
+  bool refineOnPoints = true;
+  PointIcpParams pointIcp;
+  double pointIcpTrim = 8;
+  double pointIcpRoughness = 3;
   // More coarse hypotheses than this (dense correlation gives 24) are screened by ICP at the
   // pyramid's coarsest level alone, at most screenIterations; the best refineHypotheses distinct
   // fits of the screen, best first, are refined through the finer levels, and the rest of the screen's

@@ -11,6 +11,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <numeric>
 #include <vector>
 
 namespace pave {
@@ -77,40 +78,47 @@ std::vector<Eigen::Vector3d> sourceSamples(const HeightGrid& src, int stride) {
   return pts;
 }
 
-// The samples under T against the target surface, linearised about c (small turns): each sample's
-// residual along the target's normal, trimmed beyond `limit` and off edges steeper than maxSlope.
-// Deterministic: the samples are split and their sums joined in the same order whatever the threads
-// do, so that a stitch gives the same bits every time.
-Normal6 normalEquations(const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
-                        const RigidTransform& T, const Eigen::Vector3d& c, double limit, const IcpParams& p) {
+// One sample q (moved) against the target surface under it, height z and gradient (gx, gy): its
+// residual along the surface normal, trimmed beyond `limit` and off walls steeper than maxSlope,
+// linearised about c (small turns).
+[[gnu::always_inline]] inline void addSample(Normal6& acc, const Eigen::Vector3d& q, double z, double gx,
+                                             double gy, const Eigen::Vector3d& c, double limit,
+                                             double maxSlope2) {
+  ++acc.over;
+  const double g2 = gx * gx + gy * gy;
+  if (g2 > maxSlope2) {
+    ++acc.steep;
+    return;
+  }
+  const double nz = 1.0 / std::sqrt(1.0 + g2);
+  const Eigen::Vector3d n(-gx * nz, -gy * nz, nz);
+  const double res = (q.z() - z) * nz;
+  if (std::abs(res) > limit) return;
+  const Eigen::Vector3d m = (q - c).cross(n);
+  const std::array<double, 6> J{m.x(), m.y(), m.z(), n.x(), n.y(), n.z()};
+  for (std::size_t a = 0, k = 0; a < 6; ++a) {
+    for (std::size_t e = a; e < 6; ++e, ++k) acc.A[k] += J[a] * J[e];
+    acc.b[a] += J[a] * res;
+  }
+  acc.ss += res * res;
+  ++acc.used;
+}
+
+// The normal equations of samples 0 .. n under T, `surface(q, z, gx, gy)` giving the target surface
+// under a moved sample q (false: none). Deterministic: the samples are split and their sums joined in
+// the same order whatever the threads do, so that a stitch gives the same bits every time.
+template <class Sample, class Surface>
+Normal6 normalEquations(std::size_t n, const Sample& sample, const Surface& surface, const RigidTransform& T,
+                        const Eigen::Vector3d& c, double limit, double maxSlope) {
   return tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<std::size_t>(0, pts.size(), 4096), Normal6{},
+      tbb::blocked_range<std::size_t>(0, n, 4096), Normal6{},
       [&](const tbb::blocked_range<std::size_t>& range, Normal6 acc) {
         const Eigen::Matrix3d R = T.linear();
         const Eigen::Vector3d t = T.translation();
-        const double maxSlope2 = p.maxSlope * p.maxSlope;
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const Eigen::Vector3d q = R * pts[i] + t;
+          const Eigen::Vector3d q = R * sample(i) + t;
           double z, gx, gy;
-          if (!tgt.bilinear(q.x(), q.y(), z, &gx, &gy)) continue;
-          ++acc.over;
-          const double g2 = gx * gx + gy * gy;
-          if (g2 > maxSlope2) {
-            ++acc.steep;
-            continue;
-          }
-          const double nz = 1.0 / std::sqrt(1.0 + g2);
-          const Eigen::Vector3d n(-gx * nz, -gy * nz, nz);
-          const double res = (q.z() - z) * nz;
-          if (std::abs(res) > limit) continue;
-          const Eigen::Vector3d m = (q - c).cross(n);
-          const std::array<double, 6> J{m.x(), m.y(), m.z(), n.x(), n.y(), n.z()};
-          for (std::size_t a = 0, k = 0; a < 6; ++a) {
-            for (std::size_t e = a; e < 6; ++e, ++k) acc.A[k] += J[a] * J[e];
-            acc.b[a] += J[a] * res;
-          }
-          acc.ss += res * res;
-          ++acc.used;
+          if (surface(q, z, gx, gy)) addSample(acc, q, z, gx, gy, c, limit, maxSlope * maxSlope);
         }
         return acc;
       },
@@ -142,28 +150,24 @@ double largestMove(const RigidTransform& M, const Eigen::Vector3d& c, double rad
   return (M * c - c).norm() + Eigen::AngleAxisd(M.linear()).angle() * radius;
 }
 
-// Gauss–Newton iterations at one pyramid level, from result.transform; at the finest level they
-// also give the fit's RMS, overlap and samples. They stop when a step moves no sample by more than
-// p.convergence, or when a step returns to where the one before last was: the trimmed samples
-// then flip between two sets, each giving the other's solution, and no step brings them closer.
-void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
-                  double limit, bool finest, const IcpParams& p) {
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-  for (const auto& q : pts) centre += q;
-  centre /= static_cast<double>(pts.size());
-  double radius = 0;
-  for (const auto& q : pts) radius = std::max(radius, (q - centre).squaredNorm());
-  radius = std::sqrt(radius);
+// Gauss–Newton iterations from result.transform over samples 0 .. n (`sample(i)`, their centre and
+// radius), `equations(T, c)` summing them under T about c; with `finest`, they also give the fit's
+// RMS, overlap and samples. They stop when a step moves no sample by more than `convergence`, or when
+// a step returns to where the one before last was: the trimmed samples then flip between two sets,
+// each giving the other's solution, and no step brings them closer.
+template <class Equations>
+void iterate(IcpResult& result, std::size_t n, const Eigen::Vector3d& centre, double radius,
+             const Equations& equations, bool finest, int iterations, double convergence) {
   RigidTransform beforeLast = result.transform;
-  for (int it = 0; it < p.iterations; ++it) {
+  for (int it = 0; it < iterations; ++it) {
     const RigidTransform T = result.transform;
     const Eigen::Vector3d c = T * centre;
-    const Normal6 sum = normalEquations(pts, tgt, T, c, limit, p);
+    const Normal6 sum = equations(T, c);
     ++result.iterations;
     if (finest) {
       result.rms = sum.used ? std::sqrt(sum.ss / static_cast<double>(sum.used))
                             : std::numeric_limits<double>::infinity();
-      result.overlap = static_cast<double>(sum.over) / static_cast<double>(pts.size());
+      result.overlap = static_cast<double>(sum.over) / static_cast<double>(n);
       result.samples = sum.used;
       const std::size_t planar = sum.over - sum.steep;
       result.agreement = planar ? static_cast<double>(sum.used) / static_cast<double>(planar) : 0;
@@ -173,10 +177,36 @@ void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, co
     if (!x.allFinite()) break;
     const RigidTransform step = motionOf(x, c);
     result.transform = step * T;
-    if (largestMove(step, c, radius) < p.convergence) break;
-    if (it > 0 && largestMove(result.transform * beforeLast.inverse(), c, radius) < p.convergence) break;
+    if (largestMove(step, c, radius) < convergence) break;
+    if (it > 0 && largestMove(result.transform * beforeLast.inverse(), c, radius) < convergence) break;
     beforeLast = T;
   }
+}
+
+// The centre of samples 0 .. n and the radius about it that holds them all.
+template <class Sample> std::pair<Eigen::Vector3d, double> extent(std::size_t n, const Sample& sample) {
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) centre += sample(i);
+  centre /= static_cast<double>(n);
+  double radius = 0;
+  for (std::size_t i = 0; i < n; ++i) radius = std::max(radius, (sample(i) - centre).squaredNorm());
+  return {centre, std::sqrt(radius)};
+}
+
+// ICP at one pyramid level: the source grid's samples against the target grid's bilinear surface.
+void iterateLevel(IcpResult& result, const std::vector<Eigen::Vector3d>& pts, const HeightGrid& tgt,
+                  double limit, bool finest, const IcpParams& p) {
+  const auto sample = [&](std::size_t i) { return pts[i]; };
+  const auto surface = [&](const Eigen::Vector3d& q, double& z, double& gx, double& gy) {
+    return tgt.bilinear(q.x(), q.y(), z, &gx, &gy);
+  };
+  const auto [centre, radius] = extent(pts.size(), sample);
+  iterate(
+      result, pts.size(), centre, radius,
+      [&](const RigidTransform& T, const Eigen::Vector3d& c) {
+        return normalEquations(pts.size(), sample, surface, T, c, limit, p.maxSlope);
+      },
+      finest, p.iterations, p.convergence);
 }
 
 } // namespace
@@ -245,6 +275,85 @@ IcpResult icpPointToPlane(const GridPyramid& source, const GridPyramid& target, 
 IcpResult icpPointToPlane(const HeightGrid& source, const HeightGrid& target, const RigidTransform& initial,
                           const IcpParams& p) {
   return icpPointToPlane(GridPyramid(source, p.pyramid), GridPyramid(target, p.pyramid), initial, p);
+}
+
+CellPoints::CellPoints(const PointCloud& cloud, const Raster& raster)
+    : x0_(raster.grid.x0), y0_(raster.grid.y0), cell_(raster.grid.cell), rows_(raster.grid.rows),
+      cols_(raster.grid.cols) {
+  // A counting sort by cell, reading the cloud in order: its points scattered into their cells'
+  // places cost half of gathering them through the raster's own buckets.
+  start_.assign(static_cast<std::size_t>(rows_) * cols_ + 1, 0);
+  for (std::int32_t k : raster.pointCell)
+    if (k >= 0) ++start_[static_cast<std::size_t>(k) + 1];
+  std::partial_sum(start_.begin(), start_.end(), start_.begin());
+  points_.resize(start_.back());
+  std::vector<std::uint32_t> next(start_.begin(), start_.end() - 1);
+  const Eigen::Vector3d o = cloud.origin;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    const std::int32_t k = raster.pointCell[i];
+    if (k < 0) continue; // a spike
+    points_[next[static_cast<std::size_t>(k)]++] =
+        Eigen::Vector3f(static_cast<float>(cloud.x[i] + o.x() - x0_),
+                        static_cast<float>(cloud.y[i] + o.y() - y0_), static_cast<float>(cloud.z[i] + o.z()));
+  }
+}
+
+bool CellPoints::plane(double x, double y, const LocalPlaneParams& p, double& height, double& gx,
+                       double& gy) const {
+  const double u = (x - x0_) / cell_, v = (y - y0_) / cell_;
+  if (!(u >= 0 && v >= 0 && u < cols_ && v < rows_)) return false;
+  const int c = static_cast<int>(u), r = static_cast<int>(v);
+  // z = a + b·dx + c·dy by least squares, dx and dy from (x, y), z from the first point's: the sums.
+  double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0, sz = 0, sxz = 0, syz = 0, szz = 0;
+  const double lx = x - x0_, ly = y - y0_;
+  double z0 = NAN;
+  for (int rr = std::max(0, r - p.window); rr <= std::min(rows_ - 1, r + p.window); ++rr) {
+    const std::size_t row = static_cast<std::size_t>(rr) * cols_;
+    const std::uint32_t b = start_[row + static_cast<std::size_t>(std::max(0, c - p.window))],
+                        e = start_[row + static_cast<std::size_t>(std::min(cols_ - 1, c + p.window)) + 1];
+    if (b < e && std::isnan(z0)) z0 = points_[b].z();
+    for (std::uint32_t k = b; k < e; ++k) {
+      const Eigen::Vector3f& q = points_[k];
+      const double dx = q.x() - lx, dy = q.y() - ly, z = q.z() - z0;
+      n += 1;
+      sx += dx, sy += dy, sxx += dx * dx, sxy += dx * dy, syy += dy * dy;
+      sz += z, sxz += dx * z, syz += dy * z, szz += z * z;
+    }
+  }
+  if (n < p.minPoints) return false;
+  const double mx = sx / n, my = sy / n, mz = sz / n;
+  const double cxx = sxx - n * mx * mx, cxy = sxy - n * mx * my, cyy = syy - n * my * my;
+  const double cxz = sxz - n * mx * mz, cyz = syz - n * my * mz, czz = szz - n * mz * mz;
+  // Points along one line fix no plane: their spread across it must be a thousandth of a cell's.
+  const double det = cxx * cyy - cxy * cxy;
+  if (!(det > 1e-6 * n * n * cell_ * cell_ * cell_ * cell_)) return false;
+  gx = (cxz * cyy - cyz * cxy) / det;
+  gy = (cyz * cxx - cxz * cxy) / det;
+  const double rss = czz - gx * cxz - gy * cyz;
+  if (rss > p.maxRoughness * p.maxRoughness * (n - 3)) return false;
+  height = z0 + mz - gx * mx - gy * my;
+  return std::isfinite(height) && std::isfinite(gx) && std::isfinite(gy);
+}
+
+IcpResult icpOnPoints(const CellPoints& source, const CellPoints& target, const RigidTransform& initial,
+                      const PointIcpParams& p) {
+  IcpResult result;
+  result.transform = initial;
+  const std::size_t stride = static_cast<std::size_t>(std::max(1, p.stride));
+  const std::size_t n = source.size() / stride;
+  if (n < 6 || target.empty()) return result;
+  const auto sample = [&](std::size_t i) { return source.point(i * stride); };
+  const auto surface = [&](const Eigen::Vector3d& q, double& z, double& gx, double& gy) {
+    return target.plane(q.x(), q.y(), p.plane, z, gx, gy);
+  };
+  const auto [centre, radius] = extent(n, sample);
+  iterate(
+      result, n, centre, radius,
+      [&](const RigidTransform& T, const Eigen::Vector3d& c) {
+        return normalEquations(n, sample, surface, T, c, p.maxDistance, p.maxSlope);
+      },
+      true, p.iterations, p.convergence);
+  return result;
 }
 
 } // namespace pave

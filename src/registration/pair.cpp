@@ -465,21 +465,10 @@ PairRegistration byFpfh(const Frame& source, const Frame& target, const StitchPa
   return refineBest(out, {e.transform}, source, target, p, times, Evidence::Consensus);
 }
 
-} // namespace
-
-PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
-                              StageTimes& times) {
-  if (p.method == RegistrationMethod::Icp) {
-    const Stopwatch t;
-    const Limits limits = limitsOf(source, target, p);
-    const IcpResult icp =
-        icpPointToPlane(source.pyramid, target.pyramid, RigidTransform::Identity(), icpFor(limits, p));
-    times.icp += t.seconds();
-    PairRegistration out;
-    out.noiseFloor = limits.floor;
-    return judge(out, icp, RigidTransform::Identity(), source, target, p, limits.maxRms);
-  }
-  if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
+// The wavelet method's fit: from both cover rims where the frames see one, else from the matched
+// features, else from the dense correlation.
+PairRegistration byWavelets(const Frame& source, const Frame& target, const StitchParams& p,
+                            StageTimes& times) {
   std::string rims;
   if (sameRim(source, target, p)) {
     PairRegistration r = byRims(source, target, p, times);
@@ -495,6 +484,47 @@ PairRegistration registerPair(const Frame& source, const Frame& target, const St
   if (dense.registered) return dense;
   out.reason = "too little texture or overlap: " + out.reason + "; dense correlation: " + dense.reason;
   return out;
+}
+
+// A registered fit refined on the frames' own points (StitchParams::refineOnPoints); the fit itself
+// where they give too few samples, or where the refinement leaves it by more than distinctDistance
+// at a frame corner: a refinement slides a fraction of a millimetre, not to another fit.
+RigidTransform refinedOnPoints(const PairRegistration& fit, const Frame& source, const Frame& target,
+                               const StitchParams& p) {
+  if (source.points.empty() || target.points.empty()) return fit.toPrevious;
+  PointIcpParams refine = p.pointIcp;
+  refine.maxDistance = p.pointIcpTrim * fit.noiseFloor;
+  refine.plane.maxRoughness = p.pointIcpRoughness * fit.noiseFloor;
+  refine.convergence = std::max(refine.convergence, p.icpConvergence * fit.noiseFloor);
+  const IcpResult points = icpOnPoints(source.points, target.points, fit.toPrevious, refine);
+  if (points.samples < 6 ||
+      cornerDisplacement(points.transform, fit.toPrevious, source.raster.grid) > p.distinctDistance)
+    return fit.toPrevious;
+  return points.transform;
+}
+
+} // namespace
+
+PairRegistration registerPair(const Frame& source, const Frame& target, const StitchParams& p,
+                              StageTimes& times) {
+  if (p.method == RegistrationMethod::Icp) {
+    const Stopwatch t;
+    const Limits limits = limitsOf(source, target, p);
+    const IcpResult icp =
+        icpPointToPlane(source.pyramid, target.pyramid, RigidTransform::Identity(), icpFor(limits, p));
+    times.icp += t.seconds();
+    PairRegistration out;
+    out.noiseFloor = limits.floor;
+    return judge(out, icp, RigidTransform::Identity(), source, target, p, limits.maxRms);
+  }
+  if (p.method == RegistrationMethod::Fpfh) return byFpfh(source, target, p, times);
+  PairRegistration fit = byWavelets(source, target, p, times);
+  if (fit.registered && p.refineOnPoints) {
+    const Stopwatch t;
+    fit.toPrevious = refinedOnPoints(fit, source, target, p);
+    times.icp += t.seconds();
+  }
+  return fit;
 }
 
 } // namespace stitch

@@ -16,7 +16,8 @@ struct Frame {
   Raster raster;
   double noiseFloor = 0; // m, of raster.grid (pave::noiseFloor)
   GridPyramid pyramid;   // of raster.grid, at StitchParams::icp's factors
-  HeightGrid bands;      // correlationBands of its texture features (these are dropped once described)
+  CellPoints points; // of cloud by raster's cells: the fit's last refinement (RegistrationMethod::Wavelet)
+  HeightGrid bands;  // correlationBands of its texture features (these are dropped once described)
   FrameFeatures features;
   FpfhFrame fpfh;              // RegistrationMethod::Fpfh
   std::optional<CoverRim> rim; // StitchParams::coverRims

@@ -231,6 +231,18 @@ void rasterizeFrame(Frame& f, const StitchParams& p) {
   f.raster = rasterize(f.cloud, p.raster);
   f.noiseFloor = noiseFloor(f.raster.grid, p.icp.maxSlope);
   f.pyramid = GridPyramid(f.raster.grid, p.icp.pyramid);
+  if (p.method == RegistrationMethod::Wavelet && p.refineOnPoints) f.points = CellPoints(f.cloud, f.raster);
+}
+
+// Drops what only the frame's registrations read (its pyramid, descriptors, band images, rim and
+// points): the merge reads its levelled cloud and raster.
+void keepForMerge(Frame& f) {
+  f.pyramid = {};
+  f.bands = {};
+  f.features = {};
+  f.fpfh = {};
+  f.rim.reset();
+  f.points = {};
 }
 
 // Returns the wavelet's note about the levels the grid allows.
@@ -373,11 +385,15 @@ struct SweepStitcher::State {
     if (i + 1 < kMaxFrames && prepared[i + 1]) launch(i + 1);
   }
 
-  // Pair i: frame i onto frame i − 1.
+  // Pair i: frame i onto frame i − 1. A frame whose pairs are both registered keeps only what the
+  // merge reads.
   void launch(std::size_t i) {
     registering.run([this, i] {
       out.pairs[i] = stitch::registerPair(frames[i], frames[i - 1], params, pairTimes[i]);
+      const std::lock_guard lock(launching);
       registered[i].store(true, std::memory_order_release);
+      if (i == 1 || registered[i - 1].load()) keepForMerge(frames[i - 1]);
+      if (i + 1 < kMaxFrames && registered[i + 1].load()) keepForMerge(frames[i]);
     });
   }
 
