@@ -57,7 +57,7 @@ void addDemo(CLI::App& app, const Globals&) {
       files.push_back((out / "frames" / fmt::format("frame_{:03}.ply", i)).string());
       frames.push_back(readCloud(files.back()));
     }
-    const Stitched stitched = stitchFrames(frames);
+    const Stitched stitched = stitchFrames(std::move(frames));
     std::vector<std::string> sectionFiles;
     for (std::size_t k = 0; k < stitched.sections.size(); ++k) {
       sectionFiles.push_back(sectionFile((out / "section.ply").string(), k));

@@ -80,8 +80,8 @@ void addStitch(CLI::App& app, const Globals& globals) {
       return;
     }
     if (opt->frames.empty()) throw Error("stitch", {}, {}, "no frames: name them, or --follow DIR");
-    const std::vector<PointCloud> frames = readFrames(opt->frames, opt->read, globals, "stitch");
-    writeStitched(stitchFrames(frames, opt->params), opt->frames, opt->output, opt->poses, globals, false);
+    writeStitched(stitchFrames(readFrames(opt->frames, opt->read, globals, "stitch"), opt->params),
+                  opt->frames, opt->output, opt->poses, globals, false);
   });
 }
 

@@ -75,8 +75,7 @@ void runSurvey(const SurveyOptions& opt, const Globals& globals) {
              std::string("reading ").append(fs::path(opt.frames[i]).filename().string()));
   });
   bar.show(0.1, std::string("stitching ").append(std::to_string(frames.size())).append(" frames"));
-  const Stitched s = stitchFrames(frames, opt.stitch);
-  frames.clear();
+  const Stitched s = stitchFrames(std::move(frames), opt.stitch);
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) throw Error("survey", dir.string(), {}, "cannot create the directory: " + ec.message());

@@ -578,6 +578,9 @@ struct Stitched {
 // the wall time they took together. Throws pave::Error when `frames` is empty or a frame has fewer
 // than 3 points.
 Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params = {});
+// The same, taking the frames: each is dropped once levelled (a command that has no more use for
+// them), and the memory it held serves the stitch's own grids.
+Stitched stitchFrames(std::vector<PointCloud>&& frames, const StitchParams& params = {});
 
 // A sweep stitched as its frames arrive (a camera's output, `pavecloud stitch --follow`): add()
 // starts a frame's preparation (levelling, rasterising, describing) in the background, two frames
@@ -600,10 +603,10 @@ public:
   // threw.
   Stitched finish();
 
+  struct State; // the pipeline, private to stitch.cpp (stitchFrames runs it with every frame in flight)
+
 private:
-  struct State;
   std::unique_ptr<State> state_;
-  friend Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& params);
 };
 
 } // namespace pave

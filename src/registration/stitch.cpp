@@ -397,15 +397,15 @@ struct SweepStitcher::State {
     });
   }
 
-  // Starts the next frame's preparation, from `frame` (which must outlive it), or from a copy of
-  // `copy` when `frame` is null.
-  void start(const PointCloud* frame, const PointCloud* copy) {
+  // Starts the next frame's preparation, from `frame` (which must outlive it), or from `owned` when
+  // `frame` is null (dropped once the frame is levelled).
+  void start(const PointCloud* frame, PointCloud&& owned = {}) {
     if (frames.size() >= kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
     const std::size_t i = frames.size();
     tbb::task_group& group = preparing[i % window];
     group.wait(); // the frame `window` before; what its preparation threw
     if (!frame) {
-      copies[i] = *copy;
+      copies[i] = std::move(owned);
       frame = &copies[i];
     }
     input.push_back(frame);
@@ -433,15 +433,17 @@ struct SweepStitcher::State {
   }
 };
 
-Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& p) {
-  if (input.empty()) throw Error("stitch", {}, {}, "no frames");
-  if (input.size() > kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
-  // Every frame prepared side by side, each pair registered as soon as both its frames are: the
-  // frames' own and the pairs' own stage times are scaled to the wall time they took together, so
-  // that the stages add up to the stitch's.
+namespace {
+
+// Every frame prepared side by side, each pair registered as soon as both its frames are: the frames'
+// own and the pairs' own stage times are scaled to the wall time they took together, so that the
+// stages add up to the stitch's. `start(s, i)` starts frame i.
+template <class Start> Stitched stitchAll(std::size_t n, const StitchParams& p, const Start& start) {
+  if (n == 0) throw Error("stitch", {}, {}, "no frames");
+  if (n > kMaxFrames) throw Error("stitch", {}, {}, "at most 127 frames a sweep");
   const Stopwatch t;
-  SweepStitcher::State s(p, input.size());
-  for (const PointCloud& frame : input) s.start(&frame, nullptr);
+  SweepStitcher::State s(p, n);
+  for (std::size_t i = 0; i < n; ++i) start(s, i);
   s.settle();
   const double wall = t.seconds();
   Stitched out = s.finish();
@@ -452,6 +454,20 @@ Stitched stitchFrames(const std::vector<PointCloud>& input, const StitchParams& 
   return out;
 }
 
+} // namespace
+
+Stitched stitchFrames(const std::vector<PointCloud>& frames, const StitchParams& p) {
+  return stitchAll(frames.size(), p, [&](SweepStitcher::State& s, std::size_t i) { s.start(&frames[i]); });
+}
+
+Stitched stitchFrames(std::vector<PointCloud>&& frames, const StitchParams& p) {
+  Stitched out = stitchAll(frames.size(), p, [&](SweepStitcher::State& s, std::size_t i) {
+    s.start(nullptr, std::move(frames[i]));
+  });
+  frames.clear();
+  return out;
+}
+
 SweepStitcher::SweepStitcher(StitchParams params) : state_(std::make_unique<State>(std::move(params), 2)) {}
 SweepStitcher::~SweepStitcher() = default;
 SweepStitcher::SweepStitcher(SweepStitcher&&) noexcept = default;
@@ -459,7 +475,7 @@ SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
 
 std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const PointCloud& frame) {
   State& s = *state_;
-  s.start(nullptr, &frame);
+  s.start(nullptr, PointCloud(frame));
   std::vector<std::pair<std::size_t, PairRegistration>> done;
   for (; s.reported < s.frames.size() && s.registered[s.reported].load(std::memory_order_acquire);
        ++s.reported)
