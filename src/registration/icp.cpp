@@ -81,9 +81,8 @@ std::vector<Eigen::Vector3d> sourceSamples(const HeightGrid& src, int stride) {
 // One sample q (moved) against the target surface under it, height z and gradient (gx, gy): its
 // residual along the surface normal, trimmed beyond `limit` and off walls steeper than maxSlope,
 // linearised about c (small turns).
-[[gnu::always_inline]] inline void addSample(Normal6& acc, const Eigen::Vector3d& q, double z, double gx,
-                                             double gy, const Eigen::Vector3d& c, double limit,
-                                             double maxSlope2) {
+inline void addSample(Normal6& acc, const Eigen::Vector3d& q, double z, double gx, double gy,
+                      const Eigen::Vector3d& c, double limit, double maxSlope2) {
   ++acc.over;
   const double g2 = gx * gx + gy * gy;
   if (g2 > maxSlope2) {
@@ -150,8 +149,8 @@ double largestMove(const RigidTransform& M, const Eigen::Vector3d& c, double rad
   return (M * c - c).norm() + Eigen::AngleAxisd(M.linear()).angle() * radius;
 }
 
-// Gauss–Newton iterations from result.transform over samples 0 .. n (`sample(i)`, their centre and
-// radius), `equations(T, c)` summing them under T about c; with `finest`, they also give the fit's
+// Gauss–Newton iterations from result.transform over n samples about `centre` (all within `radius`),
+// `equations(T, c)` summing them under T about c; with `finest`, they also give the fit's
 // RMS, overlap and samples. They stop when a step moves no sample by more than `convergence`, or when
 // a step returns to where the one before last was: the trimmed samples then flip between two sets,
 // each giving the other's solution, and no step brings them closer.
@@ -324,7 +323,8 @@ bool CellPoints::plane(double x, double y, const LocalPlaneParams& p, double& he
   const double mx = sx / n, my = sy / n, mz = sz / n;
   const double cxx = sxx - n * mx * mx, cxy = sxy - n * mx * my, cyy = syy - n * my * my;
   const double cxz = sxz - n * mx * mz, cyz = syz - n * my * mz, czz = szz - n * mz * mz;
-  // Points along one line fix no plane: their spread across it must be a thousandth of a cell's.
+  // Points along one line fix no plane: the product of their variances across both axes must be
+  // at least (0.03 cell)⁴.
   const double det = cxx * cyy - cxy * cxy;
   if (!(det > 1e-6 * n * n * cell_ * cell_ * cell_ * cell_)) return false;
   gx = (cxz * cyy - cyz * cxy) / det;
