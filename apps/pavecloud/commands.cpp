@@ -46,6 +46,10 @@ PointCloud readInput(const std::string& file, const ReadOptions& options, const 
   return cloud;
 }
 
+void requireFramePoints(const PointCloud& frame, const std::string& file, const std::string& command) {
+  if (frame.size() < 100) throw Error(command, file, {}, "a frame needs at least 100 points");
+}
+
 std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const ReadOptions& options,
                                    const Globals& globals, const std::string& command,
                                    const std::function<void(std::size_t)>& onFrame) {
@@ -70,7 +74,7 @@ std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const 
   for (std::size_t i = 0; i < files.size(); ++i) {
     if (failed[i]) std::rethrow_exception(failed[i]);
     globals.log() << lines[i];
-    if (frames[i].size() < 100) throw Error(command, files[i], {}, "a frame needs at least 100 points");
+    requireFramePoints(frames[i], files[i], command);
   }
   return frames;
 }

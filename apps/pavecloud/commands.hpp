@@ -34,8 +34,11 @@ PointCloud readInput(const std::string& file, const ReadOptions& options, const 
 // notes.
 std::string readLines(const PointCloud& cloud, const std::string& file);
 
+// Refuses a camera frame of fewer than 100 points (pave::Error of `command`, naming the frame).
+void requireFramePoints(const PointCloud& frame, const std::string& file, const std::string& command);
+
 // A sweep's frames, each read as readInput (side by side, their lines and the first error in order);
-// a frame of fewer than 100 points is refused (pave::Error of `command`, naming the frame).
+// a frame of fewer than 100 points is refused (requireFramePoints).
 // onFrame(i), when given, is called as frame i starts to be read (one call at a time, not in order).
 std::vector<PointCloud> readFrames(const std::vector<std::string>& files, const ReadOptions& options,
                                    const Globals& globals, const std::string& command,

@@ -222,10 +222,10 @@ Followed followSweep(const FollowOptions& o, const StitchParams& params, const R
     FrameWatcher watcher(o, read);
     while (std::optional<Arrival> a = watcher.next()) {
       globals.log() << a->lines;
-      if (a->cloud.size() < 100) throw Error("stitch", a->file, {}, "a frame needs at least 100 points");
+      requireFramePoints(a->cloud, a->file, "stitch");
       out.files.push_back(a->file);
       globals.log() << "stitch: frame " << out.files.size() << " " << out.files.back() << '\n';
-      for (const auto& [i, pair] : stitcher.add(a->cloud)) report(i, pair);
+      for (const auto& [i, pair] : stitcher.add(std::move(a->cloud))) report(i, pair);
     }
   }
   if (out.files.empty()) throw Error("stitch", o.dir, {}, "no frame arrived before the sweep ended");

@@ -596,8 +596,9 @@ public:
   SweepStitcher& operator=(SweepStitcher&&) noexcept;
 
   // The registrations finished since the last call, in frame order, each with its frame's index
-  // (from 1: frame i onto frame i − 1). Throws what the preparation of an earlier frame threw.
-  std::vector<std::pair<std::size_t, PairRegistration>> add(const PointCloud& frame);
+  // (from 1: frame i onto frame i − 1). The stitcher keeps the frame until it is levelled (a caller
+  // done with it moves it in). Throws what the preparation of an earlier frame threw.
+  std::vector<std::pair<std::size_t, PairRegistration>> add(PointCloud frame);
   // Waits for the preparations and registrations in flight; the sections of the frames added. The
   // stitcher then starts a new sweep. Throws without frames, or what a preparation or a registration
   // threw.

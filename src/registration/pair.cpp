@@ -76,11 +76,16 @@ Limits limitsOf(const Frame& source, const Frame& target, const StitchParams& p)
   return {floor, p.maxIcpRms * floor, p.acceptIcpRms * floor, p.maxDistinctIcpRms * floor};
 }
 
-// ICP for this pair: it stops when an update moves no sample by more than StitchParams'
-// icpConvergence floors (and never before IcpParams::convergence).
+// Where ICP stops for a pair of this noise floor: when an update moves no sample by more than
+// StitchParams' icpConvergence floors, and never before `least` (its params' own convergence).
+double convergenceAt(double floor, double least, const StitchParams& p) {
+  return std::max(least, p.icpConvergence * floor);
+}
+
+// ICP for this pair.
 IcpParams icpFor(const Limits& limits, const StitchParams& p) {
   IcpParams icp = p.icp;
-  icp.convergence = std::max(p.icp.convergence, p.icpConvergence * limits.floor);
+  icp.convergence = convergenceAt(limits.floor, p.icp.convergence, p);
   return icp;
 }
 
@@ -495,7 +500,7 @@ RigidTransform refinedOnPoints(const PairRegistration& fit, const Frame& source,
   PointIcpParams refine = p.pointIcp;
   refine.maxDistance = p.pointIcpTrim * fit.noiseFloor;
   refine.plane.maxRoughness = p.pointIcpRoughness * fit.noiseFloor;
-  refine.convergence = std::max(refine.convergence, p.icpConvergence * fit.noiseFloor);
+  refine.convergence = convergenceAt(fit.noiseFloor, refine.convergence, p);
   const IcpResult points = icpOnPoints(source.points, target.points, fit.toPrevious, refine);
   if (points.samples < 6 ||
       cornerDisplacement(points.transform, fit.toPrevious, source.raster.grid) > p.distinctDistance)

@@ -314,7 +314,7 @@ struct SweepStitcher::State {
   StitchParams params;
   // Sized or reserved to kMaxFrames, never moved: the tasks in flight hold references to their
   // elements.
-  std::vector<PointCloud> copies;       // the frames add() was given, each until it is levelled
+  std::vector<PointCloud> copies;       // the frames the stitch owns, each until it is levelled
   std::vector<const PointCloud*> input; // each frame's: its copy, or stitchFrames' own
   std::vector<Frame> frames;
   std::vector<StageTimes> frameTimes, pairTimes; // the preparation's, the registration's
@@ -473,9 +473,9 @@ SweepStitcher::~SweepStitcher() = default;
 SweepStitcher::SweepStitcher(SweepStitcher&&) noexcept = default;
 SweepStitcher& SweepStitcher::operator=(SweepStitcher&&) noexcept = default;
 
-std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(const PointCloud& frame) {
+std::vector<std::pair<std::size_t, PairRegistration>> SweepStitcher::add(PointCloud frame) {
   State& s = *state_;
-  s.start(nullptr, PointCloud(frame));
+  s.start(nullptr, std::move(frame));
   std::vector<std::pair<std::size_t, PairRegistration>> done;
   for (; s.reported < s.frames.size() && s.registered[s.reported].load(std::memory_order_acquire);
        ++s.reported)
