@@ -20,6 +20,10 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(GDAL 3 REQUIRED) # GeoTIFF, GeoJSON, GeoPackage and PNG of the report set
 find_package(fmt 9 REQUIRED) # messages (GCC 12 has no std::format)
+find_package(Threads REQUIRED)
+# `pavecloud batch` over MPI ranks (Open MPI: libopenmpi-dev); without it a batch runs in one process.
+set(MPI_CXX_SKIP_MPICXX ON) # the C API from C++, not the C++ bindings MPI-3 dropped
+find_package(MPI COMPONENTS CXX)
 
 if(PAVE_BUILD_FUZZ)
   # Everything instrumented for coverage and checked by ASan and UBSan; fuzz/ adds the driver.
@@ -51,6 +55,7 @@ set(PAVE_PRECOMPILED <Eigen/Dense> <Eigen/Geometry> <tbb/parallel_for.h> <algori
 target_precompile_headers(pavecloud PRIVATE ${PAVE_PRECOMPILED})
 add_subdirectory(src/synth)
 add_subdirectory(src/eval)
+add_subdirectory(src/batch)
 
 add_executable(pavecloud-cli
   apps/pavecloud/main.cpp
@@ -60,6 +65,7 @@ add_executable(pavecloud-cli
   apps/pavecloud/follow.cpp
   apps/pavecloud/detect.cpp
   apps/pavecloud/survey.cpp
+  apps/pavecloud/batch.cpp
   apps/pavecloud/synth.cpp
   apps/pavecloud/demo.cpp
   apps/pavecloud/eval.cpp
@@ -67,7 +73,7 @@ add_executable(pavecloud-cli
 )
 set_target_properties(pavecloud-cli PROPERTIES OUTPUT_NAME pavecloud)
 target_include_directories(pavecloud-cli PRIVATE ${PROJECT_SOURCE_DIR}/apps/pavecloud)
-target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt TBB::tbb)
+target_link_libraries(pavecloud-cli PRIVATE pave::pavecloud pave::batch pave::synth pave::eval CLI11::CLI11 nlohmann_json::nlohmann_json fmt::fmt TBB::tbb)
 target_compile_definitions(pavecloud-cli PRIVATE PAVE_VERSION="${PROJECT_VERSION}")
 target_compile_options(pavecloud-cli PRIVATE ${PAVE_WARNINGS})
 # CLI11 2.1 is header-only with inline virtual functions: every file that builds a CLI::App compiles

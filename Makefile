@@ -3,9 +3,9 @@ BUILD      ?= build
 JOBS       ?= $(shell nproc)
 CMAKE_ARGS ?=
 
-# Debian packages the library, the command and the tests need.
+# Debian packages the library, the command and the tests need (Open MPI: `pavecloud batch` over ranks).
 DEPS       := cmake g++ make ninja-build libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
-              libgtest-dev libbenchmark-dev libgdal-dev libfmt-dev
+              libgtest-dev libbenchmark-dev libgdal-dev libfmt-dev libopenmpi-dev openmpi-bin
 # For `make test` only: headless Chromium loads the HTML report (that test skips, saying why, when the
 # package cannot be installed).
 TEST_DEPS  := chromium

@@ -15,6 +15,7 @@ set(layers
   "measure"
   "pipeline"
   "report"
+  "batch"
   "eval synth"
   "apps")
 set(rank 0)

@@ -32,8 +32,9 @@ add_executable(pavecloud-tests
   test_report.cpp
   test_report_gis.cpp
   test_report_html.cpp
+  test_batch.cpp
 )
-target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud pave::synth pave::eval GTest::gtest_main)
+target_link_libraries(pavecloud-tests PRIVATE pave::pavecloud pave::batch pave::synth pave::eval GTest::gtest_main)
 target_include_directories(pavecloud-tests PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
 target_compile_options(pavecloud-tests PRIVATE ${PAVE_WARNINGS})
 target_precompile_headers(pavecloud-tests PRIVATE <gtest/gtest.h> ${PAVE_PRECOMPILED})
@@ -46,7 +47,12 @@ file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/paths.hpp CONTENT "// Written b
 #define PAVE_CLI \"$<TARGET_FILE:pavecloud-cli>\"
 #define PAVE_TEST_DATA \"${CMAKE_CURRENT_SOURCE_DIR}/data\"
 #define PAVE_SOURCE_DIR \"${PROJECT_SOURCE_DIR}\"
+#define PAVE_MPIEXEC \"${MPIEXEC_EXECUTABLE}\"
 ")
+# the batch tests run `mpirun -n 2` where it was found
+if(MPI_CXX_FOUND AND MPIEXEC_EXECUTABLE)
+  target_compile_definitions(pavecloud-tests PRIVATE PAVE_HAVE_MPIEXEC)
+endif()
 target_include_directories(pavecloud-tests PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 # tbb::global_control for the thread-count tests
 target_link_libraries(pavecloud-tests PRIVATE TBB::tbb)

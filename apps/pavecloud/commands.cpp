@@ -1,5 +1,5 @@
-// What the subcommands share: the log, --strict, reading a cloud or a sweep's frames, the names of
-// the section files, and the one-line count of distresses.
+// What the subcommands share: the log, --strict, reading a cloud or a sweep's frames, and the
+// one-line count of distresses.
 #include "commands.hpp"
 
 #include <fmt/format.h>
@@ -83,13 +83,6 @@ std::string notRegisteredLine(const std::string& frame, const std::string& previ
                               const std::string& reason, const std::string& section) {
   return "pavecloud: stitch: " + frame + ": not registered onto " + previous + ": " + reason +
          "; a new section starts here" + (section.empty() ? "" : " (" + section + ")") + "\n";
-}
-
-std::string sectionFile(const std::string& output, std::size_t k) {
-  if (k == 0) return output;
-  const std::filesystem::path p(output);
-  return (p.parent_path() / (p.stem().string() + "-" + std::to_string(k + 1) + p.extension().string()))
-      .string();
 }
 
 std::string distressCounts(const std::vector<Distress>& distresses) {

@@ -67,10 +67,6 @@ Followed followSweep(const FollowOptions& options, const StitchParams& params, c
 std::string notRegisteredLine(const std::string& frame, const std::string& previous,
                               const std::string& reason, const std::string& section = {});
 
-// Where section k (from 0) of a split sweep goes: OUTPUT for the first, then OUTPUT's stem with
-// -2, -3 ... (section.ply, section-2.ply).
-std::string sectionFile(const std::string& output, std::size_t k);
-
 // "2 rut(s), 1 pothole(s), 0 crack(s)".
 std::string distressCounts(const std::vector<Distress>& distresses);
 
@@ -104,6 +100,7 @@ void addSynth(CLI::App& app, const Globals& globals);
 void addStitch(CLI::App& app, const Globals& globals);
 void addDetect(CLI::App& app, const Globals& globals);
 void addSurvey(CLI::App& app, const Globals& globals);
+void addBatch(CLI::App& app, const Globals& globals);
 void addDemo(CLI::App& app, const Globals& globals);
 void addEval(CLI::App& app, const Globals& globals);
 void addEvalMeasurements(CLI::App& eval, const Globals& globals); // `eval measurements`, under addEval

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   pave::cli::addStitch(app, globals);
   pave::cli::addDetect(app, globals);
   pave::cli::addSurvey(app, globals);
+  pave::cli::addBatch(app, globals);
   pave::cli::addSynth(app, globals);
   pave::cli::addDemo(app, globals);
   pave::cli::addEval(app, globals);

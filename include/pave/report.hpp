@@ -11,6 +11,7 @@
 #include <functional>
 #include <span>
 #include <string>
+#include <variant>
 #include <vector>
 
 namespace pave {
@@ -24,6 +25,10 @@ namespace pave {
 // predecessor and, if not, why; plus the sections' files, stage times and notes.
 void writePoses(const std::filesystem::path& file, const std::vector<std::string>& frameFiles,
                 const std::vector<std::string>& sectionFiles, const Stitched& stitched);
+
+// Where section k (from 0) of a split sweep goes: OUTPUT for the first, then OUTPUT's stem with
+// -2, -3 ... (section.ply, section-2.ply).
+std::string sectionFile(const std::string& output, std::size_t k);
 
 // A POSES.json read back, in frame order: the transforms, the frame files, and how the frames fall
 // into sections.
@@ -85,10 +90,27 @@ struct IntervalSummary {
 // Where a distress lies along the lane: its centroid's position in Detection::lane, m (for a detection
 // without profiles, from the south-west corner of the distresses' centroids).
 double lanePosition(const Detection& detection, const Distress& distress);
+// The same of a point in the results' world xy (Detection::origin + local).
+double lanePosition(const Detection& detection, const Eigen::Vector2d& world);
+// How far the detection's height raster reaches along the lane (0 without one), m.
+double laneLength(const Detection& detection);
 
 // Intervals of `interval` metres (k·interval ≤ position < (k+1)·interval) that hold a profile or a
 // distress centroid, by position. Throws pave::Error for interval ≤ 0.
 std::vector<IntervalSummary> intervalSummaries(const Detection& detection, double interval = 10);
+
+// A distress as the interval summaries count it.
+struct DistressAlong {
+  double position = 0; // m, along the lane (or the route's chainage)
+  DistressClass cls = DistressClass::Rut;
+  double area = 0, length = 0; // m², m
+  Severity severity = Severity::None;
+};
+// The same from profiles and distresses given by their positions (those of several runs along one
+// lane, at their chainages: pave::batch).
+std::vector<IntervalSummary> intervalSummaries(std::span<const ProfileRuts> profiles,
+                                               std::span<const DistressAlong> distresses,
+                                               double interval = 10);
 
 // ---------------------------------------------------------------------------------------------
 // Tables (CSV: comma separated, a header line, '.' decimals, empty = not measured)
@@ -123,6 +145,27 @@ ReportGrids reportGrids(const PointCloud& input, const Detection& detection);
 
 std::string distressesGeoJson(const PointCloud& input, const Detection& detection);
 std::string distressesGeoPackage(const PointCloud& input, const Detection& detection);
+
+// Polygons with attributes, one layer: what the two above write for one detection, and what a batch
+// writes for the distresses of many (pave::batch). A value is null (not measured) as monostate; a
+// Boolean column takes 0 or 1.
+struct FeatureTable {
+  enum class Type : std::uint8_t { Integer, Integer64, Real, String, Boolean };
+  struct Column {
+    std::string name;
+    Type type = Type::Real;
+  };
+  using Value = std::variant<std::monostate, long long, double, std::string>;
+  struct Row {
+    std::vector<Value> values;            // one per column
+    std::vector<Eigen::Vector2d> outline; // the polygon's ring, open or closed
+  };
+  std::string layer = "distresses";
+  std::vector<Column> columns;
+  std::vector<Row> rows;
+};
+std::string featuresGeoJson(const FeatureTable& table, const Crs& crs);
+std::string featuresGeoPackage(const FeatureTable& table, const Crs& crs);
 std::string gridGeoTiff(const HeightGrid& grid, const Crs& crs, const std::string& description);
 
 // ---------------------------------------------------------------------------------------------
@@ -140,6 +183,25 @@ struct ReportPictures {
 // tables; nothing loaded from the network. Each distress row has the element id "distress-N".
 std::string reportHtml(const PointCloud& input, const Detection& detection, const std::string& inputName,
                        std::span<const IntervalSummary> intervals, const ReportPictures& pictures);
+
+// The page of a set of runs (a batch's report.html): the tallies of its distresses, its runs (each
+// linked to its own page), and per lane the intervals along the chainage.
+struct RunSetPage {
+  std::string title;
+  std::vector<std::pair<std::string, std::string>> meta; // name, value (plain text)
+  struct Tally {
+    std::string cls, severity;
+    std::size_t count = 0;
+    double length = 0, area = 0; // m, m²
+  };
+  std::vector<Tally> tallies;
+  struct Run {
+    std::string id, status, detail, link; // link: its report.html, relative ("" for none)
+  };
+  std::vector<Run> runs;
+  std::vector<std::pair<std::string, std::vector<IntervalSummary>>> lanes; // lane, its intervals
+};
+std::string runSetHtml(const RunSetPage& page);
 
 // ---------------------------------------------------------------------------------------------
 // The whole set

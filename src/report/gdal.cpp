@@ -14,6 +14,7 @@
 #include <atomic>
 #include <memory>
 #include <mutex>
+#include <variant>
 
 namespace pave {
 
@@ -91,13 +92,24 @@ std::unique_ptr<OGRSpatialReference> spatialReference(const Crs& crs) {
   return nullptr;
 }
 
-std::string vectorFile(const char* driverName, const char* extension, const PointCloud& input,
-                       const Detection& d) {
+OGRFieldType fieldType(FeatureTable::Type t) {
+  switch (t) {
+  case FeatureTable::Type::Integer:
+  case FeatureTable::Type::Boolean: return OFTInteger;
+  case FeatureTable::Type::Integer64: return OFTInteger64;
+  case FeatureTable::Type::Real: return OFTReal;
+  case FeatureTable::Type::String: return OFTString;
+  }
+  return OFTString;
+}
+
+std::string vectorFile(const char* driverName, const char* extension, const FeatureTable& table,
+                       const Crs& crs) {
   QuietErrors quiet;
   const MemoryFile file(extension);
   {
     Dataset ds = create(driverName, file.name(), 0, 0, 0, GDT_Unknown);
-    auto srs = spatialReference(input.crs);
+    auto srs = spatialReference(crs);
     // A GeoPackage layer without an SRS gets GeoPackage's "undefined geographic SRS" (srs_id 0):
     // a GIS then reads a local cloud's metres as degrees off 0° N 0° E. Its undefined Cartesian one
     // (srs_id −1, which GDAL gives a local CS of that name) says what a local cloud is.
@@ -110,60 +122,85 @@ std::string vectorFile(const char* driverName, const char* extension, const Poin
     CPLStringList options;
     if (std::string_view(driverName) == "GeoJSON")
       options.SetNameValue("COORDINATE_PRECISION", srs && srs->IsGeographic() ? "9" : "4");
-    OGRLayer* layer = ds->CreateLayer("distresses", srs.get(), wkbPolygon, options.List());
-    if (!layer) QuietErrors::fail("cannot create the distresses layer");
-    const auto field = [&](const char* name, OGRFieldType type) {
-      OGRFieldDefn f(name, type);
-      if (layer->CreateField(&f) != OGRERR_NONE) QuietErrors::fail(std::string("cannot add field ") + name);
-    };
-    field("id", OFTInteger);
-    field("class", OFTString);
-    field("severity", OFTString);
-    const char* reals[] = {"max_depth_m", "mean_depth_m", "area_m2",   "perimeter_m", "length_m",
-                           "width_m",     "diameter_m",   "volume_m3", "rut_depth_m", "centroid_x",
-                           "centroid_y",  "centroid_z",   "position_m"};
-    for (const char* name : reals) field(name, OFTReal);
-    {
-      OGRFieldDefn f("truncated", OFTInteger); // cut by the cloud's border: length, area, volume lower bounds
-      f.SetSubType(OFSTBoolean);
-      if (layer->CreateField(&f) != OGRERR_NONE) QuietErrors::fail("cannot add field truncated");
+    OGRLayer* layer = ds->CreateLayer(table.layer.c_str(), srs.get(), wkbPolygon, options.List());
+    if (!layer) QuietErrors::fail("cannot create the " + table.layer + " layer");
+    for (const FeatureTable::Column& c : table.columns) {
+      OGRFieldDefn f(c.name.c_str(), fieldType(c.type));
+      if (c.type == FeatureTable::Type::Boolean) f.SetSubType(OFSTBoolean);
+      if (layer->CreateField(&f) != OGRERR_NONE) QuietErrors::fail("cannot add field " + c.name);
     }
-    field("points", OFTInteger64);
-    const std::vector<Distress>& list = d.segmentation.distresses;
-    for (std::size_t k = 0; k < list.size(); ++k) {
-      const Distress& x = list[k];
-      const Eigen::Vector3d c = report::toInput(d, x.centroid);
+    for (const FeatureTable::Row& r : table.rows) {
       OGRFeature feature(layer->GetLayerDefn());
-      feature.SetField("id", x.id);
-      feature.SetField("class", std::string(distressClassName(x.cls)).c_str());
-      feature.SetField("severity", std::string(severityName(report::severityOf(d, k))).c_str());
-      const double values[] = {x.maxDepth,        x.meanDepth, x.area,     x.perimeter, x.length, x.width,
-                               x.diameter,        x.volume,    x.rutDepth, c.x(),       c.y(),    c.z(),
-                               lanePosition(d, x)};
-      for (std::size_t f = 0; f < std::size(values); ++f) feature.SetField(reals[f], values[f]);
-      feature.SetField("truncated", x.truncated ? 1 : 0);
-      feature.SetField("points", static_cast<GIntBig>(x.points));
+      for (std::size_t f = 0; f < table.columns.size() && f < r.values.size(); ++f) {
+        const FeatureTable::Value& v = r.values[f];
+        const int field = static_cast<int>(f);
+        if (const auto* i = std::get_if<long long>(&v))
+          feature.SetField(field, static_cast<GIntBig>(*i));
+        else if (const auto* x = std::get_if<double>(&v))
+          feature.SetField(field, *x);
+        else if (const auto* t = std::get_if<std::string>(&v))
+          feature.SetField(field, t->c_str());
+        else
+          feature.SetFieldNull(field);
+      }
       OGRLinearRing ring;
-      for (const Eigen::Vector3d& q : report::outlineInInput(d, x)) ring.addPoint(q.x(), q.y());
+      for (const Eigen::Vector2d& q : r.outline) ring.addPoint(q.x(), q.y());
       ring.closeRings();
       OGRPolygon polygon;
       polygon.addRing(&ring);
       feature.SetGeometry(&polygon);
       if (layer->CreateFeature(&feature) != OGRERR_NONE)
-        QuietErrors::fail("cannot write distress " + std::to_string(x.id));
+        QuietErrors::fail("cannot write feature " + std::to_string(&r - table.rows.data() + 1));
     }
   }
   return file.take();
 }
 
+// The distresses of one detection, with their measurements, in the input's coordinates.
+FeatureTable distressTable(const Detection& d) {
+  using T = FeatureTable::Type;
+  FeatureTable table;
+  table.columns = {{"id", T::Integer}, {"class", T::String}, {"severity", T::String}};
+  const char* reals[] = {"max_depth_m", "mean_depth_m", "area_m2",   "perimeter_m", "length_m",
+                         "width_m",     "diameter_m",   "volume_m3", "rut_depth_m", "centroid_x",
+                         "centroid_y",  "centroid_z",   "position_m"};
+  for (const char* name : reals) table.columns.push_back({name, T::Real});
+  // cut by the cloud's border: length, area, volume lower bounds
+  table.columns.push_back({"truncated", T::Boolean});
+  table.columns.push_back({"points", T::Integer64});
+  const std::vector<Distress>& list = d.segmentation.distresses;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const Distress& x = list[k];
+    const Eigen::Vector3d c = report::toInput(d, x.centroid);
+    FeatureTable::Row& row = table.rows.emplace_back();
+    row.values = {static_cast<long long>(x.id), std::string(distressClassName(x.cls)),
+                  std::string(severityName(report::severityOf(d, k)))};
+    for (double v : {x.maxDepth, x.meanDepth, x.area, x.perimeter, x.length, x.width, x.diameter, x.volume,
+                     x.rutDepth, c.x(), c.y(), c.z(), lanePosition(d, x)})
+      row.values.emplace_back(v);
+    row.values.emplace_back(x.truncated ? 1LL : 0LL);
+    row.values.emplace_back(static_cast<long long>(x.points));
+    for (const Eigen::Vector3d& q : report::outlineInInput(d, x)) row.outline.emplace_back(q.x(), q.y());
+  }
+  return table;
+}
+
 } // namespace
 
 std::string distressesGeoJson(const PointCloud& input, const Detection& d) {
-  return vectorFile("GeoJSON", "geojson", input, d);
+  return featuresGeoJson(distressTable(d), input.crs);
 }
 
 std::string distressesGeoPackage(const PointCloud& input, const Detection& d) {
-  return vectorFile("GPKG", "gpkg", input, d);
+  return featuresGeoPackage(distressTable(d), input.crs);
+}
+
+std::string featuresGeoJson(const FeatureTable& table, const Crs& crs) {
+  return vectorFile("GeoJSON", "geojson", table, crs);
+}
+
+std::string featuresGeoPackage(const FeatureTable& table, const Crs& crs) {
+  return vectorFile("GPKG", "gpkg", table, crs);
 }
 
 std::string gridGeoTiff(const HeightGrid& g, const Crs& crs, const std::string& description) {

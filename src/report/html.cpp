@@ -116,9 +116,12 @@ std::string distressTable(const Detection& d) {
 }
 
 // Rut depth, potholes and cracks by interval along the lane.
-std::string intervalTable(std::span<const IntervalSummary> intervals) {
+std::string intervalTable(std::span<const IntervalSummary> intervals,
+                          const std::string& heading = "Rut depth along the lane",
+                          const std::string& id = "intervals") {
   std::string h =
-      "<h2>Rut depth along the lane</h2>\n<table id=\"intervals\"><tr><th>from, m</th><th>to, m</th>"
+      "<h2>" + escape(heading) + "</h2>\n<table id=\"" + escape(id) +
+      "\"><tr><th>from, m</th><th>to, m</th>"
       "<th>profiles</th><th>left: mean / max straightedge, mm</th><th>left: mean / max wire, mm</th>"
       "<th>left severity</th><th>right: mean / max straightedge, mm</th><th>right: mean / max wire, mm</th>"
       "<th>right severity</th><th>potholes</th><th>pothole area, m&sup2;</th><th>cracks</th>"
@@ -152,15 +155,46 @@ std::string profileTable(const Detection& d) {
   return h;
 }
 
+std::string head(const std::string& title) {
+  return "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+         "<meta name=\"viewport\" content=\"width=device-width\">"
+         "<title>" +
+         escape(title) + "</title><style>" + kStyle + "</style>" + kCheckHead + "</head><body>\n";
+}
+
+std::string tail() {
+  return std::string("<p id=\"page-check\">Page check did not run (scripts off).</p>\n") + kCheckBody +
+         "\n</body></html>\n";
+}
+
 } // namespace
+
+std::string runSetHtml(const RunSetPage& page) {
+  std::string h = head(page.title) + "<h1>" + escape(page.title) + "</h1>\n<table class=\"meta\">\n";
+  for (const auto& [name, value] : page.meta)
+    h += "<tr><th>" + escape(name) + "</th><td>" + escape(value) + "</td></tr>\n";
+  h += "</table>\n<h2>Distresses by class and severity</h2>\n<table id=\"tallies\"><tr><th>class</th>"
+       "<th>severity</th><th>count</th><th>length, m</th><th>area, m&sup2;</th></tr>\n";
+  for (const RunSetPage::Tally& t : page.tallies)
+    h += "<tr class=\"sev-" + escape(t.severity) + "\">" + td(escape(t.cls)) + td(escape(t.severity)) +
+         td(std::to_string(t.count)) + td(num(t.length, 2)) + td(num(t.area, 3)) + "</tr>\n";
+  h += "</table>\n<h2>Units</h2>\n<table id=\"units\"><tr><th>unit</th><th>status</th><th>what</th></tr>\n";
+  for (const RunSetPage::Run& r : page.runs)
+    h += "<tr id=\"unit-" + escape(r.id) + "\">" +
+         td(r.link.empty() ? escape(r.id) : "<a href=\"" + escape(r.link) + "\">" + escape(r.id) + "</a>") +
+         td(escape(r.status)) + "<td style=\"text-align:left\">" + escape(r.detail) + "</td></tr>\n";
+  h += "</table>\n";
+  for (std::size_t k = 0; k < page.lanes.size(); ++k)
+    h += intervalTable(page.lanes[k].second,
+                       "Along the chainage" +
+                           (page.lanes[k].first.empty() ? std::string() : ", lane " + page.lanes[k].first),
+                       "intervals-" + std::to_string(k + 1));
+  return h + tail();
+}
 
 std::string reportHtml(const PointCloud& input, const Detection& d, const std::string& inputName,
                        std::span<const IntervalSummary> intervals, const ReportPictures& pictures) {
-  std::string h = "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-                  "<meta name=\"viewport\" content=\"width=device-width\">"
-                  "<title>pavecloud report: " +
-                  escape(inputName) + "</title><style>" + kStyle + "</style>" + kCheckHead +
-                  "</head><body>\n";
+  std::string h = head("pavecloud report: " + inputName);
   h += runTable(input, d, inputName);
   h += distressTable(d);
   h += "<h2>Maps</h2>\n";
@@ -174,10 +208,7 @@ std::string reportHtml(const PointCloud& input, const Detection& d, const std::s
               "Transverse profiles (heights exaggerated): the wire line over the highest points and, in each "
               "wheel path, the straightedge and the rut depth under it.");
   h += profileTable(d);
-  h += "<p id=\"page-check\">Page check did not run (scripts off).</p>\n";
-  h += kCheckBody;
-  h += "\n</body></html>\n";
-  return h;
+  return h + tail();
 }
 
 } // namespace pave

@@ -21,6 +21,13 @@ nlohmann::json matrixJson(const RigidTransform& T) {
 
 } // namespace
 
+std::string sectionFile(const std::string& output, std::size_t k) {
+  if (k == 0) return output;
+  const std::filesystem::path p(output);
+  return (p.parent_path() / (p.stem().string() + "-" + std::to_string(k + 1) + p.extension().string()))
+      .string();
+}
+
 void writePoses(const std::filesystem::path& file, const std::vector<std::string>& frameFiles,
                 const std::vector<std::string>& sectionFiles, const Stitched& s) {
   nlohmann::json j;

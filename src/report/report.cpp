@@ -48,6 +48,7 @@ nlohmann::json distressList(const Detection& d) {
                     {"diameter_m", x.diameter},
                     {"volume_m3", x.volume},
                     {"rut_depth_m", x.rutDepth},
+                    {"position_m", lanePosition(d, x)},
                     {"points", x.points},
                     {"severity", severityName(d.severity[k])},
                     {"truncated", x.truncated},

@@ -1,6 +1,7 @@
 // Per-interval summaries along the lane: rut depths of the profiles and the distresses by centroid.
 #include "pave/report.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -21,11 +22,36 @@ Eigen::Vector2d laneOrigin(const Detection& d) {
 } // namespace
 
 double lanePosition(const Detection& d, const Distress& x) {
-  const Eigen::Vector2d world = d.origin.head<2>() + x.centroid.head<2>();
+  return lanePosition(d, Eigen::Vector2d(d.origin.head<2>() + x.centroid.head<2>()));
+}
+
+double lanePosition(const Detection& d, const Eigen::Vector2d& world) {
   return (world - laneOrigin(d)).dot(d.lane.along.normalized());
 }
 
+double laneLength(const Detection& d) {
+  const HeightGrid& g = d.grid;
+  if (g.empty()) return 0;
+  double length = 0;
+  for (const double x : {g.x0, g.x0 + g.cols * g.cell})
+    for (const double y : {g.y0, g.y0 + g.rows * g.cell})
+      length = std::max(length, lanePosition(d, Eigen::Vector2d(x, y)));
+  return length;
+}
+
 std::vector<IntervalSummary> intervalSummaries(const Detection& d, double interval) {
+  std::vector<DistressAlong> along;
+  const std::vector<Distress>& list = d.segmentation.distresses;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const Distress& x = list[k];
+    along.push_back({lanePosition(d, x), x.cls, x.area, x.length,
+                     k < d.severity.size() ? d.severity[k] : Severity::None});
+  }
+  return intervalSummaries(d.profiles, along, interval);
+}
+
+std::vector<IntervalSummary> intervalSummaries(std::span<const ProfileRuts> profiles,
+                                               std::span<const DistressAlong> distresses, double interval) {
   if (!(interval > 0) || !std::isfinite(interval))
     throw Error("report", {}, {}, "the summary interval must be positive");
   std::map<long long, IntervalSummary> byIndex;
@@ -38,11 +64,9 @@ std::vector<IntervalSummary> intervalSummaries(const Detection& d, double interv
   };
   RutSummaryParams summary;
   summary.interval = interval;
-  for (const RutInterval& r : rutSummaries(d.profiles, summary)) slot(0.5 * (r.begin + r.end)).rutDepth = r;
-  const std::vector<Distress>& list = d.segmentation.distresses;
-  for (std::size_t k = 0; k < list.size(); ++k) {
-    const Distress& x = list[k];
-    IntervalSummary& s = slot(lanePosition(d, x));
+  for (const RutInterval& r : rutSummaries(profiles, summary)) slot(0.5 * (r.begin + r.end)).rutDepth = r;
+  for (const DistressAlong& x : distresses) {
+    IntervalSummary& s = slot(x.position);
     if (x.cls == DistressClass::Rut) ++s.ruts;
     if (x.cls == DistressClass::Pothole) {
       ++s.potholes;
@@ -52,10 +76,9 @@ std::vector<IntervalSummary> intervalSummaries(const Detection& d, double interv
       ++s.cracks;
       s.crackLength += x.length;
     }
-    const Severity v = k < d.severity.size() ? d.severity[k] : Severity::None;
-    s.low += v == Severity::Low;
-    s.moderate += v == Severity::Moderate;
-    s.high += v == Severity::High;
+    s.low += x.severity == Severity::Low;
+    s.moderate += x.severity == Severity::Moderate;
+    s.high += x.severity == Severity::High;
   }
   std::vector<IntervalSummary> out;
   for (auto& [k, s] : byIndex) out.push_back(s);
