@@ -6,9 +6,11 @@ CMAKE_ARGS ?=
 # Debian packages the library, the command and the tests need (Open MPI: `pavecloud batch` over ranks).
 DEPS       := cmake g++ make ninja-build libeigen3-dev libnanoflann-dev libcli11-dev nlohmann-json3-dev libtbb-dev \
               libgtest-dev libbenchmark-dev libgdal-dev libfmt-dev libopenmpi-dev openmpi-bin
-# For `make test` only: headless Chromium loads the HTML report (that test skips, saying why, when the
-# package cannot be installed).
+# For `make test` only: headless Chromium loads the HTML report, and a PostgreSQL 15 + PostGIS 3 server
+# that a test starts takes a batch's tables (each test skips, saying why, when its package cannot be
+# installed).
 TEST_DEPS  := chromium
+DB_DEPS    := postgresql-15-postgis-3
 # Extra packages for `make bench` (baselines) and `make fuzz` (libFuzzer).
 BENCH_DEPS := $(DEPS) libopen3d-dev
 FUZZ_DEPS  := $(DEPS) clang libclang-rt-14-dev
@@ -50,6 +52,7 @@ demo: deps $(BUILD)/CMakeCache.txt
 
 test: build
 	$(call install_missing,$(TEST_DEPS)) || echo "chromium could not be installed: the HTML report test will skip"
+	$(call install_missing,$(DB_DEPS)) || echo "PostGIS could not be installed: the batch database test will skip"
 	cd $(BUILD) && ctest --output-on-failure -j $(JOBS) --timeout 600
 
 bench:

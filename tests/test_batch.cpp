@@ -7,6 +7,7 @@
 
 #include "pave/batch.hpp"
 
+#include <fmt/format.h>
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -15,7 +16,9 @@
 #include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -345,3 +348,131 @@ TEST_F(BatchRun, ARankKilledMidwayAndTheJobRunAgainLosesNothingAndDoesNothingTwi
 }
 
 } // namespace
+
+// ---- PostGIS ----------------------------------------------------------------------------------------
+
+// A PostgreSQL server of its own in a scratch folder (a socket there, no TCP), as the `postgres` user
+// when run as root; stopped when done.
+class PostgresServer {
+public:
+  explicit PostgresServer(const fs::path& dir) : dir_(dir / "pg") {
+    for (const char* v : {"15", "16", "17", "14", "13"})
+      if (fs::exists(fs::path("/usr/lib/postgresql") / v / "bin" / "initdb")) {
+        bin_ = fs::path("/usr/lib/postgresql") / v / "bin";
+        share_ = fs::path("/usr/share/postgresql") / v;
+        break;
+      }
+    if (bin_.empty()) {
+      why_ = "PostgreSQL is not installed (Debian postgresql-15-postgis-3)";
+      return;
+    }
+    if (!fs::exists(share_ / "extension" / "postgis.control")) {
+      why_ = "PostGIS is not installed (Debian postgresql-15-postgis-3)";
+      return;
+    }
+    fs::create_directories(dir_);
+    as_ = ::geteuid() == 0 ? "runuser -u postgres -- " : "";
+    if (!as_.empty() && shell("chown postgres " + dir_.string()) != 0) {
+      why_ = "cannot hand the server's folder to the postgres user";
+      return;
+    }
+    if (shell(as_ + (bin_ / "initdb").string() + " -D " + (dir_ / "data").string() +
+              " -A trust -U postgres > " + (dir_ / "initdb.log").string() + " 2>&1") != 0 ||
+        shell(as_ + (bin_ / "pg_ctl").string() + " -D " + (dir_ / "data").string() + " -o \"-k " +
+              dir_.string() + " -p 54329 -c listen_addresses=''\" -l " + (dir_ / "server.log").string() +
+              " -w start > /dev/null") != 0) {
+      why_ = "the server did not start: " + slurp(dir_ / "initdb.log") + slurp(dir_ / "server.log");
+      return;
+    }
+    started_ = true;
+  }
+  ~PostgresServer() {
+    if (started_)
+      shell(as_ + (bin_ / "pg_ctl").string() + " -D " + (dir_ / "data").string() +
+            " -m immediate stop > /dev/null");
+  }
+  PostgresServer(const PostgresServer&) = delete;
+  PostgresServer& operator=(const PostgresServer&) = delete;
+
+  const std::string& whyNot() const { return why_; }
+  bool sql(const std::string& database, const std::string& statement) const {
+    return shell(as_ + (bin_ / "psql").string() + " -q -h " + dir_.string() + " -p 54329 -U postgres -d " +
+                 database + " -c \"" + statement + "\" > /dev/null") == 0;
+  }
+  std::string connection(const std::string& database) const {
+    return "PG:dbname=" + database + " host=" + dir_.string() + " port=54329 user=postgres";
+  }
+
+private:
+  fs::path dir_, bin_, share_;
+  std::string as_, why_;
+  bool started_ = false;
+};
+
+// Each row of a table as "unit|section|id|chainage" (or the first columns given), sorted.
+std::vector<std::string> tableRows(const std::string& connection, const std::string& query) {
+  std::vector<std::string> out;
+  GDALAllRegister();
+  GDALDataset* ds =
+      static_cast<GDALDataset*>(GDALOpenEx(connection.c_str(), GDAL_OF_VECTOR, nullptr, nullptr, nullptr));
+  if (!ds) return out;
+  if (OGRLayer* r = ds->ExecuteSQL(query.c_str(), nullptr, nullptr)) {
+    for (auto& f : *r) {
+      std::string row;
+      for (int i = 0; i < f->GetFieldCount(); ++i) row += std::string(i ? "|" : "") + f->GetFieldAsString(i);
+      out.push_back(row);
+    }
+    ds->ReleaseResultSet(r);
+  }
+  GDALClose(ds);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST_F(BatchRun, PostGisTablesHoldTheMergedDistressesAndARerunReplacesTheirRows) {
+  const Scratch dir;
+  const PostgresServer server(dir.path());
+  if (!server.whyNot().empty()) GTEST_SKIP() << server.whyNot();
+  ASSERT_TRUE(server.sql("postgres", "CREATE DATABASE survey"));
+  ASSERT_TRUE(server.sql("survey", "CREATE EXTENSION postgis"));
+  ASSERT_TRUE(server.sql("postgres", "CREATE DATABASE plain")); // no PostGIS
+  fs::copy(one(), dir / "out", fs::copy_options::recursive);    // every unit done: only the writing runs
+  const std::string run = "batch " + manifest().string() + " -o " + (dir / "out").string() + " --db \"";
+
+  const pave::test::CliRun refused = pavecloud(run + server.connection("plain") + "\"", dir);
+  EXPECT_NE(refused.status, 0);
+  EXPECT_NE(refused.err.find("no PostGIS"), std::string::npos) << refused.err;
+
+  // The geojson's distresses, as the table's rows must read.
+  std::vector<std::string> expected;
+  const json geo = json::parse(slurp(one() / "distresses.geojson"));
+  for (const json& f : geo["features"]) {
+    const json& p = f["properties"];
+    expected.push_back(fmt::format("{}|{}|{}|{:.3f}", p["unit"].get<std::string>(), p["section"].get<int>(),
+                                   p["id"].get<int>(), p["chainage_m"].get<double>()));
+  }
+  std::sort(expected.begin(), expected.end());
+  const std::string rows =
+      "SELECT unit, section, id, round(chainage_m::numeric, 3) FROM pavecloud_distresses";
+  for (int pass = 0; pass < 2; ++pass) { // a rerun replaces every unit's rows: the same rows, none twice
+    const pave::test::CliRun r = pavecloud(run + server.connection("survey") + "\"", dir);
+    EXPECT_EQ(r.status, 1) << r.err; // the bad unit
+    std::vector<std::string> got = tableRows(server.connection("survey"), rows);
+    for (std::string& g : got) { // numeric's text may carry trailing zeros off
+      const double c = std::stod(g.substr(g.rfind('|') + 1));
+      g = g.substr(0, g.rfind('|') + 1) + fmt::format("{:.3f}", c);
+    }
+    EXPECT_EQ(got, expected) << "pass " << pass;
+    EXPECT_EQ(
+        tableRows(server.connection("survey"), "SELECT count(*) FROM pavecloud_intervals WHERE unit = 'bad'"),
+        std::vector<std::string>{"0"});
+    EXPECT_EQ(
+        tableRows(server.connection("survey"),
+                  "SELECT count(*) FROM pavecloud_distresses WHERE NOT ST_IsValid(geom) OR geom IS NULL"),
+        std::vector<std::string>{"0"});
+  }
+  const std::vector<std::string> intervals = tableRows(
+      server.connection("survey"), "SELECT unit, lane, begin_m FROM pavecloud_intervals WHERE unit = 'c1'");
+  ASSERT_FALSE(intervals.empty());
+  EXPECT_EQ(intervals.front().substr(0, 7), "c1|L2|1"); // at its chainage, 108 m on
+}

@@ -50,6 +50,9 @@ void addBatch(CLI::App& app, const Globals& globals) {
       ->required();
   cmd->add_option("--interval", opt->params.interval, "m, length of the merged intervals along the chainage")
       ->capture_default_str();
+  cmd->add_option(
+      "--db", opt->params.database,
+      "also write the merged distresses and intervals into PostGIS tables: PG:\"dbname=... host=...\"");
   addChoice(*cmd, "--method", opt->params.unit.sweep.stitch.method, kRegistrationMethods,
             "registration of the sweeps, as pavecloud stitch --method");
   addStrictFlag(*cmd, opt->params.unit.read);

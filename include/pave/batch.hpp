@@ -119,11 +119,22 @@ std::vector<std::filesystem::path> writeMergedProducts(const Manifest& manifest,
                                                        const std::vector<JournalEntry>& journal,
                                                        double interval = 10);
 
+// The same distresses and, per unit, its intervals along the chainage into PostGIS tables
+// (pavecloud_distresses keyed by unit, section and id; pavecloud_intervals by unit, lane and begin_m),
+// through GDAL's PostgreSQL driver (`connection`: "PG:dbname=... host=..."): the tables made where
+// missing, a column added where the manifest has a new key; each unit in one transaction that first
+// deletes its rows, so a rerun replaces them and never adds them twice; a unit failed loses its rows.
+// Throws pave::Error naming the database (its password left out) when it cannot connect, has no
+// PostGIS, or refuses a statement.
+void writeDatabase(const Manifest& manifest, const std::filesystem::path& dir,
+                   const std::vector<JournalEntry>& journal, double interval, const std::string& connection);
+
 // ==== The run ====================================================================================
 
 struct BatchParams {
   UnitParams unit;
   double interval = 10; // m, along the chainage
+  std::string database; // "PG:..." to write the distresses and intervals into PostGIS too ("" none)
 };
 
 struct BatchRun {
@@ -137,9 +148,9 @@ struct BatchRun {
 
 // Runs every unit of the manifest that the journal in `dir` does not show done, handed out one at
 // a time to whichever rank is free (rank 0 runs units too, beside handing them out), appends each
-// to the journal as it ends, then writes the merged products. Started by mpirun (and built with
-// MPI), it runs over the job's ranks; else in this process. `log(line)` gets a line per unit ended,
-// on the root. Throws pave::Error when `dir` cannot be made or the journal is unreadable.
+// to the journal as it ends, then writes the merged products (and the database, writeDatabase). Started by
+// mpirun (and built with MPI), it runs over the job's ranks; else in this process. `log(line)` gets a line
+// per unit ended, on the root. Throws pave::Error when `dir` cannot be made or the journal is unreadable.
 BatchRun runBatch(const Manifest& manifest, const std::filesystem::path& dir, const BatchParams& params = {},
                   const std::function<void(const std::string&)>& log = {});
 

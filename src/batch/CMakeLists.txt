@@ -7,12 +7,14 @@ add_library(pavecloud-batch STATIC
   journal.cpp
   sha256.cpp
   unit.cpp
+  results.cpp
   merge.cpp
+  db.cpp
   run.cpp
 )
 add_library(pave::batch ALIAS pavecloud-batch)
 target_include_directories(pavecloud-batch PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(pavecloud-batch PUBLIC pave::pavecloud PRIVATE nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)
+target_link_libraries(pavecloud-batch PUBLIC pave::pavecloud PRIVATE nlohmann_json::nlohmann_json fmt::fmt Threads::Threads GDAL::GDAL)
 if(MPI_CXX_FOUND)
   target_link_libraries(pavecloud-batch PRIVATE MPI::MPI_CXX)
   target_compile_definitions(pavecloud-batch PRIVATE PAVE_HAVE_MPI)

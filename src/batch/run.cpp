@@ -229,6 +229,7 @@ BatchRun runBatch(const Manifest& manifest, const fs::path& dir, const BatchPara
   for (JournalEntry& e : ledger.take()) record(std::move(e));
   if (failure) std::rethrow_exception(failure);
   writeMergedProducts(manifest, dir, journal, params.interval);
+  if (!params.database.empty()) writeDatabase(manifest, dir, journal, params.interval, params.database);
   return run;
 }
 
