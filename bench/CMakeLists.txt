@@ -38,3 +38,8 @@ pave_table_bench(pavecloud-bench-uav bench_uav.cpp)
 # Default detection on real scans with truth and on each sensor's synthetic patches (issue 14).
 pave_table_bench(pavecloud-bench-real bench_real.cpp)
 target_compile_definitions(pavecloud-bench-real PRIVATE PAVE_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# pavecloud batch in one process and on two MPI ranks, and its scheduling overhead (issue 17).
+pave_table_bench(pavecloud-bench-batch bench_batch.cpp)
+target_link_libraries(pavecloud-bench-batch PRIVATE pave::batch nlohmann_json::nlohmann_json fmt::fmt)
+target_compile_definitions(pavecloud-bench-batch PRIVATE PAVE_CLI="$<TARGET_FILE:pavecloud-cli>"
+                           PAVE_MPIEXEC="${MPIEXEC_EXECUTABLE}")

@@ -154,6 +154,11 @@ BatchRun runBatch(const Manifest& manifest, const fs::path& dir, const BatchPara
     fs::create_directories(dir, ec);
     if (ec) throw Error("batch", dir.string(), {}, "cannot create the directory: " + ec.message());
     journal = readJournal(journalFile);
+    // What a run that was killed left of the units it was running (no unit runs yet).
+    for (const fs::directory_entry& e : fs::directory_iterator(dir))
+      if (const std::string name = e.path().filename().string();
+          name.front() == '.' && name.find(".partial-") != std::string::npos)
+        fs::remove_all(e.path(), ec);
     const std::map<std::string, bool> done = doneById(journal);
     for (std::size_t k = 0; k < manifest.units.size(); ++k) {
       const auto it = done.find(manifest.units[k].id);

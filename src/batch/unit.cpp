@@ -97,12 +97,9 @@ JournalEntry runUnit(const BatchUnit& unit, const fs::path& dir, const UnitParam
   JournalEntry entry;
   entry.id = unit.id;
   const fs::path target = dir / unit.id;
-  const std::string hidden = "." + unit.id + ".partial-";
   std::error_code ec;
-  // What an earlier run that was killed left of this unit.
-  for (const fs::directory_entry& e : fs::directory_iterator(dir, ec))
-    if (e.path().filename().string().rfind(hidden, 0) == 0) fs::remove_all(e.path(), ec);
-  const fs::path partial = dir / (hidden + std::to_string(::getpid()));
+  const fs::path partial = dir / ("." + unit.id + ".partial-" + std::to_string(::getpid()));
+  fs::remove_all(partial, ec); // a process of this pid before (runBatch removes every other)
   try {
     fs::create_directories(partial);
     nlohmann::json notes = nlohmann::json::array();
