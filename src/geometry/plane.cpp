@@ -100,17 +100,28 @@ RobustPlane fitBisquarePlane(std::span<const double> x, std::span<const double> 
   std::vector<double> w(n, 1.0), residual(n), scratch(n);
   const auto prior = [&](std::size_t i) { return weights.empty() ? 1.0 : weights[i]; };
   Eigen::Vector3d coef = Eigen::Vector3d::Zero();
-  bool have = false;
+  bool have = false, scaled = true;
+  // The robust σ of the residuals of the fit `coef` (the median of their absolute values).
+  const auto takeScale = [&] {
+    for (std::size_t i = 0; i < n; ++i) scratch[i] = std::abs(residual[i]);
+    out.scale = std::max(1.4826 * upperMedian(scratch), p.minScale);
+    scaled = true;
+  };
   for (int it = 0; it <= p.maxIterations; ++it) {
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    // The normal equations of the weighted fit to (1, dx, dy): the lower triangle LDLT reads, each
+    // sum as (w·r_j)·r_k.
+    double s00 = 0, s10 = 0, s20 = 0, s11 = 0, s21 = 0, s22 = 0, b0 = 0, b1 = 0, b2 = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const double wi = w[i] * prior(i);
       if (wi <= 0) continue;
-      const Eigen::Vector3d r(1, x[i] - out.centre.x(), y[i] - out.centre.y());
-      A.noalias() += wi * r * r.transpose();
-      b += wi * z[i] * r;
+      const double dx = x[i] - out.centre.x(), dy = y[i] - out.centre.y();
+      const double wx = wi * dx, wy = wi * dy, wz = wi * z[i];
+      s00 += wi, s10 += wx, s20 += wy, s11 += wx * dx, s21 += wy * dx, s22 += wy * dy;
+      b0 += wz, b1 += wz * dx, b2 += wz * dy;
     }
+    Eigen::Matrix3d A;
+    A << s00, s10, s20, s10, s11, s21, s20, s21, s22;
+    const Eigen::Vector3d b(b0, b1, b2);
     Eigen::LDLT<Eigen::Matrix3d> ldlt(A);
     if (ldlt.info() != Eigen::Success || std::abs(ldlt.vectorD().minCoeff()) < 1e-12 * A.trace()) break;
     const Eigen::Vector3d next = ldlt.solve(b);
@@ -121,19 +132,20 @@ RobustPlane fitBisquarePlane(std::span<const double> x, std::span<const double> 
     out.iterations = it;
     for (std::size_t i = 0; i < n; ++i)
       residual[i] = z[i] - (coef[0] + coef[1] * (x[i] - out.centre.x()) + coef[2] * (y[i] - out.centre.y()));
-    for (std::size_t i = 0; i < n; ++i) scratch[i] = std::abs(residual[i]);
-    out.scale = std::max(1.4826 * upperMedian(scratch), p.minScale);
+    scaled = false;
     if (converged) break;
     if (it < p.l1Iterations) { // least absolute deviations first: a start the outliers do not pull
       for (std::size_t i = 0; i < n; ++i) w[i] = 1 / std::max(std::abs(residual[i]), p.minScale);
-      continue;
+      continue; // no σ: only the bisquare weighs by it, and the fit returned reports it
     }
+    takeScale();
     const double cut = p.tuning * out.scale;
     for (std::size_t i = 0; i < n; ++i) {
       const double u = residual[i] / cut;
       w[i] = std::abs(u) < 1 ? (1 - u * u) * (1 - u * u) : 0.0;
     }
   }
+  if (!scaled) takeScale();
   out.coefficients = coef;
   out.valid = have;
   return out;
