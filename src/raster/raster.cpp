@@ -130,6 +130,9 @@ public:
       return false;
     nb.clear();
     float lo = INFINITY, hi = -INFINITY;
+    // Neighbours further than (just under) spikeMinDeviation below and above the cell.
+    const double z = base_[k], near = p_.spikeMinDeviation * (1 - 1e-6);
+    std::size_t below = 0, above = 0;
     for (int dr = -w_; dr <= w_; ++dr)
       for (int dc = -w_; dc <= w_; ++dc) {
         if ((dr == 0 && dc == 0) || !grid_.inside(row + dr, c + dc)) continue;
@@ -138,12 +141,19 @@ public:
         nb.push_back(v);
         lo = std::min(lo, v);
         hi = std::max(hi, v);
+        below += v < z - near;
+        above += v > z + near;
       }
     // The median lies within [lo, hi], so a cell within spikeMinDeviation of both ends cannot
     // fail the test: skip the sorting for it (nearly every cell of real pavement).
     if (!(base_[k] > lo + p_.spikeMinDeviation || base_[k] < hi - p_.spikeMinDeviation)) return false;
     if (nb.size() < 4) return false;
-    const auto mid = nb.begin() + static_cast<std::ptrdiff_t>(nb.size() / 2);
+    // Nor can a cell whose median neighbour (the upper one, sorted[n / 2]) lies within `near` of it:
+    // fewer than n / 2 + 1 neighbours below it by more, and fewer than n − n / 2 above (a road's
+    // cross fall or a kerb's edge in the window, where the ends alone do not tell).
+    const std::size_t m = nb.size() / 2;
+    if (below < m + 1 && above < nb.size() - m) return false;
+    const auto mid = nb.begin() + static_cast<std::ptrdiff_t>(m);
     std::nth_element(nb.begin(), mid, nb.end());
     const float median = *mid;
     dev.clear();
