@@ -3,6 +3,7 @@
 // them too, with no unit done twice and none lost (the journal shows it); a bad unit is reported and
 // the rest finish. Oracles: the run in one process; FIPS 180-4's SHA-256 examples; the units' own
 // report.json files (what the merged products must add up to).
+#include "browser.hpp"
 #include "cli_run.hpp"
 
 #include "pave/batch.hpp"
@@ -258,6 +259,20 @@ TEST_F(BatchRun, OneProcessRunsEveryUnitReportsTheBadOneAndMergesByChainage) {
   EXPECT_NE(csv.find("\nL1,100.000,110.000,"), std::string::npos) << csv;
   EXPECT_NE(csv.find("\nL2,110.000,120.000,"), std::string::npos) << csv;
   EXPECT_NE(slurp(one() / "report.html").find("href=\"s1/report.html\""), std::string::npos);
+}
+
+TEST_F(BatchRun, MergedPageLoadsInHeadlessChromiumWithEveryUnitAndNoConsoleMessage) {
+  if (pave::test::chromium().empty()) GTEST_SKIP() << pave::test::kNoChromium;
+  const Scratch dir;
+  const pave::test::LoadedPage page = pave::test::loadPage(one() / "report.html", dir.path());
+  ASSERT_EQ(page.status, 0) << page.log;
+  EXPECT_NE(page.dom.find("data-images=\"0\" data-images-ok=\"0\" data-errors=\"0\""), std::string::npos)
+      << page.dom.substr(0, 2000);
+  for (const char* id : {"s1", "r1", "bad", "c1", "c2"})
+    EXPECT_NE(page.dom.find(std::string("id=\"unit-") + id + "\""), std::string::npos) << id;
+  for (const char* table : {"id=\"tallies\"", "id=\"intervals-1\"", "id=\"intervals-2\""})
+    EXPECT_NE(page.dom.find(table), std::string::npos) << table;
+  EXPECT_EQ(page.log.find(":CONSOLE"), std::string::npos) << page.log;
 }
 
 TEST_F(BatchRun, ARerunDoesOnlyWhatIsNotDone) {

@@ -5,6 +5,7 @@
 #include "pave/pipeline.hpp"
 #include "pave/report.hpp"
 
+#include "browser.hpp"
 #include "cli_run.hpp"
 #include "report_patch.hpp"
 
@@ -24,19 +25,8 @@ std::string slurp(const std::filesystem::path& file) {
   return s.str();
 }
 
-// The Chromium command, or empty when it is not installed.
-std::string chromium() {
-  for (const char* path : {"/usr/bin/chromium", "/usr/bin/chromium-browser"})
-    if (std::filesystem::exists(path)) return path;
-  return {};
-}
-
 TEST(ReportHtml, LoadsInHeadlessChromiumWithoutConsoleMessagesAndShowsEveryDistress) {
-  const std::string browser = chromium();
-  if (browser.empty())
-    GTEST_SKIP()
-        << "headless Chromium is not installed (Debian package chromium, which `make test` installs; "
-           "it could not be installed here): the HTML report was not loaded in a browser";
+  if (pave::test::chromium().empty()) GTEST_SKIP() << pave::test::kNoChromium;
   pave::test::Scratch dir;
   const pave::test::PotholePatch patch = pave::test::potholePatch();
   const pave::Detection d = pave::detectDistresses(patch.cloud);
@@ -47,24 +37,18 @@ TEST(ReportHtml, LoadsInHeadlessChromiumWithoutConsoleMessagesAndShowsEveryDistr
   // Self-contained: nothing for the browser to fetch.
   for (const char* remote : {"src=\"http", "href=\"http", "url(", "src=\"//"})
     EXPECT_EQ(html.find(remote), std::string::npos) << remote;
-  const std::string common = browser +
-                             " --headless --disable-gpu --no-sandbox --hide-scrollbars --user-data-dir=" +
-                             (dir / "profile").string() + " ";
+  const std::string common = pave::test::chromiumCommand(dir.path());
   const std::string url = "file://" + (dir / "report.html").string();
-  const std::string dom = (dir / "dom.html").string(), log = (dir / "chromium.log").string();
-  ASSERT_EQ(std::system((common + "--enable-logging=stderr --v=0 --virtual-time-budget=5000 --dump-dom " +
-                         url + " >" + dom + " 2>" + log)
-                            .c_str()),
-            0)
-      << slurp(log);
-  const std::string page = slurp(dom);
+  const pave::test::LoadedPage loaded = pave::test::loadPage(dir / "report.html", dir.path());
+  ASSERT_EQ(loaded.status, 0) << loaded.log;
+  const std::string& page = loaded.dom;
   // The page's own check ran at load: every picture decoded, no script error.
   EXPECT_NE(page.find("data-images=\"3\" data-images-ok=\"3\" data-errors=\"0\""), std::string::npos)
       << page.substr(0, 2000);
   for (const pave::Distress& x : d.segmentation.distresses)
     EXPECT_NE(page.find("id=\"distress-" + std::to_string(x.id) + "\""), std::string::npos) << x.id;
   // Chromium logs every console message (log, warning, error, uncaught exception) as CONSOLE.
-  EXPECT_EQ(slurp(log).find(":CONSOLE"), std::string::npos) << slurp(log);
+  EXPECT_EQ(loaded.log.find(":CONSOLE"), std::string::npos) << loaded.log;
   const std::string shot = (dir / "screenshot.png").string();
   ASSERT_EQ(
       std::system(
