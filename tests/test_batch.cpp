@@ -46,11 +46,21 @@ void write(const fs::path& file, const std::string& text) { std::ofstream(file, 
 
 // ---- SHA-256, manifest, journal -----------------------------------------------------------------
 
-TEST(Batch, Sha256GivesTheFips180ExamplesDigests) {
-  EXPECT_EQ(pave::sha256(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
-  EXPECT_EQ(pave::sha256("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
-  EXPECT_EQ(pave::sha256("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
-            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+TEST(Batch, Sha256GivesTheFips180ExamplesDigestsWithAndWithoutTheShaExtensions) {
+  for (const bool portable : {true, false}) {
+    EXPECT_EQ(pave::sha256("", portable), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+    EXPECT_EQ(pave::sha256("abc", portable),
+              "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    EXPECT_EQ(pave::sha256("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq", portable),
+              "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+    EXPECT_EQ(pave::sha256(std::string(1000000, 'a'), portable),
+              "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+  }
+  // Bytes of every value, of lengths around the block's 64 and its padding's 56: both ways agree.
+  std::string bytes;
+  for (int i = 0; i < 300; ++i) bytes += static_cast<char>((i * 131 + 7) % 256);
+  for (const std::size_t n : {55u, 56u, 63u, 64u, 65u, 119u, 120u, 128u, 300u})
+    EXPECT_EQ(pave::sha256(bytes.substr(0, n), true), pave::sha256(bytes.substr(0, n), false)) << n;
   const Scratch dir;
   write(dir / "a", std::string(1000000, 'a')); // read in 64 KiB pieces: blocks cross the reads
   EXPECT_EQ(pave::sha256File(dir / "a"), "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");

@@ -89,9 +89,11 @@ JournalEntry journalEntry(const std::string& line); // the reverse; throws pave:
 std::vector<JournalEntry> readJournal(const std::filesystem::path& file);
 void appendJournal(const std::filesystem::path& file, const JournalEntry& entry);
 
-// The SHA-256 of a file's bytes, in hex (FIPS 180-4). Throws pave::Error when it cannot be read.
+// The SHA-256 of a file's bytes, in hex (FIPS 180-4), with the processor's SHA extensions where it
+// has them. Throws pave::Error when it cannot be read.
 std::string sha256File(const std::filesystem::path& file);
-std::string sha256(std::string_view bytes);
+// Of bytes; `portable`: without the SHA extensions (the same digest).
+std::string sha256(std::string_view bytes, bool portable = false);
 
 // ==== One unit ===================================================================================
 
