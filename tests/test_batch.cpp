@@ -14,8 +14,10 @@
 #include <nlohmann/json.hpp>
 #include <ogrsf_frmts.h>
 
+#include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -124,6 +126,24 @@ TEST(Batch, JournalReadsBackWhatItAppendedAndLeavesOutATornLastLine) {
   } catch (const pave::Error& e) {
     EXPECT_EQ(e.place(), "line 2");
   }
+}
+
+TEST(Batch, ASecondBatchIntoTheSameFolderIsRefusedWhileTheFirstRuns) {
+  const Scratch dir;
+  write(dir / "m.json", R"({"units": [{"id": "a", "cloud": "absent.las"}]})");
+  fs::create_directories(dir / "out");
+  const int held = ::open((dir / "out" / ".lock").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_EQ(::flock(held, LOCK_EX), 0); // as a batch running into it holds it
+  const pave::test::CliRun refused =
+      pavecloud("batch " + (dir / "m.json").string() + " -o " + (dir / "out").string(), dir);
+  EXPECT_EQ(refused.status, 1);
+  EXPECT_NE(refused.err.find("another pavecloud batch is writing into this folder"), std::string::npos)
+      << refused.err;
+  EXPECT_FALSE(fs::exists(dir / "out" / "journal.jsonl"));
+  ::close(held); // the first ends: the next runs
+  const pave::test::CliRun next =
+      pavecloud("batch " + (dir / "m.json").string() + " -o " + (dir / "out").string(), dir);
+  EXPECT_NE(next.err.find("1 of 1 unit(s) failed (a)"), std::string::npos) << next.err;
 }
 
 // ---- The command, in one process and over MPI ranks -----------------------------------------------

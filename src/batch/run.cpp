@@ -8,9 +8,15 @@
 #include <mpi.h>
 #endif
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <deque>
 #include <exception>
 #include <map>
@@ -53,6 +59,28 @@ private:
   std::mutex mutex_;
   std::deque<std::size_t> todo_;
   std::deque<JournalEntry> ended_;
+};
+
+// One batch at a time writes into a folder: an exclusive lock on DIR/.lock for the run (released
+// by the system when the process ends, however it ends).
+class FolderLock {
+public:
+  explicit FolderLock(const fs::path& dir) {
+    const fs::path file = dir / ".lock";
+    fd_ = ::open(file.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0)
+      throw Error("batch", file.string(), {}, std::string("cannot open the lock: ") + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw Error("batch", dir.string(), {}, "another pavecloud batch is writing into this folder");
+    }
+  }
+  ~FolderLock() { ::close(fd_); }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+private:
+  int fd_ = -1;
 };
 
 // mpirun (Open MPI, MPICH, any PMIx launcher) says so in the environment of the processes it starts.
@@ -146,6 +174,7 @@ BatchRun runBatch(const Manifest& manifest, const fs::path& dir, const BatchPara
   if (startedByMpirun() && log) log("batch: this build has no MPI: every unit runs in this process");
 #endif
   std::exception_ptr failure;
+  std::optional<FolderLock> lock;
   std::vector<JournalEntry> journal;
   const fs::path journalFile = dir / "journal.jsonl";
   std::deque<std::size_t> todo;
@@ -153,6 +182,7 @@ BatchRun runBatch(const Manifest& manifest, const fs::path& dir, const BatchPara
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw Error("batch", dir.string(), {}, "cannot create the directory: " + ec.message());
+    lock.emplace(dir);
     journal = readJournal(journalFile);
     // What a run that was killed left of the units it was running (no unit runs yet).
     for (const fs::directory_entry& e : fs::directory_iterator(dir))
