@@ -106,8 +106,8 @@ struct UnitParams {
 // Runs one unit into dir/<id>: a sweep as `pavecloud survey`, a cloud as `pavecloud detect
 // --report-dir`, plus unit.json (what the merge reads: the unit's keys and each report set with its
 // offset along the unit's lane). Made in a hidden folder beside it (dir/.<id>.partial-<pid>) and
-// renamed into place whole, so that a unit's folder is there complete or not at all. Never throws for the
-// unit's own failure (a bad input): the entry says failed and why.
+// renamed into place whole, so that a unit's folder is there complete or not at all. Never throws
+// for the unit's own failure (a bad input): the entry says failed and why.
 JournalEntry runUnit(const BatchUnit& unit, const std::filesystem::path& dir, const UnitParams& params);
 
 // ==== Merged products ============================================================================
@@ -149,11 +149,12 @@ struct BatchRun {
 };
 
 // Runs every unit of the manifest that the journal in `dir` does not show done (the hidden folders
-// of units a killed run was making removed first), handed out one at
-// a time to whichever rank is free (rank 0 runs units too, beside handing them out), appends each
-// to the journal as it ends, then writes the merged products (and the database, writeDatabase). Started by
-// mpirun (and built with MPI), it runs over the job's ranks; else in this process. `log(line)` gets a line
-// per unit ended, on the root. Throws pave::Error when `dir` cannot be made or the journal is unreadable.
+// of units a killed run was making removed first), handed out one at a time to whichever rank is
+// free (rank 0 runs units too, beside handing them out); appends each to the journal as it ends,
+// then writes the merged products (and the database, writeDatabase). Started by mpirun (and built
+// with MPI), it runs over the job's ranks; else in this process. One run at a time writes into
+// `dir` (a lock on dir/.lock). `log(line)` gets a line per unit ended, on the root. Throws
+// pave::Error when `dir` cannot be made, another run holds it, or the journal is unreadable.
 BatchRun runBatch(const Manifest& manifest, const std::filesystem::path& dir, const BatchParams& params = {},
                   const std::function<void(const std::string&)>& log = {});
 
