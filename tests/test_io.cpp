@@ -94,3 +94,41 @@ TEST(Io, UtmCoordinatesKeepTenthOfMillimetreThroughEveryFormat) {
 }
 
 } // namespace
+
+// ReadOptions::attributes = false: the same points, invalid ones dropped and counted as before, no
+// other property held, in every format.
+TEST(Io, CoordinatesOnlyReadsTheSamePointsWithoutTheirProperties) {
+  pave::test::Scratch dir;
+  pave::PointCloud c;
+  for (int i = 0; i < 500; ++i) c.push_back(1.0 + 0.01 * i, 2.0 + 0.02 * (i % 17), 0.5 + 0.001 * i);
+  c.push_back(0, 0, 0); // a depth camera's no return: dropped
+  c.addAttribute("intensity", pave::ScalarType::UInt16, 7);
+  pave::Attribute& klass = c.addAttribute("classification", pave::ScalarType::UInt8, 2);
+  klass.values[3] = 6;
+  for (const char* name : {"c.las", "c.ply", "c.xyz"}) {
+    const std::filesystem::path file = dir / name;
+    pave::writeCloud(c, file);
+    const pave::PointCloud all = pave::readCloud(file);
+    const pave::PointCloud bare = pave::readCloud(file, {.attributes = false});
+    EXPECT_FALSE(all.attributes.empty()) << name;
+    EXPECT_TRUE(bare.attributes.empty()) << name;
+    ASSERT_EQ(bare.size(), all.size()) << name;
+    EXPECT_EQ(bare.dropped.count(), all.dropped.count()) << name;
+    EXPECT_EQ(bare.origin, all.origin) << name;
+    EXPECT_EQ(bare.x, all.x) << name;
+    EXPECT_EQ(bare.y, all.y) << name;
+    EXPECT_EQ(bare.z, all.z) << name;
+    EXPECT_EQ(bare.crs.epsg, all.crs.epsg) << name;
+    EXPECT_EQ(bare.dropped.count(), 1u) << name;
+  }
+  // LAS and PLY skip them as they read (the stream readers themselves hold none).
+  for (const char* name : {"c.las", "c.ply"}) {
+    std::ifstream in(dir / name, std::ios::binary);
+    const auto size = static_cast<std::uint64_t>(std::filesystem::file_size(dir / name));
+    const pave::PointCloud bare = std::string(name).ends_with(".las")
+                                      ? pave::readLas(in, name, size, {.attributes = false})
+                                      : pave::readPly(in, name, size, {.attributes = false});
+    EXPECT_TRUE(bare.attributes.empty()) << name;
+    EXPECT_EQ(bare.size(), 500u) << name;
+  }
+}

@@ -74,6 +74,7 @@ void addMethodOptions(CLI::App& cmd, DetectOptions& opt) {
 void runDetect(DetectOptions& opt, const Globals& globals) {
   if (opt.output.empty() && opt.reportDir.empty())
     throw Error("detect", {}, {}, "give -o REPORT.json or --report-dir DIR");
+  opt.read.attributes = false; // detection reads x, y, z alone, and LABELS.ply writes no others
   const PointCloud cloud = readInput(opt.cloud, opt.read, globals);
   DetectParams& p = opt.params;
   p.uav.reference.model = p.ruts.reference.model;

@@ -31,6 +31,10 @@ CloudFormat detectFormat(std::string_view head);
 
 struct ReadOptions {
   bool strict = false; // refuse the file at its first invalid point instead of dropping them
+  // false: x, y, z only, the file's other properties skipped as they are read, never held (a LAS
+  // point's seven fields or a PLY's colours: 8 bytes a point each). LAS and PLY; the other formats
+  // read them and drop them.
+  bool attributes = true;
 };
 
 // Reads any supported file. Errors: missing file, a directory, an empty file, unknown format,

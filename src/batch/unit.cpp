@@ -54,7 +54,9 @@ std::vector<SectionIndex> runSweep(const BatchUnit& unit, const fs::path& dir, c
 
 std::vector<SectionIndex> runCloud(const BatchUnit& unit, const fs::path& dir, const UnitParams& params,
                                    nlohmann::json& notes) {
-  const PointCloud cloud = readCloud(unit.cloud, params.read);
+  ReadOptions read = params.read;
+  read.attributes = false; // as `detect`: x, y, z alone
+  const PointCloud cloud = readCloud(unit.cloud, read);
   const std::string dropped = droppedSummary(cloud, unit.cloud.string());
   if (!dropped.empty()) notes.push_back(dropped);
   Detection d;

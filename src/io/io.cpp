@@ -87,6 +87,7 @@ PointCloud readCloud(const fs::path& file, const ReadOptions& options) {
     throw Error("read", name, io::bytePlace(0),
                 "unknown format (expected PLY, LAS, PCD or XYZ/TXT/CSV text)");
   }
+  if (!options.attributes) cloud.attributes.clear(); // the formats that read them (PCD, XYZ)
   return cloud;
 }
 

@@ -530,17 +530,20 @@ Records readVlrs(Source& src, const LasHeader& lh) {
 
 // Columns: x, y, z, then the format's fields, then described extra bytes; the cloud gets an attribute
 // for each column past z.
-std::vector<Column> planColumns(const LasHeader& lh, const Records& records, PointCloud& cloud) {
+std::vector<Column> planColumns(const LasHeader& lh, const Records& records, PointCloud& cloud,
+                                bool attributes) {
   const unsigned format = lh.format;
   cloud.coordinateType = ScalarType::Int32;
   std::vector<Column> columns;
   for (int k = 0; k < 3; ++k)
     columns.push_back({std::size_t(4 * k), ScalarType::Int32, 0, 0, lh.scale[k], 0, nullptr});
   for (const Field& f : recordFields(format)) {
+    if (!attributes) break;
     cloud.attributes.push_back({f.name, f.type, {}});
     columns.push_back({f.offset, f.type, f.shift, f.mask, 1, 0, nullptr});
   }
   for (auto& e : parseExtraBytes(records.extraBytes, lh.recordLength - kRecordSize[format])) {
+    if (!attributes) break;
     if (e.name.empty() || e.name == "x" || e.name == "y" || e.name == "z" || cloud.attribute(e.name))
       continue;
     cloud.attributes.push_back({e.name, e.type, {}});
@@ -712,7 +715,7 @@ PointCloud readLas(std::istream& in, const std::string& name, std::uint64_t size
   const LasHeader header = readPublicHeader(src);
   Records records = readVlrs(src, header);
   PointCloud cloud;
-  std::vector<Column> columns = planColumns(header, records, cloud);
+  std::vector<Column> columns = planColumns(header, records, cloud, options.attributes);
   PointRecords points(src, header, columns, cloud, options);
   points.read();
   if (header.count > 0) checkHeaderBounds(header, points.lo, points.hi, cloud);

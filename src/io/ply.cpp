@@ -223,7 +223,7 @@ struct VertexLayout {
   std::array<ScalarType, 3> axisType;
 };
 
-VertexLayout planVertices(const Element& v, PointCloud& cloud, const std::string& name) {
+VertexLayout planVertices(const Element& v, PointCloud& cloud, const std::string& name, bool attributes) {
   VertexLayout lay;
   std::array<bool, 3> seen{};
   for (std::size_t k = 0; k < v.properties.size(); ++k) {
@@ -236,7 +236,7 @@ VertexLayout planVertices(const Element& v, PointCloud& cloud, const std::string
       lay.axisProperty[axis] = k;
       lay.axisType[axis] = p.type;
       lay.slot.push_back(axis);
-    } else if (p.list) {
+    } else if (p.list || !attributes) {
       lay.slot.push_back(-1);
     } else {
       lay.slot.push_back(3 + static_cast<int>(cloud.attributes.size()));
@@ -443,8 +443,8 @@ void readFixedVertices(ByteSource& src, const Element& v, const VertexLayout& la
   for (std::size_t k = 0; k < v.properties.size(); ++k) {
     const ScalarType t = v.properties[k].type;
     const int slot = lay.slot[k];
-    if (slot < 3) axisOffset[slot] = stride;
-    columns.push_back({stride, big ? decoderFor<true>(t) : decoderFor<false>(t), slot});
+    if (slot >= 0 && slot < 3) axisOffset[slot] = stride;
+    if (slot >= 0) columns.push_back({stride, big ? decoderFor<true>(t) : decoderFor<false>(t), slot});
     stride += scalarTypeSize(t);
   }
   const auto rawPoint = [&](const char* record) {
@@ -712,7 +712,7 @@ PointCloud readPly(std::istream& in, const std::string& name, std::uint64_t size
       std::find_if(h.elements.begin(), h.elements.end(), [](const Element& e) { return e.name == "vertex"; });
   if (vertex == h.elements.end()) fail(name, io::linePlace(h.lines), "header declares no vertex element");
   PointCloud cloud;
-  const VertexLayout lay = planVertices(*vertex, cloud, name);
+  const VertexLayout lay = planVertices(*vertex, cloud, name, options.attributes);
   const auto vi = static_cast<std::size_t>(vertex - h.elements.begin());
   if (h.encoding == Encoding::Ascii)
     readAscii(in, h, vi, lay, cloud, name, size, options);
