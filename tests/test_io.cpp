@@ -132,3 +132,43 @@ TEST(Io, CoordinatesOnlyReadsTheSamePointsWithoutTheirProperties) {
     EXPECT_EQ(bare.size(), 500u) << name;
   }
 }
+
+// ReadOptions::window: the points of the full read whose world x, y lie in [min, max), the same
+// coordinates to the bit, none of the others; invalid points only where they lie in the window.
+TEST(Io, WindowReadsThePointsOfTheFullReadInsideItAndNoOthers) {
+  pave::test::Scratch dir;
+  pave::PointCloud c;
+  for (int i = 0; i < 4000; ++i) c.push_back(0.5 + 0.0125 * (i % 80), 0.5 + 0.02 * (i / 80), 0.1 + 1e-4 * i);
+  c.push_back(0, 0, 0); // a no return, at world (0, 0): in a window over the origin only
+  c.addAttribute("intensity", pave::ScalarType::UInt16, 9);
+  const Eigen::AlignedBox2d window(Eigen::Vector2d(0.6, 0.7), Eigen::Vector2d(1.0, 1.1));
+  const Eigen::AlignedBox2d overOrigin(Eigen::Vector2d(-0.1, -0.1), Eigen::Vector2d(0.55, 0.55));
+  for (const char* name : {"w.las", "w.ply"}) {
+    const std::filesystem::path file = dir / name;
+    pave::writeCloud(c, file);
+    const pave::PointCloud all = pave::readCloud(file);
+    const pave::PointCloud cut = pave::readCloud(file, {.window = window});
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      const Eigen::Vector3d p = all.world(i);
+      if (!(p.x() >= 0.6 && p.x() < 1.0 && p.y() >= 0.7 && p.y() < 1.1)) continue;
+      ASSERT_LT(k, cut.size()) << name;
+      EXPECT_EQ(cut.world(k), p) << name << " point " << i;
+      EXPECT_EQ(cut.attributes.at(0).values[k], all.attributes.at(0).values[i]) << name;
+      ++k;
+    }
+    EXPECT_EQ(k, cut.size()) << name;
+    EXPECT_GT(k, 100u) << name;
+    EXPECT_EQ(cut.dropped.count(), 0u) << name; // the no return lies outside
+    const pave::PointCloud corner = pave::readCloud(file, {.window = overOrigin});
+    EXPECT_EQ(corner.dropped.count(), 1u) << name;
+    EXPECT_EQ(corner.size(), 12u) << name; // x 0.5–0.5375 by y 0.50–0.54
+  }
+  // LAS is cut as it is read (readCloud cuts the other formats after): its stream reader returns the
+  // window alone.
+  std::ifstream in(dir / "w.las", std::ios::binary);
+  const auto size = static_cast<std::uint64_t>(std::filesystem::file_size(dir / "w.las"));
+  EXPECT_EQ(pave::readLas(in, "w.las", size, {.window = window}).size(),
+            pave::readCloud(dir / "w.las", {.window = window}).size());
+  EXPECT_LT(pave::readCloud(dir / "w.las", {.window = window}).size(), 4000u);
+}

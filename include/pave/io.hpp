@@ -14,10 +14,13 @@
 
 #include "pave/core.hpp"
 
+#include <Eigen/Geometry>
+
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <iosfwd>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -35,6 +38,11 @@ struct ReadOptions {
   // point's seven fields or a PLY's colours: 8 bytes a point each). LAS and PLY; the other formats
   // read them and drop them.
   bool attributes = true;
+  // Only the points whose world x, y lie in [min, max) (a tile and its halo, in the file's CRS
+  // units); the rest are skipped, not counted as dropped, and so are invalid points outside it.
+  // LAS is read block by block and holds only the window's points; the other formats are read
+  // whole, then cut.
+  std::optional<Eigen::AlignedBox2d> window{};
 };
 
 // Reads any supported file. Errors: missing file, a directory, an empty file, unknown format,

@@ -57,6 +57,35 @@ CloudFormat detectFormat(std::string_view head) {
   return sawPrintable ? CloudFormat::Xyz : CloudFormat::Unknown;
 }
 
+namespace {
+
+// The points whose world x, y lie in the window, with their attributes; the dropped (invalid) points
+// outside it forgotten (NaN is in no window).
+void cutToWindow(PointCloud& cloud, const Eigen::AlignedBox2d& w) {
+  const auto inside = [&](const Eigen::Vector3d& p) {
+    return p.x() >= w.min().x() && p.x() < w.max().x() && p.y() >= w.min().y() && p.y() < w.max().y();
+  };
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    if (!inside(cloud.world(i))) continue;
+    cloud.x[kept] = cloud.x[i], cloud.y[kept] = cloud.y[i], cloud.z[kept] = cloud.z[i];
+    for (Attribute& a : cloud.attributes) a.values[kept] = a.values[i];
+    ++kept;
+  }
+  cloud.resize(kept);
+  DroppedPoints& d = cloud.dropped;
+  DroppedPoints in;
+  for (std::size_t k = 0; k < d.index.size(); ++k) {
+    if (!inside(d.xyz[k])) continue;
+    in.index.push_back(d.index[k]);
+    in.xyz.push_back(d.xyz[k]);
+    (d.xyz[k].allFinite() ? in.zero : in.nonFinite) += 1;
+  }
+  d = std::move(in);
+}
+
+} // namespace
+
 PointCloud readCloud(const fs::path& file, const ReadOptions& options) {
   const std::string name = file.string();
   std::error_code ec;
@@ -74,7 +103,8 @@ PointCloud readCloud(const fs::path& file, const ReadOptions& options) {
   in.clear();
   in.seekg(0);
   PointCloud cloud;
-  switch (detectFormat(head)) {
+  const CloudFormat format = detectFormat(head);
+  switch (format) {
   case CloudFormat::Ply: cloud = readPly(in, name, size, options); break;
   case CloudFormat::Las: cloud = readLas(in, name, size, options); break;
   case CloudFormat::Pcd: cloud = readPcd(in, name, size, options); break;
@@ -88,6 +118,7 @@ PointCloud readCloud(const fs::path& file, const ReadOptions& options) {
                 "unknown format (expected PLY, LAS, PCD or XYZ/TXT/CSV text)");
   }
   if (!options.attributes) cloud.attributes.clear(); // the formats that read them (PCD, XYZ)
+  if (options.window && format != CloudFormat::Las) cutToWindow(cloud, *options.window);
   return cloud;
 }
 

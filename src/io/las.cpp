@@ -588,14 +588,16 @@ public:
     const std::size_t perBlock = std::max<std::size_t>(1, (std::size_t{1} << 20) / recordLength);
     std::vector<char> block(static_cast<std::size_t>(std::min<std::uint64_t>(count, perBlock)) *
                             recordLength);
-    for (auto& c : columns_) io::reserveForBulkFill(*c.values, static_cast<std::size_t>(count));
+    if (!options_.window) // a window's points are not known ahead: the arrays grow block by block
+      for (auto& c : columns_) io::reserveForBulkFill(*c.values, static_cast<std::size_t>(count));
     const std::string what = "the point data (" + std::to_string(count) + " points declared)";
     for (std::size_t done = 0; done < count;) {
       const std::size_t n = static_cast<std::size_t>(std::min<std::uint64_t>(perBlock, count - done));
       src_.read(block.data(), n * recordLength, what);
       scan(block.data(), done, n);
-      if (done == 0) placeOrigin(block.data(), n);
-      decodeBlock(block.data(), n);
+      if (done == 0) placeOrigin(block.data(), n); // of the file's first point, window or none
+      // A window drops most of a block: its records are moved together before they are decoded.
+      decodeBlock(block.data(), options_.window ? keepUndropped(block.data(), n) : n);
       done += n;
     }
   }
@@ -603,6 +605,29 @@ public:
   std::array<std::int32_t, 3> lo{}, hi{}; // of every record, for the header bounds
 
 private:
+  // The records not in drop_ moved to the block's front, in order; drop_ emptied. Their number.
+  std::size_t keepUndropped(char* block, std::size_t n) {
+    const std::size_t recordLength = lh_.recordLength;
+    std::size_t kept = 0, d = 0;
+    for (std::size_t j = 0; j < n; ++j) {
+      if (d < drop_.size() && drop_[d] == j) {
+        ++d;
+        continue;
+      }
+      if (kept != j) std::memmove(block + kept * recordLength, block + j * recordLength, recordLength);
+      ++kept;
+    }
+    drop_.clear();
+    return kept;
+  }
+
+  bool inWindow(const char* r) const {
+    const double wx = lh_.offset[0] + lh_.scale[0] * storedAxis(r, 0);
+    const double wy = lh_.offset[1] + lh_.scale[1] * storedAxis(r, 1);
+    const Eigen::AlignedBox2d& w = *options_.window;
+    return wx >= w.min().x() && wx < w.max().x() && wy >= w.min().y() && wy < w.max().y();
+  }
+
   bool isZero(const char* r) const {
     return storedAxis(r, 0) == zero_[0] && storedAxis(r, 1) == zero_[1] && storedAxis(r, 2) == zero_[2];
   }
@@ -616,6 +641,10 @@ private:
       for (int k = 0; k < 3; ++k) {
         lo[k] = std::min(lo[k], storedAxis(r, k));
         hi[k] = std::max(hi[k], storedAxis(r, k));
+      }
+      if (options_.window && !inWindow(r)) {
+        drop_.push_back(j);
+        continue;
       }
       if (!isZero(r)) continue;
       const std::uint64_t index = done + j;
