@@ -173,39 +173,29 @@ FeatureTable::Row intervalRow(const std::string& unit, const std::string& lane, 
 
 void writeDatabase(const Manifest& manifest, const fs::path& dir, const std::vector<JournalEntry>& journal,
                    double interval, const std::string& connection) {
-  std::map<std::string, bool> done; // the latest line of each unit
-  for (const JournalEntry& e : journal) done[e.id] = e.done;
-  const std::vector<std::string> extras = batch::extraKeys(manifest);
-  std::vector<batch::UnitResults> results(manifest.units.size());
-  std::vector<Crs> crsOfReports;
-  for (std::size_t k = 0; k < manifest.units.size(); ++k)
-    if (done.count(manifest.units[k].id) && done[manifest.units[k].id]) {
-      results[k] = batch::readUnitResults(manifest.units[k], dir, extras);
-      crsOfReports.insert(crsOfReports.end(), results[k].crs.begin(), results[k].crs.end());
-    }
-  nlohmann::json notes = nlohmann::json::array();
-  const Crs crs = batch::commonCrs(crsOfReports, notes);
+  batch::writeDatabase(batch::readBatchResults(manifest, dir, journal), interval, connection);
+}
 
+void batch::writeDatabase(const BatchResults& results, double interval, const std::string& connection) {
   Database db(connection);
-  const std::vector<FeatureTable::Column> distressCols = batch::distressColumns(extras),
+  const std::vector<FeatureTable::Column> distressCols = distressColumns(results.extras),
                                           intervalCols = intervalColumns();
-  OGRLayer* distresses = db.table(kDistresses, distressCols, wkbPolygon, crs);
+  OGRLayer* distresses = db.table(kDistresses, distressCols, wkbPolygon, results.crs);
   OGRLayer* intervals = db.table(kIntervals, intervalCols, wkbNone, {});
   db.sql(std::string("CREATE UNIQUE INDEX IF NOT EXISTS ") + kDistresses + "_key ON " + kDistresses +
          " (unit, section, id)");
   db.sql(std::string("CREATE UNIQUE INDEX IF NOT EXISTS ") + kIntervals + "_key ON " + kIntervals +
          " (unit, lane, begin_m)");
-  for (std::size_t k = 0; k < manifest.units.size(); ++k) {
-    const BatchUnit& unit = manifest.units[k];
-    if (!done.count(unit.id)) continue; // not run: its rows, if any, are an earlier run's
+  for (const UnitState& state : results.units) {
+    const BatchUnit& unit = *state.unit;
+    if (!state.latest) continue; // not run: its rows, if any, are an earlier run's
     if (db.dataset().StartTransaction() != OGRERR_NONE) db.fail("cannot start a transaction");
     try {
       db.sql(std::string("DELETE FROM ") + kDistresses + " WHERE unit = " + quoted(unit.id));
       db.sql(std::string("DELETE FROM ") + kIntervals + " WHERE unit = " + quoted(unit.id));
-      if (done[unit.id]) {
-        for (const FeatureTable::Row& row : results[k].rows) db.insert(distresses, distressCols, row);
-        for (const IntervalSummary& s :
-             intervalSummaries(results[k].profiles, results[k].distresses, interval))
+      if (const std::optional<UnitResults>& r = state.results) {
+        for (const FeatureTable::Row& row : r->rows) db.insert(distresses, distressCols, row);
+        for (const IntervalSummary& s : intervalSummaries(r->profiles, r->distresses, interval))
           db.insert(intervals, intervalCols, intervalRow(unit.id, unit.lane, s));
       }
       if (db.dataset().CommitTransaction() != OGRERR_NONE) db.fail("cannot commit unit " + unit.id);

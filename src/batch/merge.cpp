@@ -34,33 +34,34 @@ void writeFile(const fs::path& file, const std::string& bytes, std::vector<fs::p
 
 std::vector<fs::path> writeMergedProducts(const Manifest& manifest, const fs::path& dir,
                                           const std::vector<JournalEntry>& journal, double interval) {
-  std::map<std::string, const JournalEntry*> last; // the latest line of each unit
-  for (const JournalEntry& e : journal) last[e.id] = &e;
-  const std::vector<std::string> extras = batch::extraKeys(manifest);
+  return batch::writeMergedProducts(manifest, dir, batch::readBatchResults(manifest, dir, journal), interval);
+}
+
+std::vector<fs::path> batch::writeMergedProducts(const Manifest& manifest, const fs::path& dir,
+                                                 const BatchResults& results, double interval) {
   FeatureTable table;
-  table.columns = batch::distressColumns(extras);
+  table.columns = distressColumns(results.extras);
   std::map<std::string, std::pair<std::vector<ProfileRuts>, std::vector<DistressAlong>>> lanes;
   std::map<std::pair<std::string, std::string>, RunSetPage::Tally> tallies; // by class, severity
-  std::vector<Crs> crsOfReports;
   RunSetPage page;
   json units = json::array(), failed = json::array();
   std::size_t done = 0, pending = 0;
-  for (const BatchUnit& u : manifest.units) {
-    const auto it = last.find(u.id);
-    if (it == last.end()) {
+  for (const UnitState& state : results.units) {
+    const BatchUnit& u = *state.unit;
+    if (!state.latest) {
       ++pending;
       units.push_back({{"id", u.id}, {"status", "not run"}});
       page.runs.push_back({u.id, "not run", "", ""});
       continue;
     }
-    if (!it->second->done) {
-      failed.push_back({{"id", u.id}, {"reason", it->second->reason}});
-      units.push_back({{"id", u.id}, {"status", "failed"}, {"reason", it->second->reason}});
-      page.runs.push_back({u.id, "failed", it->second->reason, ""});
+    if (!state.latest->done) {
+      failed.push_back({{"id", u.id}, {"reason", state.latest->reason}});
+      units.push_back({{"id", u.id}, {"status", "failed"}, {"reason", state.latest->reason}});
+      page.runs.push_back({u.id, "failed", state.latest->reason, ""});
       continue;
     }
     ++done;
-    batch::UnitResults r = batch::readUnitResults(u, dir, extras);
+    const UnitResults& r = *state.results;
     auto& lane = lanes[u.lane];
     lane.first.insert(lane.first.end(), r.profiles.begin(), r.profiles.end());
     lane.second.insert(lane.second.end(), r.distresses.begin(), r.distresses.end());
@@ -73,7 +74,6 @@ std::vector<fs::path> writeMergedProducts(const Manifest& manifest, const fs::pa
       t.length += std::isfinite(x.length) ? x.length : 0;
       t.area += std::isfinite(x.area) ? x.area : 0;
     }
-    crsOfReports.insert(crsOfReports.end(), r.crs.begin(), r.crs.end());
     units.push_back({{"id", u.id},
                      {"status", "done"},
                      {"sections", r.sections},
@@ -83,10 +83,10 @@ std::vector<fs::path> writeMergedProducts(const Manifest& manifest, const fs::pa
                          fmt::format("{} of {} file(s), {} section(s), {} distress(es)", r.kind, r.inputs,
                                      r.sections, r.rows.size()),
                          u.id + "/report.html"});
-    for (FeatureTable::Row& row : r.rows) table.rows.push_back(std::move(row));
+    table.rows.insert(table.rows.end(), r.rows.begin(), r.rows.end());
   }
-  json notes = json::array();
-  const Crs crs = batch::commonCrs(crsOfReports, notes);
+  const json& notes = results.notes;
+  const Crs& crs = results.crs;
 
   std::string intervals = "lane," + intervalsCsv({}); // the header, then each lane's rows
   for (auto& [lane, data] : lanes) {

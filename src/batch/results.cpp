@@ -142,14 +142,34 @@ UnitResults readUnitResults(const BatchUnit& unit, const fs::path& dir,
   return u;
 }
 
-Crs commonCrs(const std::vector<Crs>& all, json& notes) {
-  if (all.empty()) return {};
+std::map<std::string, const JournalEntry*> latestLines(const std::vector<JournalEntry>& journal) {
+  std::map<std::string, const JournalEntry*> latest;
+  for (const JournalEntry& e : journal) latest[e.id] = &e;
+  return latest;
+}
+
+BatchResults readBatchResults(const Manifest& manifest, const fs::path& dir,
+                              const std::vector<JournalEntry>& journal) {
+  BatchResults out;
+  out.extras = extraKeys(manifest);
+  const std::map<std::string, const JournalEntry*> latest = latestLines(journal);
+  std::vector<Crs> all;
+  for (const BatchUnit& u : manifest.units) {
+    UnitState& state = out.units.emplace_back();
+    state.unit = &u;
+    if (const auto it = latest.find(u.id); it != latest.end()) state.latest = it->second;
+    if (!state.latest || !state.latest->done) continue;
+    state.results = readUnitResults(u, dir, out.extras);
+    all.insert(all.end(), state.results->crs.begin(), state.results->crs.end());
+  }
+  if (!all.empty()) out.crs = all.front();
   for (const Crs& c : all)
     if (c.epsg != all.front().epsg || c.wkt != all.front().wkt) {
-      notes.push_back("the units' CRSs differ: the merged GIS files carry none");
-      return {};
+      out.notes.push_back("the units' CRSs differ: the merged GIS files carry none");
+      out.crs = {};
+      break;
     }
-  return all.front();
+  return out;
 }
 
 } // namespace pave::batch

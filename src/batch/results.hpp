@@ -6,6 +6,8 @@
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
+#include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -33,7 +35,34 @@ std::vector<FeatureTable::Column> distressColumns(const std::vector<std::string>
 UnitResults readUnitResults(const BatchUnit& unit, const std::filesystem::path& dir,
                             const std::vector<std::string>& extras);
 
-// The CRS every one of `all` has; none (and a note) where they differ.
-Crs commonCrs(const std::vector<Crs>& all, nlohmann::json& notes);
+// Each unit's latest line of the journal (a unit run again has several), by id.
+std::map<std::string, const JournalEntry*> latestLines(const std::vector<JournalEntry>& journal);
+
+// A unit of the manifest with its latest journal line (nullptr: never run) and, where that line
+// says done, what its folder holds.
+struct UnitState {
+  const BatchUnit* unit = nullptr;
+  const JournalEntry* latest = nullptr;
+  std::optional<UnitResults> results;
+};
+
+// What the merged products and the database are made from, read once: every unit in manifest
+// order, the extra keys, and the CRS every report has (none, and a note, where they differ).
+struct BatchResults {
+  std::vector<std::string> extras;
+  std::vector<UnitState> units;
+  Crs crs;
+  nlohmann::json notes = nlohmann::json::array();
+};
+
+// Reads them; `journal` must outlive the result. Throws pave::Error as readUnitResults.
+BatchResults readBatchResults(const Manifest& manifest, const std::filesystem::path& dir,
+                              const std::vector<JournalEntry>& journal);
+
+// pave::writeMergedProducts and pave::writeDatabase of results already read.
+std::vector<std::filesystem::path> writeMergedProducts(const Manifest& manifest,
+                                                       const std::filesystem::path& dir,
+                                                       const BatchResults& results, double interval);
+void writeDatabase(const BatchResults& results, double interval, const std::string& connection);
 
 } // namespace pave::batch

@@ -1,6 +1,6 @@
 // The batch run: units handed out one at a time to whichever rank is free; the root (rank 0) keeps
 // the journal, runs units itself on a second thread, and writes the merged products.
-#include "pave/batch.hpp"
+#include "results.hpp"
 
 #include <fmt/format.h>
 
@@ -136,13 +136,6 @@ void serve(const Manifest& manifest, const fs::path& dir, const UnitParams& para
 }
 #endif
 
-// Whether the latest line of each unit says done.
-std::map<std::string, bool> doneById(const std::vector<JournalEntry>& journal) {
-  std::map<std::string, bool> done;
-  for (const JournalEntry& e : journal) done[e.id] = e.done;
-  return done;
-}
-
 } // namespace
 
 bool batchHasMpi() {
@@ -189,10 +182,10 @@ BatchRun runBatch(const Manifest& manifest, const fs::path& dir, const BatchPara
       if (const std::string name = e.path().filename().string();
           name.front() == '.' && name.find(".partial-") != std::string::npos)
         fs::remove_all(e.path(), ec);
-    const std::map<std::string, bool> done = doneById(journal);
+    const std::map<std::string, const JournalEntry*> latest = batch::latestLines(journal);
     for (std::size_t k = 0; k < manifest.units.size(); ++k) {
-      const auto it = done.find(manifest.units[k].id);
-      if (it != done.end() && it->second)
+      const auto it = latest.find(manifest.units[k].id);
+      if (it != latest.end() && it->second->done)
         ++run.before;
       else
         todo.push_back(k);
@@ -263,8 +256,10 @@ BatchRun runBatch(const Manifest& manifest, const fs::path& dir, const BatchPara
   local.join();
   for (JournalEntry& e : ledger.take()) record(std::move(e));
   if (failure) std::rethrow_exception(failure);
-  writeMergedProducts(manifest, dir, journal, params.interval);
-  if (!params.database.empty()) writeDatabase(manifest, dir, journal, params.interval, params.database);
+  // Every unit's results read once, for the products and the database.
+  const batch::BatchResults results = batch::readBatchResults(manifest, dir, journal);
+  batch::writeMergedProducts(manifest, dir, results, params.interval);
+  if (!params.database.empty()) batch::writeDatabase(results, params.interval, params.database);
   return run;
 }
 
